@@ -18,6 +18,7 @@ use crate::sampling::{make_sampler, Randomize, Sampler, SamplerConfig};
 use crate::scene::bsdf::{Bsdf, Diffuse, SmoothConductor, SmoothDielectric, TwoSided};
 use crate::scene::camera::{horizontal_fov, Camera, FovAxis};
 use crate::scene::light::{AreaLight, ConstantEnvironment, Light, PointLight};
+use crate::scene::texture::Texture;
 use crate::scene::Scene;
 use glam::{Affine3A, Mat3, Mat4, Vec2, Vec3};
 use std::collections::HashMap;
@@ -685,10 +686,23 @@ fn ior(n: &Node, name: &str, default: f32) -> Result<f32> {
     Ok(v)
 }
 
-fn colour_param(n: &Node, name: &str, default: Vec3) -> Result<Vec3> {
+/// A texture-valued parameter: a nested `<texture>` or an `rgb`/`spectrum`/
+/// float property (constant texture).
+fn texture_param(b: &mut Builder, n: &Node, name: &str, default: Vec3) -> Result<Texture> {
+    let _ = b;
     if let Some(c) = n.child(name) {
         return Err(c.error(format!(
             "textures ('{}') are not supported yet for '{name}'",
+            c.plugin
+        )));
+    }
+    Ok(Texture::Constant(colour_param(n, name, default)?))
+}
+
+fn colour_param(n: &Node, name: &str, default: Vec3) -> Result<Vec3> {
+    if let Some(c) = n.child(name) {
+        return Err(c.error(format!(
+            "a texture ('{}') is not allowed for '{name}' here",
             c.plugin
         )));
     }
@@ -713,11 +727,8 @@ fn build_bsdf_object(b: &mut Builder, n: &Node) -> Result<Arc<dyn Bsdf>> {
     Ok(match n.plugin.as_str() {
         "diffuse" => {
             b.warn_unused(n, &["reflectance"]);
-            Arc::new(Diffuse::new(colour_param(
-                n,
-                "reflectance",
-                Vec3::splat(0.5),
-            )?))
+            let reflectance = texture_param(b, n, "reflectance", Vec3::splat(0.5))?;
+            Arc::new(Diffuse::new(reflectance))
         }
         "conductor" => {
             b.warn_unused(n, &["specular_reflectance", "material", "eta", "k"]);

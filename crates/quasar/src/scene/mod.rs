@@ -4,6 +4,7 @@
 pub mod bsdf;
 pub mod camera;
 pub mod light;
+pub mod texture;
 
 use crate::geometry::triangle::{self, RayShear};
 use crate::geometry::{Aabb, Bvh, Ray, Shape, ShapeGeometry, SurfaceHit};

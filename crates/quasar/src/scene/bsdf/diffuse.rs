@@ -2,10 +2,11 @@
 //!
 //! | parameter | type | default |
 //! |---|---|---|
-//! | `reflectance` | rgb | 0.5 |
+//! | `reflectance` | texture or rgb | 0.5 |
 
 use super::{Bsdf, BsdfContext, BsdfSample};
 use crate::sampling::warp;
+use crate::scene::texture::Texture;
 use glam::{Vec2, Vec3};
 use std::f32::consts::FRAC_1_PI;
 
@@ -13,22 +14,24 @@ use std::f32::consts::FRAC_1_PI;
 #[derive(Clone, Debug)]
 pub struct Diffuse {
     /// Albedo ρ.
-    pub reflectance: Vec3,
+    pub reflectance: Texture,
 }
 
 impl Diffuse {
     /// A diffuse BSDF with albedo `reflectance`.
-    pub fn new(reflectance: Vec3) -> Self {
-        Diffuse { reflectance }
+    pub fn new(reflectance: impl Into<Texture>) -> Self {
+        Diffuse {
+            reflectance: reflectance.into(),
+        }
     }
 }
 
 impl Bsdf for Diffuse {
-    fn eval(&self, _: &BsdfContext, wi: Vec3, wo: Vec3) -> Vec3 {
+    fn eval(&self, ctx: &BsdfContext, wi: Vec3, wo: Vec3) -> Vec3 {
         if wi.z <= 0.0 || wo.z <= 0.0 {
             return Vec3::ZERO;
         }
-        self.reflectance * (FRAC_1_PI * wo.z)
+        self.reflectance.eval(ctx.uv) * (FRAC_1_PI * wo.z)
     }
 
     fn pdf(&self, _: &BsdfContext, wi: Vec3, wo: Vec3) -> f32 {
@@ -38,7 +41,7 @@ impl Bsdf for Diffuse {
         warp::cosine_hemisphere_pdf(wo)
     }
 
-    fn sample(&self, _: &BsdfContext, wi: Vec3, _: f32, u: Vec2) -> Option<BsdfSample> {
+    fn sample(&self, ctx: &BsdfContext, wi: Vec3, _: f32, u: Vec2) -> Option<BsdfSample> {
         if wi.z <= 0.0 {
             return None;
         }
@@ -46,7 +49,7 @@ impl Bsdf for Diffuse {
         let pdf = warp::cosine_hemisphere_pdf(wo);
         (pdf > 0.0).then_some(BsdfSample {
             wo,
-            weight: self.reflectance,
+            weight: self.reflectance.eval(ctx.uv),
             pdf,
             delta: false,
             eta: 1.0,
@@ -57,7 +60,7 @@ impl Bsdf for Diffuse {
         false
     }
 
-    fn albedo(&self, _: &BsdfContext) -> Vec3 {
-        self.reflectance
+    fn albedo(&self, ctx: &BsdfContext) -> Vec3 {
+        self.reflectance.eval(ctx.uv)
     }
 }
