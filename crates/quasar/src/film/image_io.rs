@@ -599,6 +599,17 @@ pub fn write_png(path: &Path, image: &RgbImage, exposure: f32) -> Result<()> {
 /// values are decoded with [`srgb_eotf`] (the file is taken to be sRGB,
 /// whatever gamma it declares).
 pub fn read_png(path: &Path) -> Result<RgbImage> {
+    read_png_with(path, true)
+}
+
+/// Reads a PNG as [`read_png`] does but keeps the stored values (divided by
+/// 255 or 65535) without sRGB decoding: Mitsuba's `raw` textures.
+pub fn read_png_encoded(path: &Path) -> Result<RgbImage> {
+    read_png_with(path, false)
+}
+
+fn read_png_with(path: &Path, decode: bool) -> Result<RgbImage> {
+    let eotf = |x: f32| if decode { srgb_eotf(x) } else { x };
     let bytes = read_input(path)?;
     if bytes.len() < PNG_SIGNATURE.len() || bytes[..PNG_SIGNATURE.len()] != PNG_SIGNATURE {
         return Err(bad_input(path, "not a PNG file"));
@@ -617,11 +628,11 @@ pub fn read_png(path: &Path) -> Result<RgbImage> {
         decoded
             .to_rgb16()
             .pixels()
-            .map(|p| p.0.map(|v| srgb_eotf(f32::from(v) / 65535.0)))
+            .map(|p| p.0.map(|v| eotf(f32::from(v) / 65535.0)))
             .collect()
     } else {
         let table: Vec<f32> = (0..=255u8)
-            .map(|v| srgb_eotf(f32::from(v) / 255.0))
+            .map(|v| eotf(f32::from(v) / 255.0))
             .collect();
         decoded
             .to_rgb8()
@@ -801,8 +812,151 @@ pub fn read_rgb(path: &Path) -> Result<RgbImage> {
         Some("exr") => rgb_from_channels(path, &read_exr(path)?),
         Some("png") => read_png(path),
         Some("pfm") => read_pfm(path),
+        Some("hdr") | Some("rgbe") | Some("pic") => read_hdr(path),
         _ => Err(unknown_format(path)),
     }
+}
+
+// ---------------------------------------------------------------------------
+// Radiance HDR (RGBE)
+
+/// Reads a Radiance `.hdr` (RGBE) image: the `#?RADIANCE`/`#?RGBE` header
+/// with `FORMAT=32-bit_rle_rgbe`, a `-Y H +X W` resolution line, then flat
+/// or run-length encoded scan lines (Ward, "Real Pixels", Graphics Gems II).
+/// A pixel `(r, g, b, e)` is `(r, g, b) · 2^(e − 136)` (zero when `e = 0`).
+/// Other orientations, truncated or malformed files are [`Error::Input`].
+pub fn read_hdr(path: &Path) -> Result<RgbImage> {
+    let bytes = read_input(path)?;
+    let mut pos = 0usize;
+    let line = |pos: &mut usize| -> Option<String> {
+        let start = *pos;
+        let end = bytes[start..].iter().position(|&b| b == b'\n')? + start;
+        *pos = end + 1;
+        Some(String::from_utf8_lossy(&bytes[start..end]).trim_end().to_string())
+    };
+    let first = line(&mut pos).ok_or_else(|| bad_input(path, "not a Radiance HDR file"))?;
+    if !first.starts_with("#?") {
+        return Err(bad_input(path, "not a Radiance HDR file (no #? header)"));
+    }
+    loop {
+        let l = line(&mut pos).ok_or_else(|| bad_input(path, "HDR header truncated"))?;
+        if l.is_empty() {
+            break;
+        }
+        if let Some(f) = l.strip_prefix("FORMAT=") {
+            if f != "32-bit_rle_rgbe" {
+                return Err(bad_input(path, format!("unsupported HDR format '{f}'")));
+            }
+        }
+    }
+    let res = line(&mut pos).ok_or_else(|| bad_input(path, "HDR resolution line missing"))?;
+    let t: Vec<&str> = res.split_whitespace().collect();
+    let (height, width) = match t.as_slice() {
+        ["-Y", h, "+X", w] => (
+            h.parse::<usize>().ok(),
+            w.parse::<usize>().ok(),
+        ),
+        _ => (None, None),
+    };
+    let (Some(height), Some(width)) = (height, width) else {
+        return Err(bad_input(
+            path,
+            format!("unsupported HDR resolution line '{res}' (need '-Y H +X W')"),
+        ));
+    };
+    if width == 0 || height == 0 || width.checked_mul(height).is_none_or(|n| n > 1 << 28) {
+        return Err(bad_input(path, format!("bad HDR size {width}x{height}")));
+    }
+    let truncated = || bad_input(path, "HDR file truncated");
+    let mut rgbe = vec![[0u8; 4]; width * height];
+    for y in 0..height {
+        let row = &mut rgbe[y * width..(y + 1) * width];
+        let head = bytes.get(pos..pos + 4).ok_or_else(truncated)?;
+        let rle = (8..0x8000).contains(&width) && head[0] == 2 && head[1] == 2 && head[2] & 0x80 == 0;
+        if rle {
+            if ((head[2] as usize) << 8 | head[3] as usize) != width {
+                return Err(bad_input(path, "HDR scan line width mismatch"));
+            }
+            pos += 4;
+            for c in 0..4 {
+                let mut x = 0;
+                while x < width {
+                    let n = *bytes.get(pos).ok_or_else(truncated)? as usize;
+                    pos += 1;
+                    if n > 128 {
+                        let run = n - 128;
+                        let v = *bytes.get(pos).ok_or_else(truncated)?;
+                        pos += 1;
+                        if x + run > width {
+                            return Err(bad_input(path, "HDR run overflows its scan line"));
+                        }
+                        row[x..x + run].iter_mut().for_each(|p| p[c] = v);
+                        x += run;
+                    } else {
+                        if n == 0 || x + n > width {
+                            return Err(bad_input(path, "bad HDR run length"));
+                        }
+                        let src = bytes.get(pos..pos + n).ok_or_else(truncated)?;
+                        row[x..x + n].iter_mut().zip(src).for_each(|(p, &v)| p[c] = v);
+                        pos += n;
+                        x += n;
+                    }
+                }
+            }
+        } else {
+            // Flat pixels (old-style run-length records are not supported).
+            for p in row.iter_mut() {
+                let src = bytes.get(pos..pos + 4).ok_or_else(truncated)?;
+                if src[0] == 1 && src[1] == 1 && src[2] == 1 {
+                    return Err(bad_input(path, "old-style RLE HDR files are not supported"));
+                }
+                p.copy_from_slice(src);
+                pos += 4;
+            }
+        }
+    }
+    let pixels = rgbe
+        .iter()
+        .map(|&[r, g, b, e]| {
+            if e == 0 {
+                [0.0; 3]
+            } else {
+                let f = 2f32.powi(e as i32 - 136);
+                [r as f32 * f, g as f32 * f, b as f32 * f]
+            }
+        })
+        .collect();
+    Ok(RgbImage {
+        width,
+        height,
+        pixels,
+    })
+}
+
+/// Writes a Radiance `.hdr` image with flat (not run-length encoded) scan
+/// lines, atomically (for tests and tools; lossy: 8-bit mantissas).
+pub fn write_hdr(path: &Path, image: &RgbImage) -> Result<()> {
+    check_size(path, image.width, image.height, image.pixels.len(), "image")?;
+    let mut out = format!(
+        "#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n-Y {} +X {}\n",
+        image.height, image.width
+    )
+    .into_bytes();
+    for p in &image.pixels {
+        let m = p[0].max(p[1]).max(p[2]);
+        if !(m > 1e-32) || !m.is_finite() {
+            out.extend_from_slice(&[0, 0, 0, 0]);
+            continue;
+        }
+        // m = f · 2^e with f in [0.5, 1): mantissas m / 2^e · 256.
+        let e = m.log2().floor() as i32 + 1;
+        let scale = 256.0 / 2f32.powi(e);
+        let q = |v: f32| (v.max(0.0) * scale).min(255.0) as u8;
+        out.extend_from_slice(&[q(p[0]), q(p[1]), q(p[2]), (e + 128).clamp(0, 255) as u8]);
+    }
+    atomic_write(path, |tmp| {
+        std::fs::write(tmp, &out).map_err(|e| Error::io(tmp, e))
+    })
 }
 
 /// Writes a linear RGB image, choosing the format by the extension (any

@@ -7,6 +7,7 @@
 //! `rfilter`, a sampler Quasar substitutes) are warnings.
 
 use super::mesh::{self, MeshData};
+use super::serialized;
 use super::xml::{self, Child, Node};
 use crate::error::{Error, Location, Result};
 use crate::film::Filter;
@@ -17,8 +18,12 @@ use crate::render::{FilmSpec, RenderJob};
 use crate::sampling::{make_sampler, Randomize, Sampler, SamplerConfig};
 use crate::scene::bsdf::{Bsdf, Diffuse, SmoothConductor, SmoothDielectric, TwoSided};
 use crate::scene::camera::{horizontal_fov, Camera, FovAxis};
-use crate::scene::light::{AreaLight, ConstantEnvironment, Light, PointLight};
-use crate::scene::texture::Texture;
+use crate::film::image_io;
+use crate::scene::light::{
+    AreaLight, ConstantEnvironment, DirectionalLight, EnvironmentMap, Light, PointLight, SpotLight,
+};
+use crate::scene::spectrum::{read_spectrum_file, spectrum_to_rgb, SpectrumUse};
+use crate::scene::texture::{BitmapTexture, Checkerboard, FilterType, Texture, UvTransform, WrapMode};
 use crate::scene::Scene;
 use glam::{Affine3A, Mat3, Mat4, Vec2, Vec3};
 use std::collections::HashMap;
@@ -139,6 +144,8 @@ struct Builder {
     bsdf_cache: HashMap<*const Node, u32>,
     lights: Vec<Box<dyn Light>>,
     default_bsdf: Option<u32>,
+    /// Textures already built, by node (a `<ref>`ed texture is loaded once).
+    texture_cache: HashMap<*const Node, Texture>,
 }
 
 impl Builder {
@@ -164,6 +171,7 @@ fn build(parsed: xml::ParsedScene) -> Result<LoadedScene> {
         bsdf_cache: HashMap::new(),
         lights: Vec::new(),
         default_bsdf: None,
+        texture_cache: HashMap::new(),
     };
     let mut sensor: Option<&Child> = None;
     let mut integrator_node: Option<&Child> = None;
@@ -530,10 +538,37 @@ fn build_shape(b: &mut Builder, n: &Child) -> Result<()> {
                 to_object: Affine3A::from_mat3(rotation.transpose()),
             })
         }
-        "serialized" => return Err(n.error("the 'serialized' mesh format is not supported yet")),
+        "serialized" => {
+            common.extend(["filename", "face_normals", "shape_index"]);
+            let path = n
+                .get_path("filename")?
+                .ok_or_else(|| n.error("serialized shape needs a 'filename'"))?;
+            let index = n.int_or("shape_index", 0)?;
+            if index < 0 {
+                return Err(n.prop_error(
+                    "shape_index",
+                    format!("shape_index must be non-negative, got {index}"),
+                ));
+            }
+            let (mut data, file_face_normals) = serialized::load_serialized(&path, index as usize)
+                .map_err(|e| {
+                    let prop = if e.to_string().contains("shape_index") {
+                        "shape_index"
+                    } else {
+                        "filename"
+                    };
+                    n.prop_error(prop, format!("cannot load serialized mesh: {e}"))
+                })?;
+            if n.bool_or("face_normals", false)? || file_face_normals {
+                data.normals = None;
+            } else if data.normals.is_none() {
+                data.compute_vertex_normals();
+            }
+            ShapeGeometry::Mesh(transform_mesh(data, &to_world))
+        }
         other => {
             return Err(n.error(format!(
-                "unknown shape '{other}' (known: obj, ply, rectangle, cube, disk, sphere)"
+                "unknown shape '{other}' (known: obj, ply, serialized, rectangle, cube, disk, sphere)"
             )))
         }
     };
@@ -581,8 +616,7 @@ fn build_shape(b: &mut Builder, n: &Child) -> Result<()> {
             )));
         }
         b.warn_unused(e, &["radiance"]);
-        let radiance = e.rgb_or("radiance", Vec3::ONE)?;
-        check_colour(e, "radiance", radiance)?;
+        let radiance = emission(e, "radiance", Vec3::ONE)?;
         let area = shape.area();
         if !(area > 0.0 && area.is_finite()) {
             return Err(e.error(format!(
@@ -614,8 +648,7 @@ fn build_free_emitter(b: &mut Builder, n: &Node) -> Result<()> {
     match n.plugin.as_str() {
         "point" => {
             b.warn_unused(n, &["intensity", "position", "to_world"]);
-            let intensity = n.rgb_or("intensity", Vec3::ONE)?;
-            check_colour(n, "intensity", intensity)?;
+            let intensity = emission(n, "intensity", Vec3::ONE)?;
             let position = match n.get_point("position")? {
                 Some(p) => p,
                 None => affine(n, &n.transform_or_identity("to_world")?, "to_world")?
@@ -628,18 +661,159 @@ fn build_free_emitter(b: &mut Builder, n: &Node) -> Result<()> {
         }
         "constant" => {
             b.warn_unused(n, &["radiance"]);
-            let radiance = n.rgb_or("radiance", Vec3::ONE)?;
-            check_colour(n, "radiance", radiance)?;
+            let radiance = emission(n, "radiance", Vec3::ONE)?;
             b.lights.push(Box::new(ConstantEnvironment { radiance }));
+        }
+        "spot" => {
+            b.warn_unused(n, &["intensity", "cutoff_angle", "beam_width", "to_world"]);
+            if n.child("texture").is_some() || n.has("texture") {
+                return Err(n.error("spot: a projected 'texture' is not supported yet"));
+            }
+            let intensity = emission(n, "intensity", Vec3::ONE)?;
+            let cutoff = n.float_or("cutoff_angle", 20.0)? as f32;
+            if !(cutoff > 0.0 && cutoff <= 180.0) {
+                return Err(n.prop_error(
+                    "cutoff_angle",
+                    format!("spot: cutoff_angle must lie in (0, 180] degrees, got {cutoff}"),
+                ));
+            }
+            let beam = n.float_or("beam_width", 0.75 * cutoff as f64)? as f32;
+            if !(beam > 0.0 && beam <= cutoff) {
+                return Err(n.prop_error(
+                    "beam_width",
+                    format!(
+                        "spot: beam_width must lie in (0, cutoff_angle = {cutoff}] degrees, got {beam}"
+                    ),
+                ));
+            }
+            let to_world = affine(n, &n.transform_or_identity("to_world")?, "to_world")?;
+            b.lights
+                .push(Box::new(SpotLight::new(to_world, intensity, cutoff, beam)));
+        }
+        "directional" => {
+            b.warn_unused(n, &["irradiance", "direction", "to_world"]);
+            let irradiance = emission(n, "irradiance", Vec3::ONE)?;
+            let direction = match n.get_vector("direction")? {
+                Some(d) => {
+                    if n.has("to_world") {
+                        return Err(n.prop_error(
+                            "direction",
+                            "directional: give either 'direction' or 'to_world', not both",
+                        ));
+                    }
+                    d
+                }
+                None => affine(n, &n.transform_or_identity("to_world")?, "to_world")?
+                    .transform_vector3(Vec3::Z),
+            };
+            if !(direction.length() > 0.0) || !direction.is_finite() {
+                return Err(n.prop_error("direction", "directional: the direction is zero"));
+            }
+            b.lights
+                .push(Box::new(DirectionalLight::new(direction, irradiance)));
+        }
+        "envmap" => {
+            b.warn_unused(n, &["filename", "scale", "to_world", "mis_compensation"]);
+            if n.bool_or("mis_compensation", false)? {
+                b.warnings.push(format!(
+                    "{}: envmap 'mis_compensation' is not implemented; ignored",
+                    n.location
+                ));
+            }
+            let path = n
+                .get_path("filename")?
+                .ok_or_else(|| n.error("envmap needs a 'filename'"))?;
+            let image = image_io::read_rgb(&path)
+                .map_err(|e| n.prop_error("filename", format!("envmap: cannot load image: {e}")))?;
+            if image.width < 2 || image.height < 3 {
+                return Err(n.prop_error(
+                    "filename",
+                    format!(
+                        "envmap: the image must be at least 2x3 pixels, got {}x{}",
+                        image.width, image.height
+                    ),
+                ));
+            }
+            if image.pixels.iter().flatten().any(|v| !v.is_finite()) {
+                return Err(n.prop_error("filename", "envmap: the image has NaN or infinite values"));
+            }
+            let scale = n.float_or("scale", 1.0)? as f32;
+            if !(scale >= 0.0 && scale.is_finite()) {
+                return Err(n.prop_error("scale", "envmap: scale must be finite and non-negative"));
+            }
+            let to_world = affine(n, &n.transform_or_identity("to_world")?, "to_world")?;
+            let rotation = rotation_part(n, &to_world)?;
+            b.lights.push(Box::new(EnvironmentMap::new(
+                image.width,
+                image.height,
+                image.pixels,
+                scale,
+                rotation,
+            )));
         }
         "area" => return Err(n.error("an area emitter must be nested in a <shape>")),
         other => {
             return Err(n.error(format!(
-                "unknown emitter '{other}' (known: area, point, constant)"
+                "unknown emitter '{other}' (known: area, point, spot, directional, constant, envmap)"
             )))
         }
     }
     Ok(())
+}
+
+/// The rotation of a transform with no shear or non-uniform scale (a
+/// uniform scale is divided out; translation is dropped).
+fn rotation_part(n: &Node, m: &Affine3A) -> Result<Affine3A> {
+    let m3 = Mat3::from(m.matrix3);
+    let det = m3.determinant();
+    let s = det.abs().cbrt();
+    let r = m3 * (1.0 / s);
+    let err = (r.transpose() * r - Mat3::IDENTITY).to_cols_array();
+    if det < 0.0 || err.iter().any(|e| e.abs() > 1e-3) {
+        return Err(n.prop_error(
+            "to_world",
+            "an environment's to_world must be a rotation (no mirroring, shear or non-uniform scale)",
+        ));
+    }
+    Ok(Affine3A::from_mat3(r))
+}
+
+/// How a parameter's `<spectrum>` becomes RGB: Mitsuba's rules (see
+/// [`SpectrumUse`]).
+fn spectrum_use(name: &str) -> SpectrumUse {
+    match name {
+        "eta" | "k" | "int_ior" | "ext_ior" => SpectrumUse::Unbounded,
+        _ => SpectrumUse::Reflectance,
+    }
+}
+
+/// A colour property: `<rgb>` (one or three values), a float, or a
+/// `<spectrum>` (constant, `wavelength:value` list or file), converted as
+/// `usage` says. None when absent.
+fn colour_prop(n: &Node, name: &str, usage: SpectrumUse) -> Result<Option<Vec3>> {
+    let c = match n.prop(name).map(|p| &p.value) {
+        None => return Ok(None),
+        Some(xml::Value::Spectrum(xml::Spectrum::Sampled(pairs))) => spectrum_to_rgb(pairs, usage),
+        Some(xml::Value::Spectrum(xml::Spectrum::File(path))) => {
+            let pairs = read_spectrum_file(path)
+                .map_err(|e| n.prop_error(name, format!("bad spectrum file: {e}")))?;
+            spectrum_to_rgb(&pairs, usage)
+        }
+        Some(_) => n.rgb_or(name, Vec3::ZERO)?,
+    };
+    check_colour(n, name, c)?;
+    Ok(Some(c))
+}
+
+/// An emitted quantity (radiance, intensity, irradiance).
+fn emission(n: &Node, name: &str, default: Vec3) -> Result<Vec3> {
+    if let Some(c) = n.child(name) {
+        return Err(c.error(format!(
+            "a texture ('{}') is not supported for '{name}' of an emitter yet",
+            c.plugin
+        )));
+    }
+    Ok(colour_prop(n, name, SpectrumUse::Emission)?.unwrap_or(default))
 }
 
 /// Named indices of refraction (Mitsuba 3's table, `ior.h`).
@@ -686,17 +860,18 @@ fn ior(n: &Node, name: &str, default: f32) -> Result<f32> {
     Ok(v)
 }
 
-/// A texture-valued parameter: a nested `<texture>` or an `rgb`/`spectrum`/
-/// float property (constant texture).
+/// A texture-valued parameter: a nested `<texture>` or a `<ref>` to one,
+/// or an `rgb`/`spectrum`/float property (constant texture).
 fn texture_param(b: &mut Builder, n: &Node, name: &str, default: Vec3) -> Result<Texture> {
-    let _ = b;
     if let Some(c) = n.child(name) {
-        return Err(c.error(format!(
-            "textures ('{}') are not supported yet for '{name}'",
-            c.plugin
-        )));
+        return match c.tag.as_str() {
+            "texture" => build_texture(b, c),
+            other => Err(c.error(format!("'{name}' must be a texture or a colour, not a <{other}>"))),
+        };
     }
-    Ok(Texture::Constant(colour_param(n, name, default)?))
+    Ok(Texture::Constant(
+        colour_prop(n, name, spectrum_use(name))?.unwrap_or(default),
+    ))
 }
 
 fn colour_param(n: &Node, name: &str, default: Vec3) -> Result<Vec3> {
@@ -706,9 +881,78 @@ fn colour_param(n: &Node, name: &str, default: Vec3) -> Result<Vec3> {
             c.plugin
         )));
     }
-    let c = n.rgb_or(name, default)?;
-    check_colour(n, name, c)?;
-    Ok(c)
+    Ok(colour_prop(n, name, spectrum_use(name))?.unwrap_or(default))
+}
+
+/// A `<texture>` (`bitmap`, `checkerboard`), built once per node.
+fn build_texture(b: &mut Builder, n: &Child) -> Result<Texture> {
+    let key = Arc::as_ptr(&n.node);
+    if let Some(t) = b.texture_cache.get(&key) {
+        return Ok(t.clone());
+    }
+    let to_uv = UvTransform::from_mat4(&n.transform_or_identity("to_uv")?);
+    let t = match n.plugin.as_str() {
+        "bitmap" => {
+            b.warn_unused(
+                n,
+                &["filename", "filter_type", "wrap_mode", "raw", "to_uv", "format"],
+            );
+            let path = n
+                .get_path("filename")?
+                .ok_or_else(|| n.error("bitmap texture needs a 'filename'"))?;
+            let filter_name = n.string_or("filter_type", "bilinear")?;
+            let filter = FilterType::parse(filter_name).ok_or_else(|| {
+                n.prop_error(
+                    "filter_type",
+                    format!("unknown filter_type '{filter_name}' (bilinear, nearest)"),
+                )
+            })?;
+            let wrap_name = n.string_or("wrap_mode", "repeat")?;
+            let wrap = WrapMode::parse(wrap_name).ok_or_else(|| {
+                n.prop_error(
+                    "wrap_mode",
+                    format!("unknown wrap_mode '{wrap_name}' (repeat, mirror, clamp)"),
+                )
+            })?;
+            let raw = n.bool_or("raw", false)?;
+            let is_png = path
+                .extension()
+                .and_then(|e| e.to_str())
+                .is_some_and(|e| e.eq_ignore_ascii_case("png"));
+            let image = if raw && is_png {
+                image_io::read_png_encoded(&path)
+            } else {
+                image_io::read_rgb(&path)
+            }
+            .map_err(|e| n.prop_error("filename", format!("bitmap: cannot load image: {e}")))?;
+            if image.pixels.iter().flatten().any(|v| !v.is_finite()) {
+                return Err(n.prop_error("filename", "bitmap: the image has NaN or infinite values"));
+            }
+            Texture::Bitmap(Arc::new(BitmapTexture::new(
+                image.width,
+                image.height,
+                image.pixels,
+                filter,
+                wrap,
+                to_uv,
+            )))
+        }
+        "checkerboard" => {
+            b.warn_unused(n, &["color0", "color1", "to_uv"]);
+            Texture::Checkerboard(Checkerboard {
+                color0: colour_param(n, "color0", Vec3::splat(0.4))?,
+                color1: colour_param(n, "color1", Vec3::splat(0.2))?,
+                to_uv,
+            })
+        }
+        other => {
+            return Err(n.error(format!(
+                "unknown texture '{other}' (known: bitmap, checkerboard)"
+            )))
+        }
+    };
+    b.texture_cache.insert(key, t.clone());
+    Ok(t)
 }
 
 fn build_bsdf(b: &mut Builder, n: &Child) -> Result<u32> {
@@ -822,27 +1066,38 @@ fn rectangle() -> MeshData {
     }
 }
 
-/// Mitsuba's `cube`: [-1, 1]³, 6 faces of 2 triangles, outward normals.
+/// Mitsuba's `cube`: [-1, 1]³, 6 faces of 2 triangles, outward normals, and
+/// Mitsuba's uv layout per face (measured on Mitsuba 3.9.1 by ray hits):
+/// each face's (u, v) is an affine function of two of its coordinates.
 fn cube() -> MeshData {
+    // (normal axis, sign, uv of a point p on the face).
+    type UvFn = fn(Vec3) -> Vec2;
+    let faces: [(usize, f32, UvFn); 6] = [
+        (0, 1.0, |p| Vec2::new(0.5 * (p.y + 1.0), 0.5 * (1.0 - p.z))),
+        (0, -1.0, |p| Vec2::new(0.5 * (p.y + 1.0), 0.5 * (p.z + 1.0))),
+        (1, 1.0, |p| Vec2::new(0.5 * (1.0 - p.x), 0.5 * (1.0 - p.z))),
+        (1, -1.0, |p| Vec2::new(0.5 * (p.z + 1.0), 0.5 * (p.x + 1.0))),
+        (2, 1.0, |p| Vec2::new(0.5 * (p.y + 1.0), 0.5 * (p.x + 1.0))),
+        (2, -1.0, |p| Vec2::new(0.5 * (1.0 - p.y), 0.5 * (p.x + 1.0))),
+    ];
     let mut positions = Vec::new();
     let mut uvs = Vec::new();
     let mut indices = Vec::new();
-    for axis in 0..3 {
-        for sign in [-1.0f32, 1.0] {
-            let mut n = Vec3::ZERO;
-            n[axis] = sign;
-            let mut u = Vec3::ZERO;
-            u[(axis + 1) % 3] = 1.0;
-            // v = n × u keeps the winding outward: u × v = n.
-            let v = n.cross(u);
-            let base = positions.len() as u32;
-            for (a, bb) in [(-1.0f32, -1.0f32), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)] {
-                positions.push(n + a * u + bb * v);
-                uvs.push(Vec2::new(0.5 * (a + 1.0), 0.5 * (bb + 1.0)));
-            }
-            indices.push([base, base + 1, base + 2]);
-            indices.push([base + 2, base + 3, base]);
+    for (axis, sign, uv) in faces {
+        let mut n = Vec3::ZERO;
+        n[axis] = sign;
+        let mut u = Vec3::ZERO;
+        u[(axis + 1) % 3] = 1.0;
+        // v = n × u keeps the winding outward: u × v = n.
+        let v = n.cross(u);
+        let base = positions.len() as u32;
+        for (a, bb) in [(-1.0f32, -1.0f32), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)] {
+            let p = n + a * u + bb * v;
+            positions.push(p);
+            uvs.push(uv(p));
         }
+        indices.push([base, base + 1, base + 2]);
+        indices.push([base + 2, base + 3, base]);
     }
     MeshData {
         positions,

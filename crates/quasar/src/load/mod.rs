@@ -2,6 +2,7 @@
 //! the meshes it refers to ([`mesh`]: OBJ and PLY).
 
 pub mod mesh;
+pub mod serialized;
 pub mod mitsuba;
 pub mod xml;
 

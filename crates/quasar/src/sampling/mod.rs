@@ -18,6 +18,7 @@
 
 pub mod cmj;
 pub mod discrepancy;
+pub mod distribution;
 pub mod halton;
 pub mod hammersley;
 pub mod hash;

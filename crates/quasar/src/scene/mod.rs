@@ -3,7 +3,9 @@
 
 pub mod bsdf;
 pub mod camera;
+mod cie_tables;
 pub mod light;
+pub mod spectrum;
 pub mod texture;
 
 use crate::geometry::triangle::{self, RayShear};

@@ -1,14 +1,20 @@
-//! Emitters: `area` lights on shapes, `point` lights and the `constant`
-//! environment, behind one interface that `spot`, `directional` and
-//! `envmap` plug into; and the choice of a light proportional to its power.
+//! Emitters: `area` lights on shapes, `point` and `spot` lights, the
+//! `constant` and `envmap` environments and the `directional` light, behind
+//! one interface; and the choice of a light proportional to its power.
 
 mod area;
 mod constant;
+mod directional;
+mod envmap;
 mod point;
+mod spot;
 
 pub use area::AreaLight;
 pub use constant::ConstantEnvironment;
+pub use directional::DirectionalLight;
+pub use envmap::EnvironmentMap;
 pub use point::PointLight;
+pub use spot::SpotLight;
 
 use crate::geometry::Shape;
 use glam::{Vec2, Vec3};

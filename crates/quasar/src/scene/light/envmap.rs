@@ -1,0 +1,234 @@
+//! `envmap`: radiance at infinity from a latitude-longitude image, with
+//! Mitsuba 3's conventions, importance-sampled by luminance.
+//!
+//! | parameter | type | default |
+//! |---|---|---|
+//! | `filename` | string (EXR, HDR, PNG, PFM) | required |
+//! | `scale` | float | 1 |
+//! | `to_world` | transform (a rotation) | identity |
+//!
+//! Conventions (Mitsuba 3's `envmap`): a local direction `v` has
+//! `u = atan2(v.x, −v.z) / 2π` and `t = acos(v.y) / π`: `+y` is the top
+//! row, the image's left edge (`u = 0`) is `−z`, `u = ¼` is `+x` and the
+//! centre (`u = ½`) is `+z`. Radiance is the bilinear interpolation of the texels:
+//! column `i`'s centre at `u = (i + ½) / W` (periodic), row `j` at
+//! `t = j / (H − 1)` (the first and last rows lie on the poles), times
+//! `scale`.
+//!
+//! Sampling: the bilinear patches between texel centres (`W × (H − 1)`)
+//! are chosen with probability proportional to their mean luminance times
+//! their solid angle (a piecewise-constant 2D distribution over luminance ×
+//! sin θ, [`Distribution2D`]), then a direction uniformly in the patch's
+//! solid angle; the density per unit solid angle is constant on a patch and
+//! proportional to its mean luminance.
+//!
+//! ```
+//! use glam::{Affine3A, Vec2, Vec3};
+//! use quasar::scene::light::{EnvironmentMap, Light, LightContext};
+//! let env = EnvironmentMap::new(4, 3, vec![[1.0; 3]; 12], 2.0, Affine3A::IDENTITY);
+//! assert_eq!(env.environment(Vec3::Y), Vec3::splat(2.0));
+//! let ctx = LightContext { shapes: &[], scene_center: Vec3::ZERO, scene_radius: 1.0 };
+//! let s = env.sample_li(&ctx, Vec3::ZERO, Vec2::new(0.3, 0.6)).unwrap();
+//! assert!((s.pdf - 1.0 / (4.0 * std::f32::consts::PI)).abs() < 1e-5);
+//! ```
+
+use super::{luminance, Light, LightContext, LightSample};
+use crate::sampling::distribution::Distribution2D;
+use glam::{Affine3A, Mat3, Vec2, Vec3};
+use std::f32::consts::PI;
+
+/// Mitsuba's environment map emitter.
+#[derive(Clone, Debug)]
+pub struct EnvironmentMap {
+    width: usize,
+    height: usize,
+    /// Linear RGB texels × scale, row-major, top row (+y pole) first.
+    texels: Vec<Vec3>,
+    to_world: Mat3,
+    to_local: Mat3,
+    /// Over the `width × (height − 1)` bilinear patches.
+    distribution: Distribution2D,
+    /// ∫ luminance dω (per patch mean luminance × solid angle, summed).
+    integral: f64,
+}
+
+impl EnvironmentMap {
+    /// An environment from `width × height` linear RGB texels (top row
+    /// first; `width ≥ 1`, `height ≥ 2`), scaled by `scale`, turned by the
+    /// rotation part of `to_world`.
+    pub fn new(
+        width: usize,
+        height: usize,
+        texels: Vec<[f32; 3]>,
+        scale: f32,
+        to_world: Affine3A,
+    ) -> Self {
+        assert!(width >= 1 && height >= 2 && texels.len() == width * height);
+        let texels: Vec<Vec3> = texels.iter().map(|&t| Vec3::from(t) * scale).collect();
+        let lum: Vec<f32> = texels.iter().map(|&t| luminance(t).max(0.0)).collect();
+        let rows = height - 1;
+        let dphi = 2.0 * std::f64::consts::PI / width as f64;
+        let mut weights = vec![0.0f32; width * rows];
+        let mut integral = 0.0f64;
+        for j in 0..rows {
+            let omega = dphi * band(j, rows);
+            for i in 0..width {
+                let i1 = (i + 1) % width;
+                let m = 0.25
+                    * (lum[j * width + i]
+                        + lum[j * width + i1]
+                        + lum[(j + 1) * width + i]
+                        + lum[(j + 1) * width + i1]) as f64;
+                weights[j * width + i] = (m * omega) as f32;
+                integral += m * omega;
+            }
+        }
+        let to_world = Mat3::from(to_world.matrix3);
+        EnvironmentMap {
+            width,
+            height,
+            texels,
+            to_world,
+            to_local: to_world.inverse(),
+            distribution: Distribution2D::new(&weights, width, rows),
+            integral,
+        }
+    }
+
+    /// Width and height in texels.
+    pub fn resolution(&self) -> (usize, usize) {
+        (self.width, self.height)
+    }
+
+    /// ∫ luminance dω over the sphere (of the bilinear patches' means).
+    pub fn luminance_integral(&self) -> f64 {
+        self.integral
+    }
+
+    /// (Shifted u with texel centres at `(i + ½)/W` moved to `i/W`, in
+    /// [0, 1); t in [0, 1]) of a world direction.
+    fn coords(&self, d: Vec3) -> (f32, f32) {
+        let v = (self.to_local * d).normalize_or_zero();
+        let u = v.x.atan2(-v.z) * (0.5 / PI) - 0.5 / self.width as f32;
+        let u = u - u.floor();
+        let t = v.y.clamp(-1.0, 1.0).acos() / PI;
+        (if u >= 1.0 { 0.0 } else { u }, t)
+    }
+
+    /// The patch (column, row) containing shifted coordinates.
+    fn patch(&self, us: f32, t: f32) -> (usize, usize) {
+        let i = ((us * self.width as f32) as usize).min(self.width - 1);
+        let j = ((t * (self.height - 1) as f32) as usize).min(self.height - 2);
+        (i, j)
+    }
+
+    /// Solid angle of a patch in row `j`.
+    fn patch_solid_angle(&self, j: usize) -> f64 {
+        2.0 * std::f64::consts::PI / self.width as f64 * band(j, self.height - 1)
+    }
+
+    fn pdf_patch(&self, i: usize, j: usize) -> f32 {
+        let p = self.distribution.pmf(i, j) as f64;
+        if p > 0.0 {
+            (p / self.patch_solid_angle(j)) as f32
+        } else {
+            0.0
+        }
+    }
+
+    /// The radiance arriving from direction `d` (world, towards the
+    /// environment).
+    pub fn eval(&self, d: Vec3) -> Vec3 {
+        let (us, t) = self.coords(d);
+        let x = us * self.width as f32;
+        let y = t * (self.height - 1) as f32;
+        let i = (x as usize).min(self.width - 1);
+        let j = (y as usize).min(self.height - 2);
+        let (fx, fy) = (x - i as f32, y - j as f32);
+        let i1 = (i + 1) % self.width;
+        let w = self.width;
+        let row = |r: usize| self.texels[r * w + i] * (1.0 - fx) + self.texels[r * w + i1] * fx;
+        row(j) * (1.0 - fy) + row(j + 1) * fy
+    }
+
+    /// Density per unit solid angle of sampling direction `d` (world).
+    pub fn pdf(&self, d: Vec3) -> f32 {
+        let (us, t) = self.coords(d);
+        let (i, j) = self.patch(us, t);
+        self.pdf_patch(i, j)
+    }
+
+    /// A direction (world) sampled from `u`, with its density.
+    pub fn sample(&self, u: Vec2) -> Option<(Vec3, f32)> {
+        let ((i, j), f, p) = self.distribution.sample(u);
+        if !(p > 0.0) {
+            return None;
+        }
+        let rows = (self.height - 1) as f32;
+        let us = (i as f32 + f.x) / self.width as f32;
+        // Uniform in solid angle within the patch: cos θ uniform.
+        let (c0, c1) = (
+            (PI * j as f32 / rows).cos(),
+            (PI * (j + 1) as f32 / rows).cos(),
+        );
+        let cos_theta = (c0 + f.y * (c1 - c0)).clamp(-1.0, 1.0);
+        let sin_theta = (1.0 - cos_theta * cos_theta).max(0.0).sqrt();
+        let phi = 2.0 * PI * (us + 0.5 / self.width as f32);
+        let (s, c) = phi.sin_cos();
+        let local = Vec3::new(s * sin_theta, cos_theta, -c * sin_theta);
+        let d = (self.to_world * local).normalize();
+        // The density of the patch the direction lands in (rounding may
+        // move it across a boundary: report what pdf() reports).
+        let pdf = self.pdf(d);
+        (pdf > 0.0).then_some((d, pdf))
+    }
+}
+
+/// cos θ_j − cos θ_{j+1} for row band `j` of `rows` bands over [0, π].
+fn band(j: usize, rows: usize) -> f64 {
+    let pi = std::f64::consts::PI;
+    (pi * j as f64 / rows as f64).cos() - (pi * (j + 1) as f64 / rows as f64).cos()
+}
+
+impl Light for EnvironmentMap {
+    fn sample_li(&self, ctx: &LightContext, r: Vec3, u: Vec2) -> Option<LightSample> {
+        let (wi, pdf) = self.sample(u)?;
+        let far = 2.0 * ctx.scene_radius + (r - ctx.scene_center).length();
+        Some(LightSample {
+            wi,
+            p: r + wi * far,
+            n: -wi,
+            radiance: self.eval(wi),
+            pdf,
+            delta: false,
+            infinite: true,
+        })
+    }
+
+    fn pdf_li(&self, _: &LightContext, _: Vec3, p: Vec3, _: Vec3) -> f32 {
+        self.pdf(p)
+    }
+
+    fn radiance(&self, _: Vec3, _: Vec3) -> Vec3 {
+        Vec3::ZERO
+    }
+
+    fn environment(&self, d: Vec3) -> Vec3 {
+        self.eval(d)
+    }
+
+    fn power(&self, ctx: &LightContext) -> f32 {
+        // Flux through the scene's bounding sphere: π R² ∫ L dω (for a
+        // constant L: π L · 4π R², as `constant`).
+        let r = ctx.scene_radius.max(1e-3) as f64;
+        (std::f64::consts::PI * r * r * self.integral) as f32
+    }
+
+    fn is_delta(&self) -> bool {
+        false
+    }
+
+    fn is_infinite(&self) -> bool {
+        true
+    }
+}
