@@ -82,6 +82,14 @@ SCENES = {
     "bunny-box": (REPO / "scenes" / "bunny-box.xml", 4096),
     "spot-sky": (REPO / "scenes" / "spot-sky.xml", 16384),
     "cbox-spheres": (SHARED / "scenes" / "cbox-spheres" / "scene.xml", 4096),
+    # envmap (rotated, EXR), spot, directional, bitmap/checkerboard textures, spectra, cube/disk/sphere uvs
+    "lights-textures": (REPO / "scenes" / "lights-textures.xml", 2048),
+    # the Radiance HDR envmap reader and the envmap's orientation
+    "envmap-hdr": (REPO / "scenes" / "envmap-hdr.xml", 2048),
+    # matpreview with its plastic replaced by diffuse (serialized meshes, envmap, checkerboard)
+    "matpreview-diffuse": (REPO / "scenes" / "matpreview-diffuse.xml", 1024),
+    # the real scene: needs the plastic BSDF
+    "matpreview": (SHARED / "scenes" / "matpreview" / "scene.xml", 1024),
 }
 
 

@@ -1,0 +1,492 @@
+//! Tests of the `envmap`, `spot` and `directional` lights: the envmap's
+//! radiance against values measured with Mitsuba 3.9.1, its sampling
+//! against its density (chi-square) and its density against its luminance,
+//! `pdf_li` against `sample_li`; spot and directional irradiance against
+//! their closed forms; rendered irradiance through the loader; and bad input.
+
+use glam::{Affine3A, Vec2, Vec3};
+use quasar::film::image_io::{write_hdr, write_rgb, RgbImage};
+use quasar::load::{load_scene_str, LoadOptions};
+use quasar::sampling::pcg32::Pcg32;
+use quasar::scene::light::{
+    luminance, DirectionalLight, EnvironmentMap, Light, LightContext, SpotLight,
+};
+use statrs::distribution::{ChiSquared, ContinuousCDF};
+use std::f64::consts::PI;
+use std::path::PathBuf;
+
+fn ctx() -> LightContext<'static> {
+    LightContext {
+        shapes: &[],
+        scene_center: Vec3::ZERO,
+        scene_radius: 1.0,
+    }
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("quasar-lights-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+/// The 8×4 test image of the Mitsuba measurements: texel (x, y) = (x + 1,
+/// y + 1, (x y mod 3) + ½).
+fn probe_texels() -> Vec<[f32; 3]> {
+    let mut t = Vec::new();
+    for y in 0..4 {
+        for x in 0..8 {
+            t.push([(x + 1) as f32, (y + 1) as f32, ((x * y) % 3) as f32 + 0.5]);
+        }
+    }
+    t
+}
+
+/// `mitsuba.load_dict({'type': 'envmap', 'filename': <the probe image as
+/// EXR>, 'scale': 2})`, `eval()` of a surface interaction with `wi = -d`:
+/// (d, radiance). Mitsuba 3.9.1, scalar_rgb.
+const MITSUBA_ENVMAP_IDENTITY: &[([f32; 3], [f32; 3])] = &[
+        ([0.0, 0.0, -1.0], [9.0, 5.0, 2.5]),
+        ([1.0, 0.0, 0.0], [5.0, 5.0, 4.0]),
+        ([0.0, 1.0, 0.0], [9.0, 2.0, 1.0]),
+        ([0.0, -1.0, 0.0], [9.0, 8.0, 1.0]),
+        ([0.303045763, 0.505076272, 0.808122036], [8.086399, 3.988786, 1.085915]),
+        ([-0.937042571, -0.312347524, 0.156173762], [12.57945, 5.606692, 2.699903]),
+        ([0.0100493631, 0.994886949, -0.100493631], [7.223371, 2.193216, 1.072088]),
+        ([-0.703526471, 0.100503782, -0.703526471], [15.0, 4.807727, 2.403862]),
+];
+
+/// The same with `to_world = ScalarTransform4f().rotate([0,1,0], 90)
+/// .rotate([1,0,0], 30)`, i.e. in XML `<rotate x="1" angle="30"/><rotate
+/// y="1" angle="90"/>`.
+const MITSUBA_ENVMAP_ROTATED: &[([f32; 3], [f32; 3])] = &[
+        ([0.0, 0.0, -1.0], [5.0, 5.0, 4.0]),
+        ([1.0, 0.0, 0.0], [9.0, 4.0, 2.0]),
+        ([0.0, 1.0, 0.0], [9.0, 3.0, 1.5]),
+        ([0.0, -1.0, 0.0], [9.0, 7.0, 2.0]),
+        ([0.303045763, 0.505076272, 0.808122036], [12.96878, 3.797292, 2.853399]),
+        ([-0.937042571, -0.312347524, 0.156173762], [13.17024, 6.588273, 3.252763]),
+        ([0.0100493631, 0.994886949, -0.100493631], [5.385173, 2.997719, 1.241247]),
+        ([-0.703526471, 0.100503782, -0.703526471], [3.082178, 5.511686, 2.900135]),
+];
+
+fn envmap_scene(filename: &str, extra: &str) -> String {
+    format!(
+        r#"<scene version="3.0.0">
+        <emitter type="envmap"><string name="filename" value="{filename}"/>
+        <float name="scale" value="2"/>{extra}</emitter></scene>"#
+    )
+}
+
+fn close(a: Vec3, b: Vec3, tol: f32) -> bool {
+    (a - b).abs().max_element() <= tol * b.abs().max_element().max(1.0)
+}
+
+#[test]
+fn envmap_radiance_matches_mitsuba() {
+    let exr = tmp("probe.exr");
+    let image = RgbImage {
+        width: 8,
+        height: 4,
+        pixels: probe_texels(),
+    };
+    write_rgb(&exr, &image, 0.0).unwrap();
+    for (extra, table) in [
+        ("", MITSUBA_ENVMAP_IDENTITY),
+        (
+            r#"<transform name="to_world"><rotate x="1" angle="30"/><rotate y="1" angle="90"/></transform>"#,
+            MITSUBA_ENVMAP_ROTATED,
+        ),
+    ] {
+        let xml = envmap_scene(exr.to_str().unwrap(), extra);
+        let loaded = load_scene_str(&xml, "t.xml".as_ref(), &LoadOptions::default()).unwrap();
+        let light = &loaded.scene.lights[0];
+        assert!(light.is_infinite() && !light.is_delta());
+        for &(d, want) in table {
+            let got = light.environment(Vec3::from(d));
+            assert!(
+                close(got, Vec3::from(want), 2e-5),
+                "d = {d:?}: {got} against Mitsuba's {want:?}"
+            );
+        }
+    }
+}
+
+#[test]
+fn envmap_reads_hdr_files() {
+    // An RGBE file of values exactly representable with 8-bit mantissas.
+    let pixels: Vec<[f32; 3]> = (0..24)
+        .map(|i| [i as f32 + 1.0, 0.5 * (i % 5) as f32, 0.25])
+        .collect();
+    let hdr = tmp("probe.hdr");
+    write_hdr(
+        &hdr,
+        &RgbImage {
+            width: 6,
+            height: 4,
+            pixels: pixels.clone(),
+        },
+    )
+    .unwrap();
+    let back = quasar::film::image_io::read_hdr(&hdr).unwrap();
+    assert_eq!((back.width, back.height), (6, 4));
+    for (a, b) in back.pixels.iter().zip(&pixels) {
+        for c in 0..3 {
+            // 8-bit mantissas: within 1/128 of the largest channel.
+            assert!((a[c] - b[c]).abs() <= b[0].max(b[1]).max(b[2]) / 128.0, "{a:?} vs {b:?}");
+        }
+    }
+    let xml = envmap_scene(hdr.to_str().unwrap(), "");
+    let loaded = load_scene_str(&xml, "t.xml".as_ref(), &LoadOptions::default()).unwrap();
+    // The top row (+y pole) is the image's first row, times scale 2.
+    let top = loaded.scene.lights[0].environment(Vec3::Y);
+    let want = 2.0 * 0.5 * (Vec3::from(back.pixels[2]) + Vec3::from(back.pixels[3]));
+    assert!(close(top, want, 1e-5), "{top} vs {want}");
+}
+
+/// A test environment of high dynamic range: a sky gradient, a hot spot, a
+/// black band, 24 × 12 texels.
+fn hdr_envmap(to_world: Affine3A) -> EnvironmentMap {
+    let (w, h) = (24, 12);
+    let mut t = Vec::new();
+    for y in 0..h {
+        for x in 0..w {
+            let mut c = [0.2 + 0.05 * y as f32, 0.3, 0.5 - 0.03 * y as f32];
+            if (x, y) == (5, 3) || (x, y) == (6, 3) {
+                c = [40.0, 30.0, 20.0];
+            }
+            if y == 8 {
+                c = [0.0; 3];
+            }
+            t.push(c);
+        }
+    }
+    EnvironmentMap::new(w, h, t, 1.5, to_world)
+}
+
+/// Local lat-long (φ, z = cos θ) of a world direction under `to_world`.
+fn local(to_world: &Affine3A, d: Vec3) -> (f64, f64) {
+    let v = to_world.inverse().transform_vector3(d).normalize().as_dvec3();
+    let phi = v.x.atan2(-v.z).rem_euclid(2.0 * PI);
+    (phi, v.y.clamp(-1.0, 1.0))
+}
+
+fn from_local(to_world: &Affine3A, phi: f64, z: f64) -> Vec3 {
+    let s = (1.0 - z * z).max(0.0).sqrt();
+    let v = glam::DVec3::new(phi.sin() * s, z, -phi.cos() * s).as_vec3();
+    to_world.transform_vector3(v).normalize()
+}
+
+#[test]
+fn envmap_sampling_matches_its_pdf_chi2() {
+    let to_world = Affine3A::from_rotation_x(0.4) * Affine3A::from_rotation_y(1.1);
+    let env = hdr_envmap(to_world);
+    let c = ctx();
+    // Bins equal in (φ, cos θ): equal solid angle.
+    let (nphi, nz) = (48usize, 24usize);
+    let n = 400_000usize;
+    let mut observed = vec![0u64; nphi * nz];
+    let mut rng = Pcg32::new(7, 3);
+    for _ in 0..n {
+        let u = Vec2::new(rng.next_f32(), rng.next_f32());
+        let s = env.sample_li(&c, Vec3::ZERO, u).expect("a sample");
+        assert!(s.pdf > 0.0 && s.pdf.is_finite() && !s.delta && s.infinite);
+        // The sample's pdf is what pdf_li says, its radiance what the
+        // environment says.
+        let p = env.pdf_li(&c, Vec3::ZERO, s.wi, Vec3::ZERO);
+        assert!((p - s.pdf).abs() <= 1e-4 * p, "pdf_li {p} vs sample {}", s.pdf);
+        assert_eq!(s.radiance, env.environment(s.wi));
+        let (phi, z) = local(&to_world, s.wi);
+        let i = ((phi / (2.0 * PI) * nphi as f64) as usize).min(nphi - 1);
+        let j = (((1.0 - z) / 2.0 * nz as f64) as usize).min(nz - 1);
+        observed[j * nphi + i] += 1;
+    }
+    // Expected: the claimed density integrated exactly over each bin. The
+    // density is constant on each bilinear patch (columns between texel
+    // centres, rows between texel rows), so each bin gets the sum over the
+    // patches of their density (read at the patch centre) times the overlap
+    // area in (φ, cos θ).
+    let (w, h) = env.resolution();
+    let mut expected = vec![0.0f64; nphi * nz];
+    let overlap = |a0: f64, a1: f64, b0: f64, b1: f64| (a1.min(b1) - a0.max(b0)).max(0.0);
+    for j in 0..h - 1 {
+        let (t0, t1) = (PI * j as f64 / (h - 1) as f64, PI * (j + 1) as f64 / (h - 1) as f64);
+        let (z_hi, z_lo) = (t0.cos(), t1.cos());
+        for i in 0..w {
+            let p0 = 2.0 * PI * (i as f64 + 0.5) / w as f64;
+            let p1 = 2.0 * PI * (i as f64 + 1.5) / w as f64;
+            let centre = from_local(&to_world, 0.5 * (p0 + p1), (0.5 * (t0 + t1)).cos());
+            let rho = env.pdf_li(&c, Vec3::ZERO, centre, Vec3::ZERO) as f64;
+            // The last column wraps around φ = 2π.
+            let pieces = if p1 > 2.0 * PI {
+                vec![(p0, 2.0 * PI), (0.0, p1 - 2.0 * PI)]
+            } else {
+                vec![(p0, p1)]
+            };
+            for bj in 0..nz {
+                let (bz_hi, bz_lo) = (1.0 - 2.0 * bj as f64 / nz as f64, 1.0 - 2.0 * (bj + 1) as f64 / nz as f64);
+                let oz = overlap(bz_lo, bz_hi, z_lo, z_hi);
+                if oz == 0.0 {
+                    continue;
+                }
+                for bi in 0..nphi {
+                    let (b0, b1) = (2.0 * PI * bi as f64 / nphi as f64, 2.0 * PI * (bi + 1) as f64 / nphi as f64);
+                    let op: f64 = pieces.iter().map(|&(a0, a1)| overlap(a0, a1, b0, b1)).sum();
+                    expected[bj * nphi + bi] += rho * op * oz;
+                }
+            }
+        }
+    }
+    let mass: f64 = expected.iter().sum();
+    expected.iter_mut().for_each(|e| *e *= n as f64);
+    assert!((mass - 1.0).abs() < 1e-4, "the density integrates to {mass}");
+    // Pearson's test with bins below 5 expected pooled.
+    let (mut chi2, mut dof, mut pool_o, mut pool_e) = (0.0, 0usize, 0.0, 0.0);
+    for (&o, &e) in observed.iter().zip(&expected) {
+        if e < 5.0 {
+            pool_o += o as f64;
+            pool_e += e;
+            if e == 0.0 {
+                assert_eq!(o, 0, "a sample where the density is zero");
+            }
+        } else {
+            chi2 += (o as f64 - e).powi(2) / e;
+            dof += 1;
+        }
+    }
+    if pool_e > 0.0 {
+        chi2 += (pool_o - pool_e).powi(2) / pool_e;
+        dof += 1;
+    }
+    let p = 1.0 - ChiSquared::new((dof - 1) as f64).unwrap().cdf(chi2);
+    assert!(p > 1e-3, "chi2 = {chi2} with {} dof: p = {p}", dof - 1);
+}
+
+#[test]
+fn envmap_pdf_is_proportional_to_luminance() {
+    // On a map constant along rows, the density per solid angle is
+    // constant on each patch and proportional to the patch's luminance:
+    // pdf(d) = L(d) / ∫L dω where L is constant on the patch.
+    let (w, h) = (16, 9);
+    let mut t = Vec::new();
+    for y in 0..h {
+        for x in 0..w {
+            let v = if y < 3 { 4.0 } else if x < 8 { 1.0 } else { 0.25 };
+            t.push([v; 3]);
+        }
+    }
+    let env = EnvironmentMap::new(w, h, t, 1.0, Affine3A::IDENTITY);
+    let integral = env.luminance_integral();
+    let c = ctx();
+    let mut rng = Pcg32::new(11, 1);
+    let mut checked = 0;
+    for _ in 0..2000 {
+        let d = quasar::sampling::warp::square_to_uniform_sphere(Vec2::new(
+            rng.next_f32(),
+            rng.next_f32(),
+        ));
+        // Directions well inside patches of uniform texels (rows 0-1: 4;
+        // rows 3-7 away from the 8-column boundary).
+        let (phi, z) = local(&Affine3A::IDENTITY, d);
+        let t_ = z.acos() / PI * (h - 1) as f64;
+        let u_ = (phi / (2.0 * PI) - 0.5 / w as f64).rem_euclid(1.0) * w as f64;
+        let uniform_row = t_ < 1.9 || (t_ > 3.1 && t_ < 7.9);
+        let uniform_col = t_ < 1.9 || (u_ > 0.1 && u_ < 6.9) || (u_ > 8.1 && u_ < 14.9);
+        if !(uniform_row && uniform_col) {
+            continue;
+        }
+        let l = luminance(env.environment(d)) as f64;
+        let pdf = env.pdf_li(&c, Vec3::ZERO, d, Vec3::ZERO) as f64;
+        assert!((pdf - l / integral).abs() <= 1e-4 * pdf, "pdf {pdf} vs L/∫L {}", l / integral);
+        checked += 1;
+    }
+    assert!(checked > 500);
+    // ∫L dω of the map, computed independently: bands of rows.
+    let band = |j: usize| (PI * j as f64 / 8.0).cos() - (PI * (j + 1) as f64 / 8.0).cos();
+    let mut want = 0.0;
+    for j in 0..8 {
+        let lum = |x: usize, y: usize| if y < 3 { 4.0 } else if x < 8 { 1.0 } else { 0.25 };
+        for i in 0..16 {
+            let m = (lum(i, j) + lum((i + 1) % 16, j) + lum(i, j + 1) + lum((i + 1) % 16, j + 1)) / 4.0;
+            want += m * 2.0 * PI / 16.0 * band(j);
+        }
+    }
+    assert!((integral - want).abs() < 1e-6 * want);
+}
+
+#[test]
+fn envmap_power_matches_constant() {
+    let env = EnvironmentMap::new(4, 3, vec![[0.7; 3]; 12], 1.0, Affine3A::IDENTITY);
+    let constant = quasar::scene::light::ConstantEnvironment {
+        radiance: Vec3::splat(0.7),
+    };
+    let c = LightContext {
+        shapes: &[],
+        scene_center: Vec3::ZERO,
+        scene_radius: 3.0,
+    };
+    assert!((env.power(&c) - constant.power(&c)).abs() < 1e-3 * constant.power(&c));
+}
+
+#[test]
+fn spot_irradiance_and_falloff() {
+    // A spot at (0, 0, 4) looking down -z, cutoff 30°, beam 10°.
+    let to_world = Affine3A::from_translation(Vec3::new(0.0, 0.0, 4.0))
+        * Affine3A::from_rotation_x(std::f32::consts::PI);
+    let i = Vec3::new(3.0, 2.0, 1.0);
+    let spot = SpotLight::new(to_world, i, 30.0, 10.0);
+    let c = ctx();
+    for deg in [0.0f32, 5.0, 9.9, 12.0, 20.0, 29.0, 30.5, 60.0] {
+        let theta = deg.to_radians();
+        // A point on the plane z = 0 at angle θ from the axis.
+        let r = Vec3::new(4.0 * theta.tan(), 0.0, 0.0);
+        let d2 = r.length_squared() + 16.0;
+        let falloff = if deg <= 10.0 {
+            1.0
+        } else if deg < 30.0 {
+            (30.0 - deg) / 20.0
+        } else {
+            0.0
+        };
+        let got = spot.sample_li(&c, r, Vec2::ZERO);
+        if falloff == 0.0 {
+            assert!(got.is_none(), "{deg}°: light outside the cone");
+            continue;
+        }
+        let s = got.unwrap();
+        assert!(s.delta && !s.infinite && s.pdf == 1.0);
+        assert!((s.wi - (Vec3::new(0.0, 0.0, 4.0) - r).normalize()).length() < 1e-5);
+        // Irradiance on the plane: I f(θ) cos θ / d².
+        let e = s.radiance * s.wi.z;
+        let want = i * falloff * theta.cos() / d2;
+        assert!(close(e, want, 2e-4), "{deg}°: {e} vs {want}");
+    }
+    // Power: ∫ I f dω for cutoff = beam is I 2π (1 − cos γ).
+    let hard = SpotLight::new(Affine3A::IDENTITY, Vec3::ONE, 30.0, 30.0);
+    let want = 2.0 * std::f32::consts::PI * (1.0 - 30f32.to_radians().cos());
+    assert!((hard.power(&c) - want).abs() < 1e-5);
+    // With a ramp, against a midpoint rule of the falloff.
+    let soft = SpotLight::new(Affine3A::IDENTITY, Vec3::ONE, 30.0, 10.0);
+    let m = 20000;
+    let mut acc = 0.0f64;
+    for k in 0..m {
+        let t = (k as f64 + 0.5) / m as f64 * 0.6;
+        let d = Vec3::new(t.sin() as f32, 0.0, t.cos() as f32);
+        acc += soft.falloff(d) as f64 * t.sin() * 0.6 / m as f64;
+    }
+    let want = 2.0 * PI * acc;
+    assert!((soft.power(&c) as f64 - want).abs() < 1e-4 * want);
+}
+
+#[test]
+fn directional_irradiance() {
+    let sun = DirectionalLight::new(Vec3::new(1.0, -1.0, -2.0), Vec3::new(2.0, 1.0, 0.5));
+    let c = LightContext {
+        shapes: &[],
+        scene_center: Vec3::ZERO,
+        scene_radius: 2.0,
+    };
+    for r in [Vec3::ZERO, Vec3::new(5.0, -3.0, 1.0)] {
+        let s = sun.sample_li(&c, r, Vec2::new(0.3, 0.7)).unwrap();
+        assert!(s.delta && s.infinite);
+        assert!((s.wi - Vec3::new(-1.0, 1.0, 2.0).normalize()).length() < 1e-6);
+        // The shadow-ray end lies beyond the scene's bounding sphere.
+        assert!((s.p - c.scene_center).length() > c.scene_radius);
+        // Irradiance on a horizontal surface: E cos θ.
+        let e = s.radiance * s.wi.z;
+        assert!(close(e, Vec3::new(2.0, 1.0, 0.5) * (2.0 / 6f32.sqrt()), 1e-6));
+    }
+    assert_eq!(sun.environment(Vec3::Z), Vec3::ZERO);
+    assert!((sun.power(&c) - std::f32::consts::PI * 4.0 * luminance(Vec3::new(2.0, 1.0, 0.5))).abs() < 1e-4);
+}
+
+/// Renders the irradiance a white diffuse plane at z = 0 receives, seen by
+/// an orthographic-like narrow camera: radiance = E / π for albedo 1.
+fn plane_radiance(emitter: &str) -> Vec3 {
+    let xml = format!(
+        r#"<scene version="3.0.0">
+        <integrator type="path"><integer name="max_depth" value="2"/></integrator>
+        <sensor type="perspective"><float name="fov" value="0.05"/>
+          <transform name="to_world"><lookat origin="0, 0, 10" target="0, 0, 0" up="0, 1, 0"/></transform>
+          <film type="hdrfilm"><integer name="width" value="2"/><integer name="height" value="2"/>
+            <rfilter type="box"/></film>
+          <sampler type="independent"><integer name="sample_count" value="4"/></sampler></sensor>
+        {emitter}
+        <shape type="rectangle"><transform name="to_world"><scale value="3"/></transform>
+          <bsdf type="diffuse"><rgb name="reflectance" value="1"/></bsdf></shape>
+        </scene>"#
+    );
+    let loaded = load_scene_str(&xml, "t.xml".as_ref(), &LoadOptions::default()).unwrap();
+    let job = loaded.job();
+    let options = quasar::render::RenderOptions {
+        sample_range: (0, 4),
+        tile_size: 8,
+        time_limit: None,
+    };
+    let (film, _) =
+        quasar::render::render(&job, &options, &|_| {}, &std::sync::atomic::AtomicBool::new(false));
+    film.pixel_mean(0, 0)
+}
+
+#[test]
+fn rendered_irradiance_from_the_loader() {
+    let pi = std::f32::consts::PI;
+    // Directional at 60° from the normal: E cos 60° / π.
+    let l = plane_radiance(
+        r#"<emitter type="directional"><vector name="direction" x="0" y="0.8660254" z="-0.5"/>
+           <rgb name="irradiance" value="2, 1, 4"/></emitter>"#,
+    );
+    assert!(close(l, Vec3::new(2.0, 1.0, 4.0) * 0.5 / pi, 1e-4), "{l}");
+    // The same through to_world (local +z is the direction of travel).
+    let l2 = plane_radiance(
+        r#"<emitter type="directional"><rgb name="irradiance" value="2, 1, 4"/>
+           <transform name="to_world"><rotate x="1" angle="120"/></transform></emitter>"#,
+    );
+    assert!(close(l2, l, 1e-4), "{l2} vs {l}");
+    // A spot 2 above, straight down, 3 W/sr: E = I / d².
+    let l = plane_radiance(
+        r#"<emitter type="spot"><rgb name="intensity" value="3"/>
+           <transform name="to_world"><lookat origin="0, 0, 2" target="0, 0, 0"/></transform></emitter>"#,
+    );
+    assert!(close(l, Vec3::splat(3.0 / 4.0 / pi), 1e-4), "{l}");
+}
+
+fn load_error(xml: &str) -> String {
+    match load_scene_str(xml, "bad.xml".as_ref(), &LoadOptions::default()) {
+        Ok(_) => panic!("loaded: {xml}"),
+        Err(e) => {
+            assert!(e.is_bad_input(), "{e}");
+            e.to_string()
+        }
+    }
+}
+
+#[test]
+fn bad_light_input_is_an_error_naming_the_element() {
+    let scene = |e: &str| format!(r#"<scene version="3.0.0">{e}</scene>"#);
+    let e = load_error(&scene(
+        r#"<emitter type="spot"><float name="cutoff_angle" value="0"/></emitter>"#,
+    ));
+    assert!(e.contains("cutoff_angle") && e.contains("bad.xml:1"), "{e}");
+    let e = load_error(&scene(
+        r#"<emitter type="spot"><float name="cutoff_angle" value="10"/><float name="beam_width" value="20"/></emitter>"#,
+    ));
+    assert!(e.contains("beam_width"), "{e}");
+    let e = load_error(&scene(
+        r#"<emitter type="directional"><vector name="direction" x="0" y="0" z="0"/></emitter>"#,
+    ));
+    assert!(e.contains("direction"), "{e}");
+    let e = load_error(&scene(
+        r#"<emitter type="envmap"><string name="filename" value="/nonexistent/sky.exr"/></emitter>"#,
+    ));
+    assert!(e.contains("envmap") && e.contains("sky.exr"), "{e}");
+    let e = load_error(&scene(r#"<emitter type="envmap"/>"#));
+    assert!(e.contains("filename"), "{e}");
+    let exr = tmp("small.exr");
+    write_rgb(&exr, &RgbImage::new(4, 4), 0.0).unwrap();
+    let e = load_error(&scene(&format!(
+        r#"<emitter type="envmap"><string name="filename" value="{}"/>
+           <transform name="to_world"><scale x="1" y="2" z="1"/></transform></emitter>"#,
+        exr.display()
+    )));
+    assert!(e.contains("rotation"), "{e}");
+}
