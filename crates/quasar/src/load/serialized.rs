@@ -185,6 +185,9 @@ pub fn load_serialized(path: &Path, shape_index: usize) -> Result<(MeshData, boo
     }
     let mut idx = vec![0u8; 12 * nt];
     read(&mut idx, "indices")?;
+    // Reading on to the stream's end checks its Adler-32 checksum.
+    let mut rest = Vec::new();
+    z.read_to_end(&mut rest).map_err(|_| trunc("checksum"))?;
     let indices: Vec<[u32; 3]> = idx
         .chunks_exact(12)
         .map(|c| {
