@@ -45,28 +45,52 @@ fn probe_texels() -> Vec<[f32; 3]> {
 /// EXR>, 'scale': 2})`, `eval()` of a surface interaction with `wi = -d`:
 /// (d, radiance). Mitsuba 3.9.1, scalar_rgb.
 const MITSUBA_ENVMAP_IDENTITY: &[([f32; 3], [f32; 3])] = &[
-        ([0.0, 0.0, -1.0], [9.0, 5.0, 2.5]),
-        ([1.0, 0.0, 0.0], [5.0, 5.0, 4.0]),
-        ([0.0, 1.0, 0.0], [9.0, 2.0, 1.0]),
-        ([0.0, -1.0, 0.0], [9.0, 8.0, 1.0]),
-        ([0.303045763, 0.505076272, 0.808122036], [8.086399, 3.988786, 1.085915]),
-        ([-0.937042571, -0.312347524, 0.156173762], [12.57945, 5.606692, 2.699903]),
-        ([0.0100493631, 0.994886949, -0.100493631], [7.223371, 2.193216, 1.072088]),
-        ([-0.703526471, 0.100503782, -0.703526471], [15.0, 4.807727, 2.403862]),
+    ([0.0, 0.0, -1.0], [9.0, 5.0, 2.5]),
+    ([1.0, 0.0, 0.0], [5.0, 5.0, 4.0]),
+    ([0.0, 1.0, 0.0], [9.0, 2.0, 1.0]),
+    ([0.0, -1.0, 0.0], [9.0, 8.0, 1.0]),
+    (
+        [0.30304575, 0.5050763, 0.80812204],
+        [8.086399, 3.988786, 1.085915],
+    ),
+    (
+        [-0.9370426, -0.31234753, 0.15617377],
+        [12.57945, 5.606692, 2.699903],
+    ),
+    (
+        [0.010049363, 0.99488693, -0.10049363],
+        [7.223371, 2.193216, 1.072088],
+    ),
+    (
+        [-0.7035265, 0.10050378, -0.7035265],
+        [15.0, 4.807727, 2.403862],
+    ),
 ];
 
 /// The same with `to_world = ScalarTransform4f().rotate([0,1,0], 90)
 /// .rotate([1,0,0], 30)`, i.e. in XML `<rotate x="1" angle="30"/><rotate
 /// y="1" angle="90"/>`.
 const MITSUBA_ENVMAP_ROTATED: &[([f32; 3], [f32; 3])] = &[
-        ([0.0, 0.0, -1.0], [5.0, 5.0, 4.0]),
-        ([1.0, 0.0, 0.0], [9.0, 4.0, 2.0]),
-        ([0.0, 1.0, 0.0], [9.0, 3.0, 1.5]),
-        ([0.0, -1.0, 0.0], [9.0, 7.0, 2.0]),
-        ([0.303045763, 0.505076272, 0.808122036], [12.96878, 3.797292, 2.853399]),
-        ([-0.937042571, -0.312347524, 0.156173762], [13.17024, 6.588273, 3.252763]),
-        ([0.0100493631, 0.994886949, -0.100493631], [5.385173, 2.997719, 1.241247]),
-        ([-0.703526471, 0.100503782, -0.703526471], [3.082178, 5.511686, 2.900135]),
+    ([0.0, 0.0, -1.0], [5.0, 5.0, 4.0]),
+    ([1.0, 0.0, 0.0], [9.0, 4.0, 2.0]),
+    ([0.0, 1.0, 0.0], [9.0, 3.0, 1.5]),
+    ([0.0, -1.0, 0.0], [9.0, 7.0, 2.0]),
+    (
+        [0.30304575, 0.5050763, 0.80812204],
+        [12.96878, 3.797292, 2.853399],
+    ),
+    (
+        [-0.9370426, -0.31234753, 0.15617377],
+        [13.17024, 6.588273, 3.252763],
+    ),
+    (
+        [0.010049363, 0.99488693, -0.10049363],
+        [5.385173, 2.997719, 1.241247],
+    ),
+    (
+        [-0.7035265, 0.10050378, -0.7035265],
+        [3.082178, 5.511686, 2.900135],
+    ),
 ];
 
 fn envmap_scene(filename: &str, extra: &str) -> String {
@@ -132,7 +156,10 @@ fn envmap_reads_hdr_files() {
     for (a, b) in back.pixels.iter().zip(&pixels) {
         for c in 0..3 {
             // 8-bit mantissas: within 1/128 of the largest channel.
-            assert!((a[c] - b[c]).abs() <= b[0].max(b[1]).max(b[2]) / 128.0, "{a:?} vs {b:?}");
+            assert!(
+                (a[c] - b[c]).abs() <= b[0].max(b[1]).max(b[2]) / 128.0,
+                "{a:?} vs {b:?}"
+            );
         }
     }
     let xml = envmap_scene(hdr.to_str().unwrap(), "");
@@ -165,7 +192,11 @@ fn hdr_envmap(to_world: Affine3A) -> EnvironmentMap {
 
 /// Local lat-long (φ, z = cos θ) of a world direction under `to_world`.
 fn local(to_world: &Affine3A, d: Vec3) -> (f64, f64) {
-    let v = to_world.inverse().transform_vector3(d).normalize().as_dvec3();
+    let v = to_world
+        .inverse()
+        .transform_vector3(d)
+        .normalize()
+        .as_dvec3();
     let phi = v.x.atan2(-v.z).rem_euclid(2.0 * PI);
     (phi, v.y.clamp(-1.0, 1.0))
 }
@@ -193,7 +224,11 @@ fn envmap_sampling_matches_its_pdf_chi2() {
         // The sample's pdf is what pdf_li says, its radiance what the
         // environment says.
         let p = env.pdf_li(&c, Vec3::ZERO, s.wi, Vec3::ZERO);
-        assert!((p - s.pdf).abs() <= 1e-4 * p, "pdf_li {p} vs sample {}", s.pdf);
+        assert!(
+            (p - s.pdf).abs() <= 1e-4 * p,
+            "pdf_li {p} vs sample {}",
+            s.pdf
+        );
         assert_eq!(s.radiance, env.environment(s.wi));
         let (phi, z) = local(&to_world, s.wi);
         let i = ((phi / (2.0 * PI) * nphi as f64) as usize).min(nphi - 1);
@@ -209,7 +244,10 @@ fn envmap_sampling_matches_its_pdf_chi2() {
     let mut expected = vec![0.0f64; nphi * nz];
     let overlap = |a0: f64, a1: f64, b0: f64, b1: f64| (a1.min(b1) - a0.max(b0)).max(0.0);
     for j in 0..h - 1 {
-        let (t0, t1) = (PI * j as f64 / (h - 1) as f64, PI * (j + 1) as f64 / (h - 1) as f64);
+        let (t0, t1) = (
+            PI * j as f64 / (h - 1) as f64,
+            PI * (j + 1) as f64 / (h - 1) as f64,
+        );
         let (z_hi, z_lo) = (t0.cos(), t1.cos());
         for i in 0..w {
             let p0 = 2.0 * PI * (i as f64 + 0.5) / w as f64;
@@ -223,13 +261,19 @@ fn envmap_sampling_matches_its_pdf_chi2() {
                 vec![(p0, p1)]
             };
             for bj in 0..nz {
-                let (bz_hi, bz_lo) = (1.0 - 2.0 * bj as f64 / nz as f64, 1.0 - 2.0 * (bj + 1) as f64 / nz as f64);
+                let (bz_hi, bz_lo) = (
+                    1.0 - 2.0 * bj as f64 / nz as f64,
+                    1.0 - 2.0 * (bj + 1) as f64 / nz as f64,
+                );
                 let oz = overlap(bz_lo, bz_hi, z_lo, z_hi);
                 if oz == 0.0 {
                     continue;
                 }
                 for bi in 0..nphi {
-                    let (b0, b1) = (2.0 * PI * bi as f64 / nphi as f64, 2.0 * PI * (bi + 1) as f64 / nphi as f64);
+                    let (b0, b1) = (
+                        2.0 * PI * bi as f64 / nphi as f64,
+                        2.0 * PI * (bi + 1) as f64 / nphi as f64,
+                    );
                     let op: f64 = pieces.iter().map(|&(a0, a1)| overlap(a0, a1, b0, b1)).sum();
                     expected[bj * nphi + bi] += rho * op * oz;
                 }
@@ -238,7 +282,10 @@ fn envmap_sampling_matches_its_pdf_chi2() {
     }
     let mass: f64 = expected.iter().sum();
     expected.iter_mut().for_each(|e| *e *= n as f64);
-    assert!((mass - 1.0).abs() < 1e-4, "the density integrates to {mass}");
+    assert!(
+        (mass - 1.0).abs() < 1e-4,
+        "the density integrates to {mass}"
+    );
     // Pearson's test with bins below 5 expected pooled.
     let (mut chi2, mut dof, mut pool_o, mut pool_e) = (0.0, 0usize, 0.0, 0.0);
     for (&o, &e) in observed.iter().zip(&expected) {
@@ -270,7 +317,13 @@ fn envmap_pdf_is_proportional_to_luminance() {
     let mut t = Vec::new();
     for y in 0..h {
         for x in 0..w {
-            let v = if y < 3 { 4.0 } else if x < 8 { 1.0 } else { 0.25 };
+            let v = if y < 3 {
+                4.0
+            } else if x < 8 {
+                1.0
+            } else {
+                0.25
+            };
             t.push([v; 3]);
         }
     }
@@ -296,7 +349,11 @@ fn envmap_pdf_is_proportional_to_luminance() {
         }
         let l = luminance(env.environment(d)) as f64;
         let pdf = env.pdf_li(&c, Vec3::ZERO, d, Vec3::ZERO) as f64;
-        assert!((pdf - l / integral).abs() <= 1e-4 * pdf, "pdf {pdf} vs L/∫L {}", l / integral);
+        assert!(
+            (pdf - l / integral).abs() <= 1e-4 * pdf,
+            "pdf {pdf} vs L/∫L {}",
+            l / integral
+        );
         checked += 1;
     }
     assert!(checked > 500);
@@ -304,9 +361,18 @@ fn envmap_pdf_is_proportional_to_luminance() {
     let band = |j: usize| (PI * j as f64 / 8.0).cos() - (PI * (j + 1) as f64 / 8.0).cos();
     let mut want = 0.0;
     for j in 0..8 {
-        let lum = |x: usize, y: usize| if y < 3 { 4.0 } else if x < 8 { 1.0 } else { 0.25 };
+        let lum = |x: usize, y: usize| {
+            if y < 3 {
+                4.0
+            } else if x < 8 {
+                1.0
+            } else {
+                0.25
+            }
+        };
         for i in 0..16 {
-            let m = (lum(i, j) + lum((i + 1) % 16, j) + lum(i, j + 1) + lum((i + 1) % 16, j + 1)) / 4.0;
+            let m =
+                (lum(i, j) + lum((i + 1) % 16, j) + lum(i, j + 1) + lum((i + 1) % 16, j + 1)) / 4.0;
             want += m * 2.0 * PI / 16.0 * band(j);
         }
     }
@@ -393,10 +459,17 @@ fn directional_irradiance() {
         assert!((s.p - c.scene_center).length() > c.scene_radius);
         // Irradiance on a horizontal surface: E cos θ.
         let e = s.radiance * s.wi.z;
-        assert!(close(e, Vec3::new(2.0, 1.0, 0.5) * (2.0 / 6f32.sqrt()), 1e-6));
+        assert!(close(
+            e,
+            Vec3::new(2.0, 1.0, 0.5) * (2.0 / 6f32.sqrt()),
+            1e-6
+        ));
     }
     assert_eq!(sun.environment(Vec3::Z), Vec3::ZERO);
-    assert!((sun.power(&c) - std::f32::consts::PI * 4.0 * luminance(Vec3::new(2.0, 1.0, 0.5))).abs() < 1e-4);
+    assert!(
+        (sun.power(&c) - std::f32::consts::PI * 4.0 * luminance(Vec3::new(2.0, 1.0, 0.5))).abs()
+            < 1e-4
+    );
 }
 
 /// Renders the irradiance a white diffuse plane at z = 0 receives, seen by
@@ -422,8 +495,12 @@ fn plane_radiance(emitter: &str) -> Vec3 {
         tile_size: 8,
         time_limit: None,
     };
-    let (film, _) =
-        quasar::render::render(&job, &options, &|_| {}, &std::sync::atomic::AtomicBool::new(false));
+    let (film, _) = quasar::render::render(
+        &job,
+        &options,
+        &|_| {},
+        &std::sync::atomic::AtomicBool::new(false),
+    );
     film.pixel_mean(0, 0)
 }
 

@@ -130,21 +130,30 @@ fn loader_places_meshes_and_names_bad_input() {
     // Errors name the file, line and element.
     for (index, want) in [
         (r#"<integer name="shape_index" value="5"/>"#, "shape_index"),
-        (r#"<integer name="shape_index" value="-1"/>"#, "non-negative"),
+        (
+            r#"<integer name="shape_index" value="-1"/>"#,
+            "non-negative",
+        ),
     ] {
         let xml = scene_with(&path, index, "");
         let e = load_scene_str(&xml, "bad.xml".as_ref(), &LoadOptions::default())
             .err()
             .expect("an error");
         let text = e.to_string();
-        assert!(e.is_bad_input() && text.contains(want) && text.contains("bad.xml:"), "{text}");
+        assert!(
+            e.is_bad_input() && text.contains(want) && text.contains("bad.xml:"),
+            "{text}"
+        );
     }
     let xml = scene_with(Path::new("/nonexistent/m.serialized"), "", "");
     let e = load_scene_str(&xml, "bad.xml".as_ref(), &LoadOptions::default())
         .err()
         .expect("an error")
         .to_string();
-    assert!(e.contains("m.serialized") && e.contains("serialized"), "{e}");
+    assert!(
+        e.contains("m.serialized") && e.contains("serialized"),
+        "{e}"
+    );
     let junk = tmp("junk.serialized");
     std::fs::write(&junk, b"not a mesh at all").unwrap();
     let e = load_serialized(&junk, 0).unwrap_err().to_string();

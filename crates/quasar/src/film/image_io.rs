@@ -631,9 +631,7 @@ fn read_png_with(path: &Path, decode: bool) -> Result<RgbImage> {
             .map(|p| p.0.map(|v| eotf(f32::from(v) / 65535.0)))
             .collect()
     } else {
-        let table: Vec<f32> = (0..=255u8)
-            .map(|v| eotf(f32::from(v) / 255.0))
-            .collect();
+        let table: Vec<f32> = (0..=255u8).map(|v| eotf(f32::from(v) / 255.0)).collect();
         decoded
             .to_rgb8()
             .pixels()
@@ -832,7 +830,11 @@ pub fn read_hdr(path: &Path) -> Result<RgbImage> {
         let start = *pos;
         let end = bytes[start..].iter().position(|&b| b == b'\n')? + start;
         *pos = end + 1;
-        Some(String::from_utf8_lossy(&bytes[start..end]).trim_end().to_string())
+        Some(
+            String::from_utf8_lossy(&bytes[start..end])
+                .trim_end()
+                .to_string(),
+        )
     };
     let first = line(&mut pos).ok_or_else(|| bad_input(path, "not a Radiance HDR file"))?;
     if !first.starts_with("#?") {
@@ -852,10 +854,7 @@ pub fn read_hdr(path: &Path) -> Result<RgbImage> {
     let res = line(&mut pos).ok_or_else(|| bad_input(path, "HDR resolution line missing"))?;
     let t: Vec<&str> = res.split_whitespace().collect();
     let (height, width) = match t.as_slice() {
-        ["-Y", h, "+X", w] => (
-            h.parse::<usize>().ok(),
-            w.parse::<usize>().ok(),
-        ),
+        ["-Y", h, "+X", w] => (h.parse::<usize>().ok(), w.parse::<usize>().ok()),
         _ => (None, None),
     };
     let (Some(height), Some(width)) = (height, width) else {
@@ -872,7 +871,8 @@ pub fn read_hdr(path: &Path) -> Result<RgbImage> {
     for y in 0..height {
         let row = &mut rgbe[y * width..(y + 1) * width];
         let head = bytes.get(pos..pos + 4).ok_or_else(truncated)?;
-        let rle = (8..0x8000).contains(&width) && head[0] == 2 && head[1] == 2 && head[2] & 0x80 == 0;
+        let rle =
+            (8..0x8000).contains(&width) && head[0] == 2 && head[1] == 2 && head[2] & 0x80 == 0;
         if rle {
             if ((head[2] as usize) << 8 | head[3] as usize) != width {
                 return Err(bad_input(path, "HDR scan line width mismatch"));
@@ -897,7 +897,10 @@ pub fn read_hdr(path: &Path) -> Result<RgbImage> {
                             return Err(bad_input(path, "bad HDR run length"));
                         }
                         let src = bytes.get(pos..pos + n).ok_or_else(truncated)?;
-                        row[x..x + n].iter_mut().zip(src).for_each(|(p, &v)| p[c] = v);
+                        row[x..x + n]
+                            .iter_mut()
+                            .zip(src)
+                            .for_each(|(p, &v)| p[c] = v);
                         pos += n;
                         x += n;
                     }

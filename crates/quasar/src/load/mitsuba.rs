@@ -10,6 +10,7 @@ use super::mesh::{self, MeshData};
 use super::serialized;
 use super::xml::{self, Child, Node};
 use crate::error::{Error, Location, Result};
+use crate::film::image_io;
 use crate::film::Filter;
 use crate::geometry::shape::{Disk, Sphere, TriangleMesh};
 use crate::geometry::{Shape, ShapeGeometry};
@@ -18,12 +19,13 @@ use crate::render::{FilmSpec, RenderJob};
 use crate::sampling::{make_sampler, Randomize, Sampler, SamplerConfig};
 use crate::scene::bsdf::{Bsdf, Diffuse, SmoothConductor, SmoothDielectric, TwoSided};
 use crate::scene::camera::{horizontal_fov, Camera, FovAxis};
-use crate::film::image_io;
 use crate::scene::light::{
     AreaLight, ConstantEnvironment, DirectionalLight, EnvironmentMap, Light, PointLight, SpotLight,
 };
 use crate::scene::spectrum::{read_spectrum_file, spectrum_to_rgb, SpectrumUse};
-use crate::scene::texture::{BitmapTexture, Checkerboard, FilterType, Texture, UvTransform, WrapMode};
+use crate::scene::texture::{
+    BitmapTexture, Checkerboard, FilterType, Texture, UvTransform, WrapMode,
+};
 use crate::scene::Scene;
 use glam::{Affine3A, Mat3, Mat4, Vec2, Vec3};
 use std::collections::HashMap;
@@ -568,8 +570,8 @@ fn build_shape(b: &mut Builder, n: &Child) -> Result<()> {
         }
         other => {
             return Err(n.error(format!(
-                "unknown shape '{other}' (known: obj, ply, serialized, rectangle, cube, disk, sphere)"
-            )))
+            "unknown shape '{other}' (known: obj, ply, serialized, rectangle, cube, disk, sphere)"
+        )))
         }
     };
     b.warn_unused(n, &common);
@@ -735,7 +737,9 @@ fn build_free_emitter(b: &mut Builder, n: &Node) -> Result<()> {
                 ));
             }
             if image.pixels.iter().flatten().any(|v| !v.is_finite()) {
-                return Err(n.prop_error("filename", "envmap: the image has NaN or infinite values"));
+                return Err(
+                    n.prop_error("filename", "envmap: the image has NaN or infinite values")
+                );
             }
             let scale = n.float_or("scale", 1.0)? as f32;
             if !(scale >= 0.0 && scale.is_finite()) {
@@ -754,8 +758,8 @@ fn build_free_emitter(b: &mut Builder, n: &Node) -> Result<()> {
         "area" => return Err(n.error("an area emitter must be nested in a <shape>")),
         other => {
             return Err(n.error(format!(
-                "unknown emitter '{other}' (known: area, point, spot, directional, constant, envmap)"
-            )))
+            "unknown emitter '{other}' (known: area, point, spot, directional, constant, envmap)"
+        )))
         }
     }
     Ok(())
@@ -866,7 +870,9 @@ fn texture_param(b: &mut Builder, n: &Node, name: &str, default: Vec3) -> Result
     if let Some(c) = n.child(name) {
         return match c.tag.as_str() {
             "texture" => build_texture(b, c),
-            other => Err(c.error(format!("'{name}' must be a texture or a colour, not a <{other}>"))),
+            other => Err(c.error(format!(
+                "'{name}' must be a texture or a colour, not a <{other}>"
+            ))),
         };
     }
     Ok(Texture::Constant(
@@ -895,7 +901,14 @@ fn build_texture(b: &mut Builder, n: &Child) -> Result<Texture> {
         "bitmap" => {
             b.warn_unused(
                 n,
-                &["filename", "filter_type", "wrap_mode", "raw", "to_uv", "format"],
+                &[
+                    "filename",
+                    "filter_type",
+                    "wrap_mode",
+                    "raw",
+                    "to_uv",
+                    "format",
+                ],
             );
             let path = n
                 .get_path("filename")?
@@ -926,7 +939,9 @@ fn build_texture(b: &mut Builder, n: &Child) -> Result<Texture> {
             }
             .map_err(|e| n.prop_error("filename", format!("bitmap: cannot load image: {e}")))?;
             if image.pixels.iter().flatten().any(|v| !v.is_finite()) {
-                return Err(n.prop_error("filename", "bitmap: the image has NaN or infinite values"));
+                return Err(
+                    n.prop_error("filename", "bitmap: the image has NaN or infinite values")
+                );
             }
             Texture::Bitmap(Arc::new(BitmapTexture::new(
                 image.width,

@@ -2,8 +2,8 @@
 //! the meshes it refers to ([`mesh`]: OBJ and PLY).
 
 pub mod mesh;
-pub mod serialized;
 pub mod mitsuba;
+pub mod serialized;
 pub mod xml;
 
 pub use mitsuba::{load_scene_file, load_scene_str, LoadOptions, LoadedScene, SamplerSpec};

@@ -63,7 +63,10 @@ fn offsets(path: &Path, bytes: &[u8]) -> Result<Vec<usize>> {
     }
     let version = u16_at(2);
     if version != 3 && version != 4 {
-        return Err(bad(path, format!("unsupported serialized version {version}")));
+        return Err(bad(
+            path,
+            format!("unsupported serialized version {version}"),
+        ));
     }
     let n = bytes.len();
     let count = u32::from_le_bytes(bytes[n - 4..].try_into().unwrap()) as usize;
@@ -83,7 +86,10 @@ fn offsets(path: &Path, bytes: &[u8]) -> Result<Vec<usize>> {
                 u32::from_le_bytes(bytes[p..p + 4].try_into().unwrap()) as usize
             };
             if off + 4 > start {
-                return Err(bad(path, format!("offset of mesh {k} lies outside the file")));
+                return Err(bad(
+                    path,
+                    format!("offset of mesh {k} lies outside the file"),
+                ));
             }
             Ok(off)
         })
@@ -111,7 +117,12 @@ pub fn load_serialized(path: &Path, shape_index: usize) -> Result<(MeshData, boo
     }
     let version = u16::from_le_bytes([head[2], head[3]]);
     let mut z = flate2::read::ZlibDecoder::new(&head[4..]);
-    let trunc = |what: &str| bad(path, format!("mesh {shape_index}: truncated or corrupt ({what})"));
+    let trunc = |what: &str| {
+        bad(
+            path,
+            format!("mesh {shape_index}: truncated or corrupt ({what})"),
+        )
+    };
     let mut read = |buf: &mut [u8], what: &str| z.read_exact(buf).map_err(|_| trunc(what));
     let mut b4 = [0u8; 4];
     read(&mut b4, "flags")?;
@@ -131,7 +142,10 @@ pub fn load_serialized(path: &Path, shape_index: usize) -> Result<(MeshData, boo
     read(&mut b8, "triangle count")?;
     let nt = u64::from_le_bytes(b8);
     if nv > MAX_COUNT || nt > MAX_COUNT {
-        return Err(bad(path, format!("mesh {shape_index}: too large ({nv} vertices, {nt} triangles)")));
+        return Err(bad(
+            path,
+            format!("mesh {shape_index}: too large ({nv} vertices, {nt} triangles)"),
+        ));
     }
     if nt == 0 {
         return Err(bad(path, format!("mesh {shape_index} has no triangles")));
@@ -155,7 +169,10 @@ pub fn load_serialized(path: &Path, shape_index: usize) -> Result<(MeshData, boo
     let pos = floats(3 * nv, "positions")?;
     let positions: Vec<Vec3> = pos.chunks_exact(3).map(Vec3::from_slice).collect();
     if positions.iter().any(|p| !p.is_finite()) {
-        return Err(bad(path, format!("mesh {shape_index}: a position is not finite")));
+        return Err(bad(
+            path,
+            format!("mesh {shape_index}: a position is not finite"),
+        ));
     }
     let normals = if flags & HAS_NORMALS != 0 {
         let n = floats(3 * nv, "normals")?;
@@ -190,9 +207,7 @@ pub fn load_serialized(path: &Path, shape_index: usize) -> Result<(MeshData, boo
     z.read_to_end(&mut rest).map_err(|_| trunc("checksum"))?;
     let indices: Vec<[u32; 3]> = idx
         .chunks_exact(12)
-        .map(|c| {
-            [0, 4, 8].map(|k| u32::from_le_bytes(c[k..k + 4].try_into().unwrap()))
-        })
+        .map(|c| [0, 4, 8].map(|k| u32::from_le_bytes(c[k..k + 4].try_into().unwrap())))
         .collect();
     if let Some(bad_index) = indices.iter().flatten().find(|&&i| i as usize >= nv) {
         return Err(bad(
@@ -232,7 +247,10 @@ pub fn write_serialized(path: &Path, meshes: &[MeshData]) -> Result<()> {
         body.extend_from_slice(format!("mesh{k}\0").as_bytes());
         body.extend_from_slice(&(m.positions.len() as u64).to_le_bytes());
         body.extend_from_slice(&(m.indices.len() as u64).to_le_bytes());
-        let mut push = |v: &[f32]| v.iter().for_each(|x| body.extend_from_slice(&x.to_le_bytes()));
+        let mut push = |v: &[f32]| {
+            v.iter()
+                .for_each(|x| body.extend_from_slice(&x.to_le_bytes()))
+        };
         m.positions.iter().for_each(|p| push(&p.to_array()));
         if let Some(ns) = &m.normals {
             ns.iter().for_each(|n| push(&n.to_array()));
@@ -241,7 +259,8 @@ pub fn write_serialized(path: &Path, meshes: &[MeshData]) -> Result<()> {
             ts.iter().for_each(|t| push(&t.to_array()));
         }
         for t in &m.indices {
-            t.iter().for_each(|i| body.extend_from_slice(&i.to_le_bytes()));
+            t.iter()
+                .for_each(|i| body.extend_from_slice(&i.to_le_bytes()));
         }
         let mut enc = flate2::write::ZlibEncoder::new(Vec::new(), flate2::Compression::default());
         enc.write_all(&body).map_err(|e| Error::io(path, e))?;

@@ -120,7 +120,10 @@ pub fn read_spectrum_file(path: &Path) -> Result<Vec<(f32, f32)>> {
             if w <= prev {
                 return Err(Error::input(
                     Location::file(path),
-                    format!("line {}: wavelengths must increase ({w} after {prev})", k + 1),
+                    format!(
+                        "line {}: wavelengths must increase ({w} after {prev})",
+                        k + 1
+                    ),
                 ));
             }
         }

@@ -63,7 +63,8 @@ impl SpotLight {
         } else if cos >= self.cos_beam {
             1.0
         } else {
-            ((self.cutoff - cos.clamp(-1.0, 1.0).acos()) / (self.cutoff - self.beam)).clamp(0.0, 1.0)
+            ((self.cutoff - cos.clamp(-1.0, 1.0).acos()) / (self.cutoff - self.beam))
+                .clamp(0.0, 1.0)
         }
     }
 }
