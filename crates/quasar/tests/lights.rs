@@ -395,7 +395,10 @@ fn envmap_power_matches_constant() {
 
 #[test]
 fn spot_irradiance_and_falloff() {
-    // A spot at (0, 0, 4) looking down -z, cutoff 30°, beam 10°.
+    // A spot at (0, 0, 4) looking down -z, cutoff 30°, beam 10°. Mitsuba
+    // 3.9.1's spot (sample_direction weight at unit distance, intensity 1)
+    // gives 1 up to 10°, then 0.975 at 10.5°, 0.9 at 12°, 0.5 at 20°, 0.05
+    // at 29° and 0 at 30.5°: the linear ramp below.
     let to_world = Affine3A::from_translation(Vec3::new(0.0, 0.0, 4.0))
         * Affine3A::from_rotation_x(std::f32::consts::PI);
     let i = Vec3::new(3.0, 2.0, 1.0);

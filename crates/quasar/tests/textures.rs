@@ -137,6 +137,24 @@ fn bitmap_and_checkerboard_lookups_match_mitsuba() {
 }
 
 #[test]
+fn eval_1_of_a_bitmap_is_its_luminance() {
+    // Mitsuba 3.9.1: bitmap(probe.png, raw, nearest).eval_1 at uv (0.9, 0.2)
+    // = 0.24596648, the luminance of (0.745098, 0.0784314, 0.435294).
+    let t = Texture::Bitmap(std::sync::Arc::new(
+        quasar::scene::texture::BitmapTexture::new(
+            1,
+            1,
+            vec![[0.745098, 0.0784314, 0.435294]],
+            quasar::scene::texture::FilterType::Nearest,
+            quasar::scene::texture::WrapMode::Repeat,
+            UvTransform::IDENTITY,
+        ),
+    ));
+    assert!((t.eval_1(Vec2::new(0.9, 0.2)) - 0.24596648).abs() < 1e-6);
+    assert!((Texture::from(Vec3::new(0.2, 0.4, 0.9)).eval_1(Vec2::ZERO) - 0.5).abs() < 1e-6);
+}
+
+#[test]
 fn referenced_textures_are_shared() {
     let png = write_probe_png();
     let xml = format!(

@@ -76,11 +76,16 @@ impl Texture {
         }
     }
 
-    /// A scalar at `uv` (the channel mean, as Mitsuba's `eval_1` for RGB).
+    /// A scalar at `uv`, as Mitsuba's `eval_1`: the luminance of a bitmap's
+    /// colour (Mitsuba 3.9.1's `bitmap`), the channel mean otherwise (its
+    /// `srgb` constants). The two agree on grey textures.
     #[inline]
     pub fn eval_1(&self, uv: Vec2) -> f32 {
         let c = self.eval(uv);
-        (c.x + c.y + c.z) / 3.0
+        match self {
+            Texture::Bitmap(_) => crate::scene::light::luminance(c),
+            _ => (c.x + c.y + c.z) / 3.0,
+        }
     }
 
     /// The texture's average colour over [0, 1]² (for light power and
