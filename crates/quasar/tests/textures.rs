@@ -21,7 +21,11 @@ fn tmp(name: &str) -> PathBuf {
 /// The 4×3 8-bit RGB PNG of the measurements: texel (x, y) = (60x + 10,
 /// 100y + 20, (37x + 91y) mod 256).
 fn write_probe_png() -> PathBuf {
-    let path = tmp("probe.png");
+    // One file per call: tests run in parallel and must not read a file
+    // another is writing.
+    static CALLS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let k = CALLS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let path = tmp(&format!("probe{k}.png"));
     let mut bytes = Vec::new();
     for y in 0..3u32 {
         for x in 0..4u32 {
