@@ -1,38 +1,53 @@
 //! A binned-SAH bounding volume hierarchy, flattened in depth-first order.
 //!
-//! Build: at each node, primitives are binned by centroid into 16 bins on
-//! each axis and split where the surface area heuristic (Goldsmith & Salmon
-//! 1987; binning after Wald 2007) is cheapest; a node becomes a leaf when no
-//! split beats intersecting its primitives. Traversal visits the near child
-//! first (by the ray's direction sign on the split axis).
+//! Build: at each node, primitives are binned by centroid into 32 bins on
+//! all three axes in one pass and split where the surface area heuristic
+//! (Goldsmith & Salmon 1987; binning after Wald 2007) is cheapest. Leaf
+//! costs count blocks of [`BLOCK`] primitives, the unit the SIMD triangle
+//! test works in (as Embree's builders do), so leaves come out nearly full.
+//! Subtrees with many primitives are built in parallel (`rayon::join`).
+//! Below depth [`SAH_DEPTH`] splits are object medians, which halve, so the
+//! tree is never deeper than `SAH_DEPTH + log2(n)` levels.
+//!
+//! This binary tree is the build stage of [`super::bvh_wide::WideBvh`], the
+//! hierarchy rays traverse; its own traversal (near child first by the
+//! ray's direction sign) is kept as a reference.
 
 use super::aabb::Aabb;
 use super::ray::Ray;
 use glam::Vec3;
 
-const BINS: usize = 16;
-const MAX_LEAF: usize = 8;
-/// Cost of a traversal step relative to a primitive test.
+const BINS: usize = 32;
+/// Largest leaf, in primitives.
+pub(crate) const MAX_LEAF: usize = 16;
+/// Primitives per SIMD block (a triangle packet).
+pub(crate) const BLOCK: usize = 4;
+/// Cost of a traversal step relative to one block test.
 const TRAVERSAL_COST: f32 = 1.0;
+/// Subtrees at least this large are built in parallel.
+const PARALLEL_MIN: usize = 4096;
+/// Depth below which splits are object medians.
+pub(crate) const SAH_DEPTH: usize = 48;
 
 #[derive(Clone, Copy, Debug)]
-struct Node {
-    bounds: Aabb,
+pub(crate) struct Node {
+    pub(crate) bounds: Aabb,
     /// Interior: index of the second child (the first follows the node).
     /// Leaf: index of the first primitive in `order`.
-    offset: u32,
+    pub(crate) offset: u32,
     /// Number of primitives; 0 for interior nodes.
-    count: u16,
-    axis: u8,
+    pub(crate) count: u16,
+    pub(crate) axis: u8,
 }
 
 /// A BVH over primitives identified by their index in the build input.
 #[derive(Clone, Debug, Default)]
 pub struct Bvh {
-    nodes: Vec<Node>,
-    order: Vec<u32>,
+    pub(crate) nodes: Vec<Node>,
+    pub(crate) order: Vec<u32>,
 }
 
+#[derive(Clone, Copy)]
 struct BuildPrim {
     bounds: Aabb,
     centroid: Vec3,
@@ -52,14 +67,14 @@ impl Bvh {
                 index: i as u32,
             })
             .collect();
-        let mut bvh = Bvh {
-            nodes: Vec::with_capacity(2 * prims.len() / MAX_LEAF.max(1) + 1),
-            order: Vec::with_capacity(prims.len()),
-        };
+        let mut nodes = Vec::with_capacity(2 * prims.len() / BLOCK + 1);
         if !prims.is_empty() {
-            bvh.build_node(&mut prims);
+            build_node(&mut nodes, &mut prims, 0, 0);
         }
-        bvh
+        Bvh {
+            nodes,
+            order: prims.iter().map(|p| p.index).collect(),
+        }
     }
 
     /// Puts per-primitive data into the order the leaves visit it, so that
@@ -88,50 +103,6 @@ impl Bvh {
         self.nodes.first().map_or(Aabb::EMPTY, |n| n.bounds)
     }
 
-    fn build_node(&mut self, prims: &mut [BuildPrim]) -> usize {
-        let bounds = prims.iter().fold(Aabb::EMPTY, |b, p| b.union(p.bounds));
-        let node_index = self.nodes.len();
-        self.nodes.push(Node {
-            bounds,
-            offset: 0,
-            count: 0,
-            axis: 0,
-        });
-        let n = prims.len();
-        let centroid_bounds = Aabb::from_points(prims.iter().map(|p| p.centroid));
-        let split = if n > 1 {
-            best_split(prims, &centroid_bounds, bounds.surface_area())
-        } else {
-            None
-        };
-        let split = match split {
-            Some(s) if n > MAX_LEAF || s.cost < n as f32 => Some(s),
-            _ if n > u16::MAX as usize => Some(median_split(prims, &centroid_bounds)),
-            _ => None,
-        };
-        match split {
-            None => {
-                let node = &mut self.nodes[node_index];
-                node.offset = self.order.len() as u32;
-                node.count = n as u16;
-                self.order.extend(prims.iter().map(|p| p.index));
-            }
-            Some(s) => {
-                let mid = partition(prims, |p| {
-                    bin_of(p.centroid, &centroid_bounds, s.axis) < s.bin
-                });
-                let mid = if mid == 0 || mid == n { n / 2 } else { mid };
-                let (left, right) = prims.split_at_mut(mid);
-                self.build_node(left);
-                let second = self.build_node(right);
-                let node = &mut self.nodes[node_index];
-                node.offset = second as u32;
-                node.axis = s.axis as u8;
-            }
-        }
-        node_index
-    }
-
     /// Finds the closest hit: `hit(prim, t_max)` tests primitive `prim`
     /// against the ray limited to `t_max` and returns its distance when it
     /// hits closer. Returns the closest primitive and its distance.
@@ -147,7 +118,7 @@ impl Bvh {
         let neg = [ray.d.x < 0.0, ray.d.y < 0.0, ray.d.z < 0.0];
         let mut t_max = ray.t_max;
         let mut best = None;
-        let mut stack = [0u32; 64];
+        let mut stack = [0u32; 128];
         let mut sp = 0usize;
         let mut current = 0usize;
         loop {
@@ -197,7 +168,7 @@ impl Bvh {
             return false;
         }
         let inv_d = ray.d.recip();
-        let mut stack = [0u32; 64];
+        let mut stack = [0u32; 128];
         let mut sp = 0usize;
         let mut current = 0usize;
         loop {
@@ -233,41 +204,147 @@ struct Split {
     cost: f32,
 }
 
+/// Number of blocks `n` primitives fill.
 #[inline]
-fn bin_of(c: Vec3, cb: &Aabb, axis: usize) -> usize {
-    let ext = cb.max[axis] - cb.min[axis];
-    if ext <= 0.0 {
-        return 0;
-    }
-    let b = ((c[axis] - cb.min[axis]) / ext * BINS as f32) as usize;
-    b.min(BINS - 1)
+fn blocks(n: u32) -> f32 {
+    n.div_ceil(BLOCK as u32) as f32
 }
 
-/// The cheapest binned SAH split, in units of one primitive test.
-fn best_split(prims: &[BuildPrim], cb: &Aabb, parent_area: f32) -> Option<Split> {
-    let mut best: Option<Split> = None;
+/// Maps centroids to bins along each axis.
+struct Binning {
+    min: Vec3,
+    scale: Vec3,
+}
+
+impl Binning {
+    fn new(cb: &Aabb) -> Binning {
+        let e = cb.extent();
+        // Slightly under BINS so that the maximum maps into the last bin.
+        let k = BINS as f32 * (1.0 - 1e-6);
+        let s = |x: f32| if x > 0.0 { k / x } else { 0.0 };
+        Binning {
+            min: cb.min,
+            scale: Vec3::new(s(e.x), s(e.y), s(e.z)),
+        }
+    }
+
+    #[inline(always)]
+    fn bin(&self, c: Vec3, axis: usize) -> usize {
+        let b = ((c[axis] - self.min[axis]) * self.scale[axis]) as usize;
+        b.min(BINS - 1)
+    }
+}
+
+/// Builds the subtree over `prims` (which start at `first` in the final
+/// order) by appending its nodes to `nodes`; returns the subtree's root.
+fn build_node(nodes: &mut Vec<Node>, prims: &mut [BuildPrim], first: usize, depth: usize) -> usize {
+    let mut bounds = Aabb::EMPTY;
+    let mut cb = Aabb::EMPTY;
+    for p in prims.iter() {
+        bounds = bounds.union(p.bounds);
+        cb = cb.grow(p.centroid);
+    }
+    let node_index = nodes.len();
+    nodes.push(Node {
+        bounds,
+        offset: 0,
+        count: 0,
+        axis: 0,
+    });
+    let n = prims.len();
+    let leaf_cost = blocks(n as u32);
+    let mid = if n <= 1 {
+        None
+    } else if depth >= SAH_DEPTH {
+        (n > BLOCK).then(|| median_split(prims, &cb))
+    } else {
+        let binning = Binning::new(&cb);
+        match best_split(prims, &binning, bounds.surface_area()) {
+            Some(s) if n > MAX_LEAF || s.cost < leaf_cost => {
+                let m = partition(prims, |p| binning.bin(p.centroid, s.axis) < s.bin);
+                Some((if m == 0 || m == n { n / 2 } else { m }, s.axis))
+            }
+            Some(_) => None,
+            None if n > MAX_LEAF => Some(median_split(prims, &cb)),
+            None => None,
+        }
+    };
+    match mid {
+        None => {
+            let node = &mut nodes[node_index];
+            node.offset = first as u32;
+            node.count = n as u16;
+        }
+        Some((mid, axis)) => {
+            let (left, right) = prims.split_at_mut(mid);
+            let second = if n >= PARALLEL_MIN {
+                let (l, r) = rayon::join(
+                    || {
+                        let mut v = Vec::with_capacity(2 * left.len() / BLOCK + 1);
+                        build_node(&mut v, left, first, depth + 1);
+                        v
+                    },
+                    || {
+                        let mut v = Vec::with_capacity(2 * right.len() / BLOCK + 1);
+                        build_node(&mut v, right, first + mid, depth + 1);
+                        v
+                    },
+                );
+                append(nodes, l);
+                append(nodes, r)
+            } else {
+                build_node(nodes, left, first, depth + 1);
+                build_node(nodes, right, first + mid, depth + 1)
+            };
+            let node = &mut nodes[node_index];
+            node.offset = second as u32;
+            node.axis = axis as u8;
+        }
+    }
+    node_index
+}
+
+/// Appends a subtree built on its own, fixing its interior links; returns
+/// the index of its root.
+fn append(nodes: &mut Vec<Node>, sub: Vec<Node>) -> usize {
+    let base = nodes.len();
+    nodes.extend(sub.into_iter().map(|mut n| {
+        if n.count == 0 {
+            n.offset += base as u32;
+        }
+        n
+    }));
+    base
+}
+
+/// The cheapest binned SAH split, in units of one block test.
+fn best_split(prims: &[BuildPrim], binning: &Binning, parent_area: f32) -> Option<Split> {
     if parent_area <= 0.0 {
         return None;
     }
+    let mut counts = [[0u32; BINS]; 3];
+    let mut boxes = [[Aabb::EMPTY; BINS]; 3];
+    for p in prims {
+        for axis in 0..3 {
+            let b = binning.bin(p.centroid, axis);
+            counts[axis][b] += 1;
+            boxes[axis][b] = boxes[axis][b].union(p.bounds);
+        }
+    }
+    let mut best: Option<Split> = None;
     for axis in 0..3 {
-        if cb.max[axis] - cb.min[axis] <= 0.0 {
+        if binning.scale[axis] == 0.0 {
             continue;
         }
-        let mut counts = [0u32; BINS];
-        let mut boxes = [Aabb::EMPTY; BINS];
-        for p in prims {
-            let b = bin_of(p.centroid, cb, axis);
-            counts[b] += 1;
-            boxes[b] = boxes[b].union(p.bounds);
-        }
-        // Sweep from the right to get suffix areas and counts.
-        let mut right_area = [0.0f32; BINS];
+        let (counts, boxes) = (&counts[axis], &boxes[axis]);
+        // Sweep from the right to get suffix costs.
+        let mut right_cost = [0.0f32; BINS];
         let mut right_count = [0u32; BINS];
         let (mut acc, mut cnt) = (Aabb::EMPTY, 0u32);
         for i in (1..BINS).rev() {
             acc = acc.union(boxes[i]);
             cnt += counts[i];
-            right_area[i] = acc.surface_area();
+            right_cost[i] = acc.surface_area() * blocks(cnt);
             right_count[i] = cnt;
         }
         let (mut acc, mut cnt) = (Aabb::EMPTY, 0u32);
@@ -277,9 +354,8 @@ fn best_split(prims: &[BuildPrim], cb: &Aabb, parent_area: f32) -> Option<Split>
             if cnt == 0 || right_count[i] == 0 {
                 continue;
             }
-            let cost = TRAVERSAL_COST
-                + (acc.surface_area() * cnt as f32 + right_area[i] * right_count[i] as f32)
-                    / parent_area;
+            let cost =
+                TRAVERSAL_COST + (acc.surface_area() * blocks(cnt) + right_cost[i]) / parent_area;
             if best.is_none_or(|b| cost < b.cost) {
                 best = Some(Split { axis, bin: i, cost });
             }
@@ -288,8 +364,9 @@ fn best_split(prims: &[BuildPrim], cb: &Aabb, parent_area: f32) -> Option<Split>
     best
 }
 
-/// A fallback split at the middle of the widest centroid axis.
-fn median_split(prims: &mut [BuildPrim], cb: &Aabb) -> Split {
+/// An object-median split along the widest centroid axis; returns the
+/// split position and axis.
+fn median_split(prims: &mut [BuildPrim], cb: &Aabb) -> (usize, usize) {
     let e = cb.extent();
     let axis = if e.x >= e.y && e.x >= e.z {
         0
@@ -298,11 +375,9 @@ fn median_split(prims: &mut [BuildPrim], cb: &Aabb) -> Split {
     } else {
         2
     };
-    Split {
-        axis,
-        bin: BINS / 2,
-        cost: prims.len() as f32,
-    }
+    let mid = prims.len() / 2;
+    prims.select_nth_unstable_by(mid, |a, b| a.centroid[axis].total_cmp(&b.centroid[axis]));
+    (mid, axis)
 }
 
 /// Moves the elements satisfying `pred` to the front; returns their count.

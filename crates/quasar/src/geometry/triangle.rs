@@ -41,6 +41,24 @@ impl RayShear {
             shear: Vec3::new(-d[kx] / dz, -d[ky] / dz, 1.0 / dz),
         }
     }
+
+    /// The ray's origin.
+    #[inline(always)]
+    pub fn origin(&self) -> Vec3 {
+        self.o
+    }
+
+    /// The axes that become x, y and z (z: the dominant direction).
+    #[inline(always)]
+    pub fn permutation(&self) -> [usize; 3] {
+        self.k
+    }
+
+    /// The shear coefficients (-dx/dz, -dy/dz, 1/dz) after the permutation.
+    #[inline(always)]
+    pub fn shear(&self) -> Vec3 {
+        self.shear
+    }
 }
 
 #[inline]

@@ -6,8 +6,10 @@ pub mod camera;
 pub mod light;
 pub mod texture;
 
-use crate::geometry::triangle::{self, RayShear};
-use crate::geometry::{Aabb, Bvh, Ray, Shape, ShapeGeometry, SurfaceHit};
+use crate::geometry::bvh_wide::Leaf;
+use crate::geometry::triangle::RayShear;
+use crate::geometry::triangle_packet::{PacketRay, TrianglePacket, LANES};
+use crate::geometry::{Aabb, Bvh, Ray, Shape, ShapeGeometry, SurfaceHit, WideBvh};
 use bsdf::Bsdf;
 use glam::{Vec2, Vec3};
 use light::{Light, LightContext, LightDistribution};
@@ -37,13 +39,50 @@ pub struct Scene {
     pub light_distribution: LightDistribution,
     /// Indices of lights at infinity.
     pub infinite_lights: Vec<u32>,
-    /// (shape, primitive) per BVH position.
+    /// (shape, primitive) per BVH slot; `NO_PRIM` pads a leaf to whole
+    /// packets.
     prims: Vec<(u32, u32)>,
-    /// Triangle vertices per BVH position (unused for analytic shapes),
-    /// so that a leaf's triangles are read without indirection.
-    triangles: Vec<[Vec3; 3]>,
-    bvh: Bvh,
+    /// Triangle vertices per BVH slot, four slots a packet (NaN lanes for
+    /// analytic shapes and padding), so that a leaf's triangles are read
+    /// without indirection.
+    packets: Vec<TrianglePacket>,
+    bvh: WideBvh,
+    prim_count: usize,
     bounds: Aabb,
+}
+
+/// Pads `Scene::prims` where a leaf has no primitive.
+const NO_PRIM: (u32, u32) = (u32::MAX, u32::MAX);
+
+/// Bytes the ray-casting structures take.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct AccelMemory {
+    /// BVH nodes.
+    pub nodes: usize,
+    /// Triangle packets (vertices in SIMD layout).
+    pub triangles: usize,
+    /// The (shape, primitive) index of each slot.
+    pub indices: usize,
+}
+
+impl AccelMemory {
+    /// Everything together.
+    pub fn total(&self) -> usize {
+        self.nodes + self.triangles + self.indices
+    }
+}
+
+/// A closest hit before its surface geometry is computed.
+#[derive(Clone, Copy, Debug)]
+pub struct RawHit {
+    /// Distance along the ray.
+    pub t: f32,
+    /// Index of the shape hit.
+    pub shape: u32,
+    /// Index of the primitive within the shape.
+    pub prim: u32,
+    /// Primitive coordinates (barycentrics b1, b2 for triangles).
+    pub coords: Vec2,
 }
 
 impl Scene {
@@ -64,21 +103,38 @@ impl Scene {
                 }
             }
         }
-        let mut bvh = Bvh::build(&boxes);
-        let prims = bvh.reorder(&prims);
-        let triangles = prims
-            .iter()
-            .map(|&(s, i)| match &shapes[s as usize].geometry {
+        let binary = Bvh::build(&boxes);
+        let is_mesh = |p: u32| {
+            matches!(
+                shapes[prims[p as usize].0 as usize].geometry,
+                ShapeGeometry::Mesh(_)
+            )
+        };
+        let bvh = WideBvh::build(&binary, |p| !is_mesh(p));
+        drop(binary);
+        let slots = bvh.slots();
+        let prim_count = prims.len();
+        let triangle_of = |slot: u32| -> Option<[Vec3; 3]> {
+            let (s, i) = *prims.get(slot as usize)?;
+            match &shapes[s as usize].geometry {
                 ShapeGeometry::Mesh(m) => {
                     let [a, b, c] = m.indices[i as usize];
-                    [
+                    Some([
                         m.positions[a as usize],
                         m.positions[b as usize],
                         m.positions[c as usize],
-                    ]
+                    ])
                 }
-                _ => [Vec3::NAN; 3],
-            })
+                _ => None,
+            }
+        };
+        let packets = slots
+            .chunks(LANES)
+            .map(|c| TrianglePacket::new(std::array::from_fn(|l| triangle_of(c[l]))))
+            .collect();
+        let prims = slots
+            .iter()
+            .map(|&p| prims.get(p as usize).copied().unwrap_or(NO_PRIM))
             .collect();
         let bounds = bvh.bounds();
         let infinite_lights = (0..lights.len() as u32)
@@ -91,8 +147,9 @@ impl Scene {
             light_distribution: LightDistribution::default(),
             infinite_lights,
             prims,
-            triangles,
+            packets,
             bvh,
+            prim_count,
             bounds,
         };
         let ctx = scene.light_context();
@@ -108,7 +165,16 @@ impl Scene {
 
     /// Number of primitives (triangles, spheres, disks) in the BVH.
     pub fn primitive_count(&self) -> usize {
-        self.prims.len()
+        self.prim_count
+    }
+
+    /// Bytes the BVH and its triangle data take.
+    pub fn accel_memory(&self) -> AccelMemory {
+        AccelMemory {
+            nodes: self.bvh.memory_bytes(),
+            triangles: self.packets.len() * std::mem::size_of::<TrianglePacket>(),
+            indices: self.prims.len() * std::mem::size_of::<(u32, u32)>(),
+        }
     }
 
     /// What lights need to know of the scene.
@@ -128,50 +194,102 @@ impl Scene {
     /// The closest hit along the ray.
     #[inline]
     pub fn intersect(&self, ray: &Ray) -> Option<Intersection> {
+        let h = self.closest_hit(ray)?;
+        let hit = self.shapes[h.shape as usize].surface(h.prim, ray, h.t, h.coords);
+        Some(Intersection {
+            t: h.t,
+            shape: h.shape,
+            hit,
+        })
+    }
+
+    /// The closest hit along the ray, without its surface geometry (what a
+    /// ray-casting benchmark measures).
+    #[inline]
+    pub fn closest_hit(&self, ray: &Ray) -> Option<RawHit> {
         let shear = RayShear::new(ray.o, ray.d);
-        let mut coords = Vec2::ZERO;
-        let (prim, t) = self.bvh.intersect(ray, |p, t_max| {
-            let (t, c) = self.intersect_primitive(p, ray, &shear, t_max)?;
-            coords = c;
-            Some(t)
-        })?;
-        // `coords` belongs to the last accepted hit, which is the closest.
-        let (s, i) = self.prims[prim as usize];
-        let hit = self.shapes[s as usize].surface(i, ray, t, coords);
-        Some(Intersection { t, shape: s, hit })
+        let pray = PacketRay::new(&shear);
+        let mut best: Option<(usize, Vec2)> = None;
+        let mut best_t = ray.t_max;
+        self.bvh.intersect(ray, |leaf, t_max| {
+            let mut t_max = t_max;
+            let mut found = false;
+            for p in leaf.packets() {
+                if let Some((lane, t, c)) = self.packets[p].closest_hit(&pray, &shear, t_max) {
+                    t_max = t;
+                    best = Some((p * LANES + lane, c));
+                    found = true;
+                }
+            }
+            if leaf.has_analytic() {
+                if let Some((slot, t, c)) = self.analytic_closest(leaf, ray, &shear, t_max) {
+                    t_max = t;
+                    best = Some((slot, c));
+                    found = true;
+                }
+            }
+            found.then(|| {
+                best_t = t_max;
+                t_max
+            })
+        });
+        let (slot, coords) = best?;
+        let (shape, prim) = self.prims[slot];
+        Some(RawHit {
+            t: best_t,
+            shape,
+            prim,
+            coords,
+        })
     }
 
     /// True when something blocks the ray on (0, t_max).
     #[inline]
     pub fn occluded(&self, ray: &Ray) -> bool {
         let shear = RayShear::new(ray.o, ray.d);
-        self.bvh.occluded(ray, |p, t_max| {
-            self.intersect_primitive(p, ray, &shear, t_max).is_some()
+        let pray = PacketRay::new(&shear);
+        self.bvh.occluded(ray, |leaf, t_max| {
+            leaf.packets()
+                .any(|p| self.packets[p].any_hit(&pray, &shear, t_max))
+                || (leaf.has_analytic()
+                    && self.analytic_closest(leaf, ray, &shear, t_max).is_some())
         })
     }
 
-    #[inline(always)]
-    fn intersect_primitive(
+    /// The closest of a leaf's analytic primitives within `t_max`.
+    #[cold]
+    #[inline(never)]
+    fn analytic_closest(
         &self,
-        p: u32,
+        leaf: Leaf,
         ray: &Ray,
         shear: &RayShear,
-        t_max: f32,
-    ) -> Option<(f32, Vec2)> {
-        let [a, b, c] = self.triangles[p as usize];
-        if !a.x.is_nan() {
-            return triangle::intersect(shear, t_max, a, b, c)
-                .map(|(t, b1, b2)| (t, Vec2::new(b1, b2)));
+        mut t_max: f32,
+    ) -> Option<(usize, f32, Vec2)> {
+        let mut best = None;
+        for p in leaf.packets() {
+            for lane in 0..LANES {
+                let slot = p * LANES + lane;
+                let (s, i) = self.prims[slot];
+                if (s, i) == NO_PRIM || self.packets[p].vertices(lane).is_some() {
+                    continue;
+                }
+                if let Some((t, c)) = self.shapes[s as usize].intersect(i, ray, shear, t_max) {
+                    if t < t_max {
+                        t_max = t;
+                        best = Some((slot, t, c));
+                    }
+                }
+            }
         }
-        let (s, i) = self.prims[p as usize];
-        self.shapes[s as usize].intersect(i, ray, shear, t_max)
+        best
     }
 
     /// Intersects by testing every primitive (for tests of the BVH).
     pub fn intersect_brute_force(&self, ray: &Ray) -> Option<(u32, u32, f32)> {
         let shear = RayShear::new(ray.o, ray.d);
         let mut best: Option<(u32, u32, f32)> = None;
-        for &(s, i) in &self.prims {
+        for &(s, i) in self.prims.iter().filter(|&&p| p != NO_PRIM) {
             let t_max = best.map_or(ray.t_max, |b| b.2);
             if let Some((t, _)) = self.shapes[s as usize].intersect(i, ray, &shear, t_max) {
                 best = Some((s, i, t));

@@ -1,0 +1,334 @@
+//! Four-lane single-precision vectors for the wide BVH and the triangle
+//! packets: SSE2 through `std::arch` on x86-64 (part of that target's
+//! baseline, so no runtime detection is needed and the code is always
+//! safe to run), plain arrays elsewhere.
+//!
+//! Every operation is the IEEE operation of its scalar counterpart (no
+//! fused multiply-add, no approximate reciprocal), so a computation
+//! written lane-wise gives bit-identical results to the same computation
+//! written with `f32`. `min` and `max` follow SSE's rule: `a.min(b)` is
+//! `if a < b { a } else { b }`, so a NaN in `a` yields `b`.
+//!
+//! ```
+//! use quasar::geometry::simd::F4;
+//!
+//! let a = F4::new([1.0, 2.0, 3.0, 4.0]);
+//! let b = F4::splat(2.5);
+//! assert_eq!((a * b).to_array(), [2.5, 5.0, 7.5, 10.0]);
+//! assert_eq!(a.lt(b).bits(), 0b0011);
+//! ```
+
+use std::ops::{Add, BitAnd, BitOr, Div, Mul, Sub};
+
+#[cfg(target_arch = "x86_64")]
+use std::arch::x86_64::*;
+
+/// Four `f32` lanes.
+#[derive(Clone, Copy, Debug)]
+#[repr(transparent)]
+pub struct F4(
+    #[cfg(target_arch = "x86_64")] __m128,
+    #[cfg(not(target_arch = "x86_64"))] [f32; 4],
+);
+
+/// A four-lane mask (all ones or all zeros per lane).
+#[derive(Clone, Copy, Debug)]
+#[repr(transparent)]
+pub struct M4(
+    #[cfg(target_arch = "x86_64")] __m128,
+    #[cfg(not(target_arch = "x86_64"))] [bool; 4],
+);
+
+// SAFETY (whole x86-64 section): SSE and SSE2 are part of the x86-64
+// baseline, so these intrinsics are available on every CPU that runs the
+// binary; loads and stores go through references to `[f32; 4]`.
+#[cfg(target_arch = "x86_64")]
+impl F4 {
+    /// The lanes of an array.
+    #[inline(always)]
+    pub fn new(v: [f32; 4]) -> F4 {
+        unsafe { F4(_mm_loadu_ps(v.as_ptr())) }
+    }
+    /// Loads an array.
+    #[inline(always)]
+    pub fn load(v: &[f32; 4]) -> F4 {
+        unsafe { F4(_mm_loadu_ps(v.as_ptr())) }
+    }
+    /// All lanes `x`.
+    #[inline(always)]
+    pub fn splat(x: f32) -> F4 {
+        unsafe { F4(_mm_set1_ps(x)) }
+    }
+    /// The lanes as an array.
+    #[inline(always)]
+    pub fn to_array(self) -> [f32; 4] {
+        let mut out = [0.0f32; 4];
+        unsafe { _mm_storeu_ps(out.as_mut_ptr(), self.0) };
+        out
+    }
+    /// Lane-wise `if self < o { self } else { o }`.
+    #[inline(always)]
+    pub fn min(self, o: F4) -> F4 {
+        unsafe { F4(_mm_min_ps(self.0, o.0)) }
+    }
+    /// Lane-wise `if self > o { self } else { o }`.
+    #[inline(always)]
+    pub fn max(self, o: F4) -> F4 {
+        unsafe { F4(_mm_max_ps(self.0, o.0)) }
+    }
+    /// Lane-wise absolute value.
+    #[inline(always)]
+    pub fn abs(self) -> F4 {
+        unsafe { F4(_mm_andnot_ps(_mm_set1_ps(-0.0), self.0)) }
+    }
+    /// Lane-wise `self < o`.
+    #[inline(always)]
+    pub fn lt(self, o: F4) -> M4 {
+        unsafe { M4(_mm_cmplt_ps(self.0, o.0)) }
+    }
+    /// Lane-wise `self <= o`.
+    #[inline(always)]
+    pub fn le(self, o: F4) -> M4 {
+        unsafe { M4(_mm_cmple_ps(self.0, o.0)) }
+    }
+    /// Lane-wise `self > o`.
+    #[inline(always)]
+    pub fn gt(self, o: F4) -> M4 {
+        unsafe { M4(_mm_cmpgt_ps(self.0, o.0)) }
+    }
+    /// Lane-wise `self >= o`.
+    #[inline(always)]
+    pub fn ge(self, o: F4) -> M4 {
+        unsafe { M4(_mm_cmpge_ps(self.0, o.0)) }
+    }
+    /// Lane-wise `self == o`.
+    #[inline(always)]
+    pub fn eq(self, o: F4) -> M4 {
+        unsafe { M4(_mm_cmpeq_ps(self.0, o.0)) }
+    }
+    /// Lane-wise "is NaN".
+    #[inline(always)]
+    pub fn is_nan(self) -> M4 {
+        unsafe { M4(_mm_cmpunord_ps(self.0, self.0)) }
+    }
+    /// Lane-wise `if m { a } else { b }`.
+    #[inline(always)]
+    pub fn select(m: M4, a: F4, b: F4) -> F4 {
+        unsafe { F4(_mm_or_ps(_mm_and_ps(m.0, a.0), _mm_andnot_ps(m.0, b.0))) }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+impl M4 {
+    /// Bit `i` set where lane `i` is true.
+    #[inline(always)]
+    pub fn bits(self) -> u32 {
+        unsafe { _mm_movemask_ps(self.0) as u32 }
+    }
+    /// Lane-wise `self && !o`.
+    #[inline(always)]
+    pub fn and_not(self, o: M4) -> M4 {
+        unsafe { M4(_mm_andnot_ps(o.0, self.0)) }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+macro_rules! binop {
+    ($tr:ident, $f:ident, $intr:ident) => {
+        impl $tr for F4 {
+            type Output = F4;
+            #[inline(always)]
+            fn $f(self, o: F4) -> F4 {
+                unsafe { F4($intr(self.0, o.0)) }
+            }
+        }
+    };
+}
+#[cfg(target_arch = "x86_64")]
+binop!(Add, add, _mm_add_ps);
+#[cfg(target_arch = "x86_64")]
+binop!(Sub, sub, _mm_sub_ps);
+#[cfg(target_arch = "x86_64")]
+binop!(Mul, mul, _mm_mul_ps);
+#[cfg(target_arch = "x86_64")]
+binop!(Div, div, _mm_div_ps);
+
+#[cfg(target_arch = "x86_64")]
+impl BitAnd for M4 {
+    type Output = M4;
+    #[inline(always)]
+    fn bitand(self, o: M4) -> M4 {
+        unsafe { M4(_mm_and_ps(self.0, o.0)) }
+    }
+}
+#[cfg(target_arch = "x86_64")]
+impl BitOr for M4 {
+    type Output = M4;
+    #[inline(always)]
+    fn bitor(self, o: M4) -> M4 {
+        unsafe { M4(_mm_or_ps(self.0, o.0)) }
+    }
+}
+
+// The portable fallback: the same operations lane by lane.
+#[cfg(not(target_arch = "x86_64"))]
+impl F4 {
+    /// The lanes of an array.
+    #[inline(always)]
+    pub fn new(v: [f32; 4]) -> F4 {
+        F4(v)
+    }
+    /// Loads an array.
+    #[inline(always)]
+    pub fn load(v: &[f32; 4]) -> F4 {
+        F4(*v)
+    }
+    /// All lanes `x`.
+    #[inline(always)]
+    pub fn splat(x: f32) -> F4 {
+        F4([x; 4])
+    }
+    /// The lanes as an array.
+    #[inline(always)]
+    pub fn to_array(self) -> [f32; 4] {
+        self.0
+    }
+    #[inline(always)]
+    fn map2(self, o: F4, f: impl Fn(f32, f32) -> f32) -> F4 {
+        F4(std::array::from_fn(|i| f(self.0[i], o.0[i])))
+    }
+    #[inline(always)]
+    fn cmp(self, o: F4, f: impl Fn(f32, f32) -> bool) -> M4 {
+        M4(std::array::from_fn(|i| f(self.0[i], o.0[i])))
+    }
+    /// Lane-wise `if self < o { self } else { o }`.
+    #[inline(always)]
+    pub fn min(self, o: F4) -> F4 {
+        self.map2(o, |a, b| if a < b { a } else { b })
+    }
+    /// Lane-wise `if self > o { self } else { o }`.
+    #[inline(always)]
+    pub fn max(self, o: F4) -> F4 {
+        self.map2(o, |a, b| if a > b { a } else { b })
+    }
+    /// Lane-wise absolute value.
+    #[inline(always)]
+    pub fn abs(self) -> F4 {
+        F4(self.0.map(f32::abs))
+    }
+    /// Lane-wise `self < o`.
+    #[inline(always)]
+    pub fn lt(self, o: F4) -> M4 {
+        self.cmp(o, |a, b| a < b)
+    }
+    /// Lane-wise `self <= o`.
+    #[inline(always)]
+    pub fn le(self, o: F4) -> M4 {
+        self.cmp(o, |a, b| a <= b)
+    }
+    /// Lane-wise `self > o`.
+    #[inline(always)]
+    pub fn gt(self, o: F4) -> M4 {
+        self.cmp(o, |a, b| a > b)
+    }
+    /// Lane-wise `self >= o`.
+    #[inline(always)]
+    pub fn ge(self, o: F4) -> M4 {
+        self.cmp(o, |a, b| a >= b)
+    }
+    /// Lane-wise `self == o`.
+    #[inline(always)]
+    pub fn eq(self, o: F4) -> M4 {
+        self.cmp(o, |a, b| a == b)
+    }
+    /// Lane-wise "is NaN".
+    #[inline(always)]
+    pub fn is_nan(self) -> M4 {
+        M4(self.0.map(f32::is_nan))
+    }
+    /// Lane-wise `if m { a } else { b }`.
+    #[inline(always)]
+    pub fn select(m: M4, a: F4, b: F4) -> F4 {
+        F4(std::array::from_fn(
+            |i| if m.0[i] { a.0[i] } else { b.0[i] },
+        ))
+    }
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+impl M4 {
+    /// Bit `i` set where lane `i` is true.
+    #[inline(always)]
+    pub fn bits(self) -> u32 {
+        (0..4).map(|i| (self.0[i] as u32) << i).sum()
+    }
+    /// Lane-wise `self && !o`.
+    #[inline(always)]
+    pub fn and_not(self, o: M4) -> M4 {
+        M4(std::array::from_fn(|i| self.0[i] && !o.0[i]))
+    }
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+macro_rules! binop {
+    ($tr:ident, $f:ident, $op:tt) => {
+        impl $tr for F4 {
+            type Output = F4;
+            #[inline(always)]
+            fn $f(self, o: F4) -> F4 {
+                self.map2(o, |a, b| a $op b)
+            }
+        }
+    };
+}
+#[cfg(not(target_arch = "x86_64"))]
+binop!(Add, add, +);
+#[cfg(not(target_arch = "x86_64"))]
+binop!(Sub, sub, -);
+#[cfg(not(target_arch = "x86_64"))]
+binop!(Mul, mul, *);
+#[cfg(not(target_arch = "x86_64"))]
+binop!(Div, div, /);
+
+#[cfg(not(target_arch = "x86_64"))]
+impl BitAnd for M4 {
+    type Output = M4;
+    #[inline(always)]
+    fn bitand(self, o: M4) -> M4 {
+        M4(std::array::from_fn(|i| self.0[i] && o.0[i]))
+    }
+}
+#[cfg(not(target_arch = "x86_64"))]
+impl BitOr for M4 {
+    type Output = M4;
+    #[inline(always)]
+    fn bitor(self, o: M4) -> M4 {
+        M4(std::array::from_fn(|i| self.0[i] || o.0[i]))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn min_max_follow_the_sse_nan_rule() {
+        let a = F4::new([f32::NAN, 1.0, 3.0, -0.0]);
+        let b = F4::new([2.0, f32::NAN, 2.0, 0.0]);
+        let mn = a.min(b).to_array();
+        let mx = a.max(b).to_array();
+        assert_eq!(mn[0], 2.0);
+        assert!(mn[1].is_nan());
+        assert_eq!(mn[2], 2.0);
+        assert_eq!(mx[0], 2.0);
+        assert!(mx[1].is_nan());
+        assert_eq!(mx[2], 3.0);
+        assert_eq!(a.is_nan().bits(), 0b0001);
+        let s = F4::select(a.gt(b), F4::splat(1.0), F4::splat(0.0));
+        assert_eq!(s.to_array(), [0.0, 0.0, 1.0, 0.0]);
+        assert_eq!(
+            F4::new([-1.0, 2.0, -0.0, 4.0]).abs().to_array(),
+            [1.0, 2.0, 0.0, 4.0]
+        );
+    }
+}
