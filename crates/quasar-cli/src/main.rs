@@ -1,5 +1,6 @@
 //! The `quasar` command: render scenes, merge sample ranges, compare images.
 
+mod bench;
 mod compare;
 mod points;
 mod render_cmd;
@@ -28,6 +29,8 @@ enum Command {
     Study(study::StudyArgs),
     /// Sample patterns and their discrepancy.
     Points(points::PointsArgs),
+    /// Ray-casting and rendering benchmarks.
+    Bench(bench::BenchArgs),
 }
 
 /// An error with the exit status it maps to.
@@ -65,6 +68,7 @@ fn main() -> ExitCode {
         Command::Compare(args) => compare::compare(args),
         Command::Points(args) => points::points(args, &quasar::sampling::make_sampler),
         Command::Study(args) => study::study(args),
+        Command::Bench(args) => bench::bench(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -15,7 +15,7 @@
 
 use super::aabb::Aabb;
 use super::ray::Ray;
-use glam::Vec3;
+use glam::Vec3A;
 
 const BINS: usize = 32;
 /// Largest leaf, in primitives.
@@ -47,11 +47,61 @@ pub struct Bvh {
     pub(crate) order: Vec<u32>,
 }
 
+/// A box in SIMD registers (the build's hot loops are unions of boxes).
+#[derive(Clone, Copy)]
+struct Box3A {
+    min: Vec3A,
+    max: Vec3A,
+}
+
+impl Box3A {
+    const EMPTY: Box3A = Box3A {
+        min: Vec3A::splat(f32::INFINITY),
+        max: Vec3A::splat(f32::NEG_INFINITY),
+    };
+
+    #[inline(always)]
+    fn union(self, o: Box3A) -> Box3A {
+        Box3A {
+            min: self.min.min(o.min),
+            max: self.max.max(o.max),
+        }
+    }
+
+    #[inline(always)]
+    fn grow(self, p: Vec3A) -> Box3A {
+        Box3A {
+            min: self.min.min(p),
+            max: self.max.max(p),
+        }
+    }
+
+    #[inline(always)]
+    fn half_area(&self) -> f32 {
+        let e = (self.max - self.min).max(Vec3A::ZERO);
+        e.x * e.y + e.y * e.z + e.z * e.x
+    }
+
+    fn to_aabb(self) -> Aabb {
+        Aabb {
+            min: self.min.into(),
+            max: self.max.into(),
+        }
+    }
+}
+
 #[derive(Clone, Copy)]
 struct BuildPrim {
-    bounds: Aabb,
-    centroid: Vec3,
+    bounds: Box3A,
     index: u32,
+}
+
+impl BuildPrim {
+    /// Twice the centroid (the factor 2 does not change any split).
+    #[inline(always)]
+    fn centroid(&self) -> Vec3A {
+        self.bounds.min + self.bounds.max
+    }
 }
 
 impl Bvh {
@@ -62,8 +112,10 @@ impl Bvh {
             .enumerate()
             .filter(|(_, b)| !b.is_empty())
             .map(|(i, b)| BuildPrim {
-                bounds: *b,
-                centroid: b.center(),
+                bounds: Box3A {
+                    min: b.min.into(),
+                    max: b.max.into(),
+                },
                 index: i as u32,
             })
             .collect();
@@ -212,41 +264,71 @@ fn blocks(n: u32) -> f32 {
 
 /// Maps centroids to bins along each axis.
 struct Binning {
-    min: Vec3,
-    scale: Vec3,
+    min: Vec3A,
+    scale: Vec3A,
+    /// Bins in use: fewer for small nodes, whose cost is otherwise the
+    /// sweep over empty bins.
+    bins: usize,
 }
 
 impl Binning {
-    fn new(cb: &Aabb) -> Binning {
-        let e = cb.extent();
-        // Slightly under BINS so that the maximum maps into the last bin.
-        let k = BINS as f32 * (1.0 - 1e-6);
+    fn new(cb: &Box3A, n: usize) -> Binning {
+        let bins = (4 + n / 4).min(BINS);
+        let e = cb.max - cb.min;
+        // Slightly under `bins` so that the maximum maps into the last bin.
+        let k = bins as f32 * (1.0 - 1e-6);
         let s = |x: f32| if x > 0.0 { k / x } else { 0.0 };
         Binning {
             min: cb.min,
-            scale: Vec3::new(s(e.x), s(e.y), s(e.z)),
+            scale: Vec3A::new(s(e.x), s(e.y), s(e.z)),
+            bins,
         }
     }
 
+    /// The bin of centroid `c` on each axis.
     #[inline(always)]
-    fn bin(&self, c: Vec3, axis: usize) -> usize {
-        let b = ((c[axis] - self.min[axis]) * self.scale[axis]) as usize;
-        b.min(BINS - 1)
+    fn bins(&self, c: Vec3A) -> [usize; 3] {
+        let t = truncate((c - self.min) * self.scale);
+        // NaN truncates to i32::MIN, which the clamp also catches.
+        t.map(|i| (i as u32 as usize).min(self.bins - 1))
+    }
+
+    #[inline(always)]
+    fn bin(&self, c: Vec3A, axis: usize) -> usize {
+        self.bins(c)[axis]
+    }
+}
+
+/// Lane-wise truncation to integers (one `cvttps2dq`; the saturating
+/// `as usize` casts cost several instructions a lane).
+#[inline(always)]
+fn truncate(v: Vec3A) -> [i32; 3] {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{__m128, _mm_cvttps_epi32};
+        // SAFETY: SSE2 is part of the x86-64 baseline; both types are 16
+        // plain bytes.
+        let i: [i32; 4] = unsafe { std::mem::transmute(_mm_cvttps_epi32(__m128::from(v))) };
+        [i[0], i[1], i[2]]
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        [v.x as i32, v.y as i32, v.z as i32]
     }
 }
 
 /// Builds the subtree over `prims` (which start at `first` in the final
 /// order) by appending its nodes to `nodes`; returns the subtree's root.
 fn build_node(nodes: &mut Vec<Node>, prims: &mut [BuildPrim], first: usize, depth: usize) -> usize {
-    let mut bounds = Aabb::EMPTY;
-    let mut cb = Aabb::EMPTY;
+    let mut bounds = Box3A::EMPTY;
+    let mut cb = Box3A::EMPTY;
     for p in prims.iter() {
         bounds = bounds.union(p.bounds);
-        cb = cb.grow(p.centroid);
+        cb = cb.grow(p.centroid());
     }
     let node_index = nodes.len();
     nodes.push(Node {
-        bounds,
+        bounds: bounds.to_aabb(),
         offset: 0,
         count: 0,
         axis: 0,
@@ -258,10 +340,10 @@ fn build_node(nodes: &mut Vec<Node>, prims: &mut [BuildPrim], first: usize, dept
     } else if depth >= SAH_DEPTH {
         (n > BLOCK).then(|| median_split(prims, &cb))
     } else {
-        let binning = Binning::new(&cb);
-        match best_split(prims, &binning, bounds.surface_area()) {
+        let binning = Binning::new(&cb, n);
+        match best_split(prims, &binning, bounds.half_area()) {
             Some(s) if n > MAX_LEAF || s.cost < leaf_cost => {
-                let m = partition(prims, |p| binning.bin(p.centroid, s.axis) < s.bin);
+                let m = partition(prims, |p| binning.bin(p.centroid(), s.axis) < s.bin);
                 Some((if m == 0 || m == n { n / 2 } else { m }, s.axis))
             }
             Some(_) => None,
@@ -322,13 +404,14 @@ fn best_split(prims: &[BuildPrim], binning: &Binning, parent_area: f32) -> Optio
     if parent_area <= 0.0 {
         return None;
     }
+    let nb = binning.bins;
     let mut counts = [[0u32; BINS]; 3];
-    let mut boxes = [[Aabb::EMPTY; BINS]; 3];
+    let mut boxes = [[Box3A::EMPTY; BINS]; 3];
     for p in prims {
+        let b = binning.bins(p.centroid());
         for axis in 0..3 {
-            let b = binning.bin(p.centroid, axis);
-            counts[axis][b] += 1;
-            boxes[axis][b] = boxes[axis][b].union(p.bounds);
+            counts[axis][b[axis]] += 1;
+            boxes[axis][b[axis]] = boxes[axis][b[axis]].union(p.bounds);
         }
     }
     let mut best: Option<Split> = None;
@@ -340,22 +423,22 @@ fn best_split(prims: &[BuildPrim], binning: &Binning, parent_area: f32) -> Optio
         // Sweep from the right to get suffix costs.
         let mut right_cost = [0.0f32; BINS];
         let mut right_count = [0u32; BINS];
-        let (mut acc, mut cnt) = (Aabb::EMPTY, 0u32);
-        for i in (1..BINS).rev() {
+        let (mut acc, mut cnt) = (Box3A::EMPTY, 0u32);
+        for i in (1..nb).rev() {
             acc = acc.union(boxes[i]);
             cnt += counts[i];
-            right_cost[i] = acc.surface_area() * blocks(cnt);
+            right_cost[i] = acc.half_area() * blocks(cnt);
             right_count[i] = cnt;
         }
-        let (mut acc, mut cnt) = (Aabb::EMPTY, 0u32);
-        for i in 1..BINS {
+        let (mut acc, mut cnt) = (Box3A::EMPTY, 0u32);
+        for i in 1..nb {
             acc = acc.union(boxes[i - 1]);
             cnt += counts[i - 1];
             if cnt == 0 || right_count[i] == 0 {
                 continue;
             }
             let cost =
-                TRAVERSAL_COST + (acc.surface_area() * blocks(cnt) + right_cost[i]) / parent_area;
+                TRAVERSAL_COST + (acc.half_area() * blocks(cnt) + right_cost[i]) / parent_area;
             if best.is_none_or(|b| cost < b.cost) {
                 best = Some(Split { axis, bin: i, cost });
             }
@@ -366,8 +449,8 @@ fn best_split(prims: &[BuildPrim], binning: &Binning, parent_area: f32) -> Optio
 
 /// An object-median split along the widest centroid axis; returns the
 /// split position and axis.
-fn median_split(prims: &mut [BuildPrim], cb: &Aabb) -> (usize, usize) {
-    let e = cb.extent();
+fn median_split(prims: &mut [BuildPrim], cb: &Box3A) -> (usize, usize) {
+    let e = cb.max - cb.min;
     let axis = if e.x >= e.y && e.x >= e.z {
         0
     } else if e.y >= e.z {
@@ -376,7 +459,9 @@ fn median_split(prims: &mut [BuildPrim], cb: &Aabb) -> (usize, usize) {
         2
     };
     let mid = prims.len() / 2;
-    prims.select_nth_unstable_by(mid, |a, b| a.centroid[axis].total_cmp(&b.centroid[axis]));
+    prims.select_nth_unstable_by(mid, |a, b| {
+        a.centroid()[axis].total_cmp(&b.centroid()[axis])
+    });
     (mid, axis)
 }
 

@@ -1,0 +1,144 @@
+#!/usr/bin/env python3
+"""Ray-casting throughput of Quasar against Intel Embree 3 on the same
+triangles and the same rays, in one run.
+
+    python3 benchmarks/vs_embree.py [--mesh FILE[:SUBDIV]]... [--rounds 3]
+
+For each mesh, `quasar bench rays --json` builds its BVH, times its primary,
+incoherent and shadow batches and writes them (`--dump-rays`,
+`--dump-triangles`); `benchmarks/embree_bench.c` (compiled here with the
+system `cc` against Debian's libembree-dev) traces the very same rays. The
+two alternate for `--rounds` rounds (Quasar, Embree, Quasar, ...), and the
+median of each figure over the rounds is reported with the ratio
+Quasar / Embree (above 1: Quasar is faster; for build times below 1 is
+faster). The load average is printed with every round: on a shared machine
+only ratios measured side by side mean much. `--json FILE` keeps everything.
+
+Not part of CI: it needs libembree-dev (`apt-get install libembree-dev`)
+and a release build (`cargo build --release`).
+"""
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(HERE)
+DEFAULT_MESHES = [
+    os.path.join(ROOT, "..", "shared", "meshes", "stanford-bunny.obj") + ":0",
+    os.path.join(ROOT, "..", "shared", "meshes", "stanford-bunny.obj") + ":2",
+]
+BATCHES = ["primary", "incoherent", "shadow"]
+
+
+def load():
+    with open("/proc/loadavg") as f:
+        return float(f.read().split()[0])
+
+
+def compile_embree(out_dir):
+    exe = os.path.join(out_dir, "embree_bench")
+    src = os.path.join(HERE, "embree_bench.c")
+    cmd = ["cc", "-O2", "-o", exe, src, "-lembree3", "-lpthread"]
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    if r.returncode != 0:
+        sys.exit(
+            "cannot build embree_bench.c (is libembree-dev installed?):\n" + r.stderr
+        )
+    return exe
+
+
+def run_json(cmd):
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    if r.returncode != 0:
+        sys.exit(f"{' '.join(cmd)} failed:\n{r.stderr}")
+    return json.loads(r.stdout)
+
+
+def median(xs):
+    return statistics.median(xs) if xs else float("nan")
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument(
+        "--mesh",
+        action="append",
+        help="FILE[:SUBDIV] (SUBDIV: 4-to-1 subdivisions, 2 makes the bunny 1.1M triangles)",
+    )
+    ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--count", type=int, default=1 << 20, help="rays per batch")
+    ap.add_argument("--repeat", type=int, default=3, help="passes per batch (best counts)")
+    ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument(
+        "--quasar", default=os.path.join(ROOT, "target", "release", "quasar")
+    )
+    ap.add_argument("--json", help="write all figures here")
+    args = ap.parse_args()
+    meshes = args.mesh or DEFAULT_MESHES
+    if not os.path.exists(args.quasar):
+        sys.exit(f"{args.quasar} is missing: run cargo build --release first")
+
+    results = []
+    with tempfile.TemporaryDirectory(prefix="quasar-vs-embree-") as tmp:
+        embree = compile_embree(tmp)
+        for spec in meshes:
+            path, _, sub = spec.rpartition(":")
+            if not path or not sub.isdigit():
+                path, sub = spec, "0"
+            rays = os.path.join(tmp, "rays.bin")
+            tris = os.path.join(tmp, "tris.bin")
+            base = [args.quasar, "bench", "rays", "--mesh", path, "--subdivide", sub,
+                    "--json", "--threads", str(args.threads), "--repeat", str(args.repeat)]
+            ours, theirs, loads = [], [], []
+            for k in range(args.rounds):
+                l0 = load()
+                if k == 0:
+                    q = run_json(base + ["--count", str(args.count), "--dump-rays", rays,
+                                         "--dump-triangles", tris])
+                else:
+                    q = run_json(base + ["--rays", rays])
+                e = run_json([embree, tris, rays, str(args.threads), str(args.repeat)])
+                ours.append(q)
+                theirs.append(e)
+                loads.append((l0, load()))
+                print(f"  round {k + 1}: load {l0:.2f} -> {loads[-1][1]:.2f}", file=sys.stderr)
+            rows = []
+            for b in BATCHES:
+                for suffix, label in [("_1t", "1 thread"), ("", f"{args.threads} threads")]:
+                    key = b + suffix
+                    q = median([r["mrays_per_s"][key] for r in ours])
+                    e = median([r["mrays_per_s"][key] for r in theirs])
+                    rows.append((f"{b} Mrays/s, {label}", q, e, q / e))
+            qb = median([r["build_ms"] for r in ours])
+            eb1 = median([r["build_ms_1t"] for r in theirs])
+            eb = median([r["build_ms"] for r in theirs])
+            rows.append((f"build ms ({args.threads} threads; Embree 1 thread: {eb1:.1f})", qb, eb, qb / eb))
+            hits = {
+                b: (ours[0]["hits"][b]["hits"], theirs[0]["hits"][b]["hits"])
+                for b in BATCHES
+                if b in theirs[0]["hits"]
+            }
+            mem = ours[0]["memory"]["bytes_per_triangle"]
+            name = os.path.basename(path) + (f" x4^{sub}" if sub != "0" else "")
+            print(f"\n{name}: {ours[0]['triangles']} triangles, Embree {theirs[0]['version']}, "
+                  f"Quasar BVH + triangles {mem:.1f} bytes/triangle, "
+                  f"load {min(l for l, _ in loads):.2f}..{max(l for _, l in loads):.2f}")
+            print(f"{'':44} {'Quasar':>10} {'Embree':>10} {'ratio':>7}")
+            for label, q, e, r in rows:
+                print(f"{label:44} {q:10.2f} {e:10.2f} {r:7.2f}")
+            print("hits (Quasar / Embree): " + ", ".join(
+                f"{b} {q}/{e}" for b, (q, e) in hits.items()))
+            results.append({"mesh": name, "quasar": ours, "embree": theirs, "loads": loads,
+                            "table": rows})
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(results, f, indent=1)
+
+
+if __name__ == "__main__":
+    main()
