@@ -278,8 +278,7 @@ impl Shape {
                     0.5
                 };
                 let b = warp::square_to_uniform_triangle(Vec2::new(ux, u.y));
-                let h = mesh_surface(m, i as u32, b);
-                (h.p, h.n)
+                mesh_point(m, i as u32, b)
             }
             ShapeGeometry::Sphere(s) => {
                 let n = warp::square_to_uniform_sphere(u);
@@ -456,6 +455,24 @@ fn disk_surface(d: &Disk, local: Vec3) -> SurfaceHit {
         shading: Frame::from_normal_tangent(d.normal, dpdu),
         uv: Vec2::new(r, phi / (2.0 * PI)),
     }
+}
+
+/// The point and geometric normal [`mesh_surface`] gives, without the
+/// shading frame and uv (what area sampling needs).
+fn mesh_point(m: &TriangleMesh, i: u32, b: Vec2) -> (Vec3, Vec3) {
+    let [i0, i1, i2] = m.indices[i as usize];
+    let (p0, p1, p2) = m.vertices(i);
+    let b0 = 1.0 - b.x - b.y;
+    let p = b0 * p0 + b.x * p1 + b.y * p2;
+    let mut n = (p1 - p0).cross(p2 - p0).normalize_or_zero();
+    if let Some(ns) = &m.normals {
+        let s = (b0 * ns[i0 as usize] + b.x * ns[i1 as usize] + b.y * ns[i2 as usize])
+            .normalize_or_zero();
+        if s != Vec3::ZERO && n.dot(s) < 0.0 {
+            n = -n;
+        }
+    }
+    (p, n)
 }
 
 fn mesh_surface(m: &TriangleMesh, i: u32, b: Vec2) -> SurfaceHit {
