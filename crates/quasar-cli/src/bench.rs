@@ -256,7 +256,7 @@ fn read_rays(path: &Path) -> Result<Vec<Ray>, Failure> {
     for (i, rec) in bytes.chunks_exact(32).enumerate() {
         let f: [f32; 8] =
             std::array::from_fn(|k| f32::from_le_bytes(rec[4 * k..4 * k + 4].try_into().unwrap()));
-        if f.iter().any(|x| x.is_nan()) || f[6] != 0.0 || !(f[7] > 0.0) {
+        if f.iter().any(|x| x.is_nan()) || f[6] != 0.0 || f[7] <= 0.0 {
             return Err(Failure::usage(format!(
                 "{}: ray {i}: NaN, tmin other than 0, or tmax not positive",
                 path.display()

@@ -1,0 +1,89 @@
+//! `quasar bench rays`: the JSON keys the peer scripts read, a ray batch
+//! written with `--dump-rays` and read back with `--rays` gives the same
+//! hits, and a malformed batch is a usage error (status 2).
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn quasar(args: &[&str], dir: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_quasar"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("run quasar")
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("quasar-bench-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// A closed box of 12 triangles.
+const CUBE: &str =
+    "v -1 -1 -1\nv 1 -1 -1\nv 1 1 -1\nv -1 1 -1\nv -1 -1 1\nv 1 -1 1\nv 1 1 1\nv -1 1 1\n\
+f 1 2 3 4\nf 5 8 7 6\nf 1 5 6 2\nf 2 6 7 3\nf 3 7 8 4\nf 4 8 5 1\n";
+
+fn json(out: &Output) -> serde_json::Value {
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("json")
+}
+
+#[test]
+fn bench_rays_reports_and_round_trips_its_batches() {
+    let d = temp_dir("rays");
+    std::fs::write(d.join("cube.obj"), CUBE).unwrap();
+    let common = [
+        "bench",
+        "rays",
+        "--mesh",
+        "cube.obj",
+        "--repeat",
+        "1",
+        "--threads",
+        "2",
+        "--json",
+    ];
+    let mut first: Vec<&str> = common.to_vec();
+    first.extend([
+        "--count",
+        "2000",
+        "--dump-rays",
+        "r.bin",
+        "--dump-triangles",
+        "t.bin",
+    ]);
+    let a = json(&quasar(&first, &d));
+    assert_eq!(a["triangles"], 12);
+    assert!(a["build_ms"].as_f64().unwrap() >= 0.0);
+    for k in ["primary", "incoherent", "incoherent_1t", "shadow"] {
+        assert!(a["mrays_per_s"][k].as_f64().unwrap() > 0.0, "{k}");
+    }
+    assert!(a["memory"]["bytes_per_triangle"].as_f64().unwrap() > 0.0);
+    // Every ray starts inside the closed cube: all of them hit, and every
+    // shadow ray (both ends inside) is unblocked.
+    assert_eq!(a["hits"]["incoherent"]["hits"], 2000);
+    assert_eq!(a["hits"]["shadow"]["hits"], 0);
+    assert_eq!(std::fs::metadata(d.join("r.bin")).unwrap().len(), 2000 * 32);
+    assert_eq!(std::fs::metadata(d.join("t.bin")).unwrap().len(), 12 * 36);
+
+    let mut again: Vec<&str> = common.to_vec();
+    again.extend(["--rays", "r.bin"]);
+    let b = json(&quasar(&again, &d));
+    assert_eq!(a["hits"], b["hits"]);
+
+    std::fs::write(d.join("bad.bin"), [0u8; 33]).unwrap();
+    let out = quasar(
+        &["bench", "rays", "--mesh", "cube.obj", "--rays", "bad.bin"],
+        &d,
+    );
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("bad.bin"));
+    let out = quasar(&["bench", "rays", "--mesh", "cube.txt"], &d);
+    assert_eq!(out.status.code(), Some(2));
+}
