@@ -82,6 +82,8 @@ SCENES = {
     "bunny-box": (REPO / "scenes" / "bunny-box.xml", 4096),
     "spot-sky": (REPO / "scenes" / "spot-sky.xml", 16384),
     "cbox-spheres": (SHARED / "scenes" / "cbox-spheres" / "scene.xml", 4096),
+    "veach-mis": (SHARED / "scenes" / "veach-mis" / "scene.xml", 4096),
+    "materials": (REPO / "scenes" / "materials.xml", 4096),
 }
 
 

@@ -15,7 +15,11 @@ use crate::geometry::{Shape, ShapeGeometry};
 use crate::integrator::{Integrator, PathIntegrator};
 use crate::render::{FilmSpec, RenderJob};
 use crate::sampling::{make_sampler, Randomize, Sampler, SamplerConfig};
-use crate::scene::bsdf::{Bsdf, Diffuse, SmoothConductor, SmoothDielectric, TwoSided};
+use crate::scene::bsdf::microfacet::{MicrofacetDistribution, MicrofacetType};
+use crate::scene::bsdf::{
+    conductor_ior, Bsdf, Diffuse, Plastic, RoughConductor, RoughDielectric, RoughPlastic,
+    SmoothConductor, SmoothDielectric, ThinDielectric, TwoSided,
+};
 use crate::scene::camera::{horizontal_fov, Camera, FovAxis};
 use crate::scene::light::{AreaLight, ConstantEnvironment, Light, PointLight};
 use crate::scene::texture::Texture;
@@ -642,9 +646,10 @@ fn build_free_emitter(b: &mut Builder, n: &Node) -> Result<()> {
     Ok(())
 }
 
-/// Named indices of refraction (Mitsuba 3's table, `ior.h`).
+/// Named indices of refraction (Mitsuba 3's table, `ior.h`; complete as
+/// of Mitsuba 3.9.1), matched case-insensitively as Mitsuba does.
 pub fn named_ior(name: &str) -> Option<f32> {
-    Some(match name {
+    Some(match name.to_ascii_lowercase().as_str() {
         "vacuum" => 1.0,
         "helium" => 1.000036,
         "hydrogen" => 1.000132,
@@ -732,23 +737,137 @@ fn build_bsdf_object(b: &mut Builder, n: &Node) -> Result<Arc<dyn Bsdf>> {
         }
         "conductor" => {
             b.warn_unused(n, &["specular_reflectance", "material", "eta", "k"]);
-            let specular = colour_param(n, "specular_reflectance", Vec3::ONE)?;
-            let material = n.string_or("material", "none")?;
-            if n.has("eta") || n.has("k") {
-                SmoothConductor {
-                    eta: n.rgb_or("eta", Vec3::ZERO)?,
-                    k: n.rgb_or("k", Vec3::ONE)?,
-                    specular_reflectance: specular,
-                }
-                .into_arc()
-            } else if material == "none" {
-                SmoothConductor::mirror(specular).into_arc()
-            } else {
-                return Err(n.prop_error(
+            let (eta, k) = conductor_eta_k(b, n)?;
+            let specular = texture_param(b, n, "specular_reflectance", Vec3::ONE)?;
+            Arc::new(SmoothConductor::new(eta, k, specular))
+        }
+        "roughconductor" => {
+            b.warn_unused(
+                n,
+                &[
+                    "specular_reflectance",
                     "material",
-                    format!("conductor material '{material}' is not supported yet"),
+                    "eta",
+                    "k",
+                    "distribution",
+                    "alpha",
+                    "alpha_u",
+                    "alpha_v",
+                    "sample_visible",
+                ],
+            );
+            let (eta, k) = conductor_eta_k(b, n)?;
+            let (alpha_u, alpha_v) = alpha_params(b, n)?;
+            Arc::new(RoughConductor {
+                distribution: distribution_param(n)?,
+                alpha_u,
+                alpha_v,
+                sample_visible: n.bool_or("sample_visible", true)?,
+                eta,
+                k,
+                specular_reflectance: texture_param(b, n, "specular_reflectance", Vec3::ONE)?,
+            })
+        }
+        "roughdielectric" => {
+            b.warn_unused(
+                n,
+                &[
+                    "int_ior",
+                    "ext_ior",
+                    "specular_reflectance",
+                    "specular_transmittance",
+                    "distribution",
+                    "alpha",
+                    "alpha_u",
+                    "alpha_v",
+                    "sample_visible",
+                ],
+            );
+            let (alpha_u, alpha_v) = alpha_params(b, n)?;
+            Arc::new(RoughDielectric {
+                distribution: distribution_param(n)?,
+                alpha_u,
+                alpha_v,
+                sample_visible: n.bool_or("sample_visible", true)?,
+                eta: relative_ior(n, "bk7")?,
+                specular_reflectance: texture_param(b, n, "specular_reflectance", Vec3::ONE)?,
+                specular_transmittance: texture_param(b, n, "specular_transmittance", Vec3::ONE)?,
+            })
+        }
+        "thindielectric" => {
+            b.warn_unused(
+                n,
+                &[
+                    "int_ior",
+                    "ext_ior",
+                    "specular_reflectance",
+                    "specular_transmittance",
+                ],
+            );
+            let mut d = ThinDielectric::new(relative_ior(n, "bk7")?, 1.0);
+            d.specular_reflectance = texture_param(b, n, "specular_reflectance", Vec3::ONE)?;
+            d.specular_transmittance = texture_param(b, n, "specular_transmittance", Vec3::ONE)?;
+            Arc::new(d)
+        }
+        "plastic" => {
+            b.warn_unused(
+                n,
+                &[
+                    "int_ior",
+                    "ext_ior",
+                    "diffuse_reflectance",
+                    "specular_reflectance",
+                    "nonlinear",
+                ],
+            );
+            Arc::new(Plastic::with(
+                texture_param(b, n, "diffuse_reflectance", Vec3::splat(0.5))?,
+                texture_param(b, n, "specular_reflectance", Vec3::ONE)?,
+                relative_ior(n, "polypropylene")?,
+                n.bool_or("nonlinear", false)?,
+            ))
+        }
+        "roughplastic" => {
+            b.warn_unused(
+                n,
+                &[
+                    "int_ior",
+                    "ext_ior",
+                    "diffuse_reflectance",
+                    "specular_reflectance",
+                    "nonlinear",
+                    "distribution",
+                    "alpha",
+                    "alpha_u",
+                    "alpha_v",
+                    "sample_visible",
+                ],
+            );
+            // Mitsuba's roughplastic takes a plain float roughness (its
+            // tables are precomputed) and no anisotropy.
+            let (au, av) = alpha_params(b, n)?;
+            if !(au.is_constant() && av.is_constant()) {
+                return Err(n.error("roughplastic needs a constant 'alpha' (no texture)"));
+            }
+            let (au, av) = (au.mean(), av.mean());
+            if au != av {
+                return Err(n.error(
+                    "roughplastic does not support anisotropic roughness (alpha_u != alpha_v)",
                 ));
             }
+            let distr = MicrofacetDistribution::new(
+                distribution_param(n)?,
+                au.x,
+                au.x,
+                n.bool_or("sample_visible", true)?,
+            );
+            Arc::new(RoughPlastic::with(
+                distr,
+                texture_param(b, n, "diffuse_reflectance", Vec3::splat(0.5))?,
+                texture_param(b, n, "specular_reflectance", Vec3::ONE)?,
+                relative_ior(n, "polypropylene")?,
+                n.bool_or("nonlinear", false)?,
+            ))
         }
         "dielectric" => {
             b.warn_unused(
@@ -786,20 +905,103 @@ fn build_bsdf_object(b: &mut Builder, n: &Node) -> Result<Arc<dyn Bsdf>> {
         }
         other => {
             return Err(n.error(format!(
-                "unknown BSDF '{other}' (known: diffuse, conductor, dielectric, twosided)"
+                "unknown BSDF '{other}' (known: diffuse, conductor, roughconductor, \
+                 dielectric, roughdielectric, thindielectric, plastic, roughplastic, twosided)"
             )))
         }
     })
 }
 
-trait IntoArcBsdf {
-    fn into_arc(self) -> Arc<dyn Bsdf>;
+/// `eta` and `k` of a conductor: given (defaults 0 and 1: a perfect
+/// mirror), or from a named `material` (not both), as Mitsuba.
+fn conductor_eta_k(b: &mut Builder, n: &Node) -> Result<(Texture, Texture)> {
+    let material = n.string_or("material", "none")?;
+    if n.has("eta") || n.child("eta").is_some() || material == "none" {
+        if material != "none" {
+            return Err(n.prop_error(
+                "material",
+                "specify either (eta, k) or material, not both",
+            ));
+        }
+        return Ok((
+            texture_param(b, n, "eta", Vec3::ZERO)?,
+            texture_param(b, n, "k", Vec3::ONE)?,
+        ));
+    }
+    let (eta, k) = conductor_ior::lookup(material).ok_or_else(|| {
+        n.prop_error(
+            "material",
+            format!(
+                "unknown conductor material '{material}' (known: none, {})",
+                conductor_ior::NAMES.join(", ")
+            ),
+        )
+    })?;
+    Ok((Texture::Constant(eta), Texture::Constant(k)))
 }
 
-impl IntoArcBsdf for SmoothConductor {
-    fn into_arc(self) -> Arc<dyn Bsdf> {
-        Arc::new(self)
+/// Mitsuba's `distribution`: `beckmann` (default) or `ggx`.
+fn distribution_param(n: &Node) -> Result<MicrofacetType> {
+    let name = n.string_or("distribution", "beckmann")?;
+    MicrofacetType::parse(name).ok_or_else(|| {
+        n.prop_error(
+            "distribution",
+            format!("unknown microfacet distribution '{name}' (known: beckmann, ggx)"),
+        )
+    })
+}
+
+/// The roughness of a microfacet BSDF: `alpha` (default 0.1) or both of
+/// `alpha_u` and `alpha_v`; floats or textures, checked non-negative and
+/// finite where constant.
+fn alpha_params(b: &mut Builder, n: &Node) -> Result<(Texture, Texture)> {
+    let given = |name: &str| n.has(name) || n.child(name).is_some();
+    let names = if given("alpha_u") || given("alpha_v") {
+        if !(given("alpha_u") && given("alpha_v")) {
+            return Err(n.error("both 'alpha_u' and 'alpha_v' must be given"));
+        }
+        if given("alpha") {
+            return Err(n.error("give either 'alpha' or 'alpha_u'/'alpha_v', not both"));
+        }
+        ["alpha_u", "alpha_v"]
+    } else {
+        ["alpha", "alpha"]
+    };
+    let mut out = Vec::with_capacity(2);
+    for name in names {
+        let t = texture_param(b, n, name, Vec3::splat(0.1))?;
+        if t.is_constant() {
+            let c = t.mean();
+            let a = (c.x + c.y + c.z) / 3.0;
+            if !(a.is_finite() && a >= 0.0) {
+                return Err(n.prop_error(
+                    name,
+                    format!("{name} must be a finite non-negative roughness, got {a}"),
+                ));
+            }
+            if a == 0.0 {
+                b.warnings.push(format!(
+                    "{}: {name} = 0 is clamped to 1e-4 (use the smooth BSDF for zero roughness)",
+                    n.location
+                ));
+            }
+        }
+        out.push(t);
     }
+    let v = out.pop().unwrap();
+    Ok((out.pop().unwrap(), v))
+}
+
+/// `int_ior / ext_ior` (`ext_ior` defaults to air), which must differ.
+fn relative_ior(n: &Node, int_default: &str) -> Result<f32> {
+    let int_ior = ior(n, "int_ior", named_ior(int_default).expect("known IOR"))?;
+    let ext_ior = ior(n, "ext_ior", 1.000277)?;
+    if int_ior == ext_ior {
+        return Err(n.error(format!(
+            "int_ior and ext_ior must differ (both are {int_ior})"
+        )));
+    }
+    Ok(int_ior / ext_ior)
 }
 
 /// Mitsuba's `rectangle`: [-1, 1]² in z = 0, normal +z, uv = (x+1)/2, (y+1)/2.

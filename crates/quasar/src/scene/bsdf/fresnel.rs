@@ -53,6 +53,32 @@ pub fn fresnel_conductor(cos_i: f32, eta: f32, k: f32) -> f32 {
     (0.5 * (rp + rs)) as f32
 }
 
+/// [`fresnel_conductor`] per RGB channel.
+#[inline]
+pub fn fresnel_conductor_rgb(cos_i: f32, eta: glam::Vec3, k: glam::Vec3) -> glam::Vec3 {
+    glam::Vec3::new(
+        fresnel_conductor(cos_i, eta.x, k.x),
+        fresnel_conductor(cos_i, eta.y, k.y),
+        fresnel_conductor(cos_i, eta.z, k.z),
+    )
+}
+
+/// Hemispherical average of the dielectric Fresnel reflectance under
+/// uniform (cosine-weighted) illumination, for relative index `eta`: the
+/// polynomial fits Mitsuba 3 uses — Egan & Hilgeman 1973 for `eta` < 1,
+/// d'Eon & Irving 2011 (in 1/eta) otherwise.
+pub fn fresnel_diffuse_reflectance(eta: f32) -> f32 {
+    if eta < 1.0 {
+        0.0636 / eta + eta * (eta * -1.4399 + 0.7099) + 0.6681
+    } else {
+        let x = 1.0 / eta;
+        [0.919317f32, -3.4793, 6.75335, -7.80989, 4.98554, -1.36881]
+            .iter()
+            .rev()
+            .fold(0.0, |acc, &c| acc * x + c)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -71,6 +97,22 @@ mod tests {
         let (r1, ct, _, _) = fresnel_dielectric(ci, eta);
         let (r2, _, _, _) = fresnel_dielectric(ct, eta);
         assert!((r1 - r2).abs() < 1e-5);
+    }
+
+    /// The fits against 2 ∫ R(μ) μ dμ by the midpoint rule.
+    #[test]
+    fn diffuse_reflectance_fits() {
+        for eta in [0.6f32, 0.8, 1.2, 1.5, 2.0] {
+            let n = 20000;
+            let avg: f64 = (0..n)
+                .map(|i| {
+                    let mu = (i as f64 + 0.5) / n as f64;
+                    2.0 * mu * fresnel_dielectric(mu as f32, eta).0 as f64 / n as f64
+                })
+                .sum();
+            let fit = fresnel_diffuse_reflectance(eta) as f64;
+            assert!((fit - avg).abs() < 0.01 * avg.max(0.05), "{eta}: fit {fit}, exact {avg}");
+        }
     }
 
     #[test]

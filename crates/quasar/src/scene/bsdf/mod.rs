@@ -15,14 +15,26 @@
 //! ```
 
 mod conductor;
+pub mod conductor_ior;
 mod dielectric;
 mod diffuse;
 pub mod fresnel;
+pub mod microfacet;
+mod plastic;
+mod roughconductor;
+mod roughdielectric;
+mod roughplastic;
+mod thindielectric;
 mod twosided;
 
 pub use conductor::SmoothConductor;
 pub use dielectric::SmoothDielectric;
 pub use diffuse::Diffuse;
+pub use plastic::Plastic;
+pub use roughconductor::RoughConductor;
+pub use roughdielectric::RoughDielectric;
+pub use roughplastic::RoughPlastic;
+pub use thindielectric::ThinDielectric;
 pub use twosided::TwoSided;
 
 use glam::{Vec2, Vec3};
