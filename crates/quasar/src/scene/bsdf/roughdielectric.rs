@@ -90,8 +90,23 @@ impl RoughDielectric {
     fn half_vector(&self, wi: Vec3, wo: Vec3) -> (Vec3, bool, f32) {
         let reflect = wi.z * wo.z > 0.0;
         let eta = if wi.z > 0.0 { self.eta } else { 1.0 / self.eta };
-        let m = (wi + wo * if reflect { 1.0 } else { eta }).normalize();
+        let s = if reflect { 1.0 } else { eta as f64 };
+        let m = (wi.as_dvec3() + wo.as_dvec3() * s).normalize().as_vec3();
         (if m.z < 0.0 { -m } else { m }, reflect, eta)
+    }
+}
+
+/// |dωm / dωo| of the half-vector map (Walter et al. eqs. 14 and 17), in
+/// double precision: near the critical angle the refraction denominator
+/// cancels.
+fn jacobian(wi: Vec3, wo: Vec3, m: Vec3, reflect: bool, eta: f32) -> f64 {
+    let (wi, wo, m) = (wi.as_dvec3(), wo.as_dvec3(), m.as_dvec3());
+    if reflect {
+        (1.0 / (4.0 * wo.dot(m))).abs()
+    } else {
+        let eta = eta as f64;
+        let denom = wi.dot(m) + eta * wo.dot(m);
+        (eta * eta * wo.dot(m) / (denom * denom)).abs()
     }
 }
 
@@ -137,16 +152,11 @@ impl Bsdf for RoughDielectric {
         if !m.is_finite() || wi.dot(m) * wi.z <= 0.0 || wo.dot(m) * wo.z <= 0.0 {
             return 0.0;
         }
-        let dwh_dwo = if reflect {
-            1.0 / (4.0 * wo.dot(m))
-        } else {
-            let denom = wi.dot(m) + eta * wo.dot(m);
-            eta * eta * wo.dot(m) / (denom * denom)
-        };
+        let dwh_dwo = jacobian(wi, wo, m, reflect, eta);
         let wi_up = if wi.z < 0.0 { -wi } else { wi };
         let (f, ..) = fresnel_dielectric(wi.dot(m), self.eta);
         let lobe = if reflect { f } else { 1.0 - f };
-        self.sampling_distr(ctx, wi.z).pdf(wi_up, m) * lobe * dwh_dwo.abs()
+        (self.sampling_distr(ctx, wi.z).pdf(wi_up, m) as f64 * lobe as f64 * dwh_dwo) as f32
     }
 
     fn sample(&self, ctx: &BsdfContext, wi: Vec3, u_lobe: f32, u: Vec2) -> Option<BsdfSample> {
@@ -162,14 +172,12 @@ impl Bsdf for RoughDielectric {
             return None;
         }
         let (f, cos_t, eta_it, eta_ti) = fresnel_dielectric(wi.dot(m), self.eta);
-        let (wo, lobe_weight, lobe_pdf, eta, dwh_dwo) = if u_lobe <= f {
-            let wo = reflect_about(wi, m);
+        let (wo, lobe_weight, lobe_pdf, eta) = if u_lobe <= f {
             (
-                wo,
+                reflect_about(wi, m),
                 self.specular_reflectance.eval(ctx.uv),
                 f,
                 1.0,
-                1.0 / (4.0 * wo.dot(m)),
             )
         } else {
             let wo = refract(wi, m, cos_t, eta_ti);
@@ -177,21 +185,20 @@ impl Bsdf for RoughDielectric {
                 TransportMode::Radiance => eta_ti * eta_ti,
                 TransportMode::Importance => 1.0,
             };
-            let denom = wi.dot(m) + eta_it * wo.dot(m);
             (
                 wo,
                 self.specular_transmittance.eval(ctx.uv) * factor,
                 1.0 - f,
                 eta_it,
-                eta_it * eta_it * wo.dot(m) / (denom * denom),
             )
         };
+        let dwh_dwo = jacobian(wi, wo, m, u_lobe <= f, eta_it);
         let g = if distr.sample_visible {
             distr.smith_g1(wo, m)
         } else {
             distr.g(wi, wo, m) * wi.dot(m).abs() / (wi.z.abs() * m.z)
         };
-        let pdf = pdf_m * lobe_pdf * dwh_dwo.abs();
+        let pdf = (pdf_m as f64 * lobe_pdf as f64 * dwh_dwo) as f32;
         if g <= 0.0 || !(pdf > 0.0 && pdf.is_finite()) || wo.z == 0.0 {
             return None;
         }
