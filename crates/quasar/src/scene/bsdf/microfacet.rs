@@ -250,7 +250,7 @@ fn beckmann_visible_slope(cos_theta: f64, u: Vec2) -> Vec2 {
     let inv_sqrt_pi = 1.0 / PI64.sqrt();
     let slope_x = if tan_theta < 1e-6 {
         // Normal incidence: the slope distribution is the Gaussian itself.
-        erfinv(2.0 * u.x - 1.0)
+        erfinv_approx(2.0 * u.x - 1.0)
     } else {
         let cot_theta = 1.0 / tan_theta;
         // The CDF, as a function of x = erf(slope) ∈ (-1, erf(cot θ)), is
@@ -259,8 +259,8 @@ fn beckmann_visible_slope(cos_theta: f64, u: Vec2) -> Vec2 {
         let target = u.x * (1.0 + maxval + inv_sqrt_pi * tan_theta * (-cot_theta * cot_theta).exp());
         // Initial guess: the exact inverse at θ = 90°.
         let mut x = maxval - (maxval + 1.0) * libm::erf((-u.x.ln()).sqrt());
-        for _ in 0..8 {
-            let slope = erfinv(x);
+        for _ in 0..6 {
+            let slope = erfinv_approx(x);
             let value = 1.0 + x + inv_sqrt_pi * tan_theta * (-slope * slope).exp() - target;
             let derivative = 1.0 - slope * tan_theta;
             let step = value / derivative;
@@ -269,14 +269,16 @@ fn beckmann_visible_slope(cos_theta: f64, u: Vec2) -> Vec2 {
                 break;
             }
         }
-        erfinv(x)
+        erfinv_approx(x)
     };
-    let slope_y = erfinv(2.0 * u.y - 1.0);
+    // Giles' approximation is accurate to a few f32 ulps: enough for slopes
+    // returned in single precision.
+    let slope_y = erfinv_approx(2.0 * u.y - 1.0);
     Vec2::new(slope_x as f32, slope_y as f32)
 }
 
-/// The inverse error function: Giles 2010's single-precision
-/// approximation refined by two Newton steps on `libm::erf`.
+/// The inverse error function: [`erfinv_approx`] refined by two Newton
+/// steps on `libm::erf` (double precision).
 pub fn erfinv(y: f64) -> f64 {
     if y <= -1.0 {
         return f64::NEG_INFINITY;
@@ -284,8 +286,20 @@ pub fn erfinv(y: f64) -> f64 {
     if y >= 1.0 {
         return f64::INFINITY;
     }
+    let mut x = erfinv_approx(y);
+    let two_over_sqrt_pi = 2.0 / PI64.sqrt();
+    for _ in 0..2 {
+        let err = libm::erf(x) - y;
+        x -= err / (two_over_sqrt_pi * (-x * x).exp());
+    }
+    x
+}
+
+/// Giles 2010, "Approximating the erfinv function": single-precision
+/// accuracy (relative error ~ 1e-7) for |y| < 1.
+pub fn erfinv_approx(y: f64) -> f64 {
     let w = -((1.0 - y) * (1.0 + y)).ln();
-    let mut x = if w < 5.0 {
+    if w < 5.0 {
         let w = w - 2.5;
         let mut p = 2.810_226_36e-08;
         for c in [
@@ -317,13 +331,7 @@ pub fn erfinv(y: f64) -> f64 {
             p = c + p * w;
         }
         p * y
-    };
-    let two_over_sqrt_pi = 2.0 / PI64.sqrt();
-    for _ in 0..2 {
-        let err = libm::erf(x) - y;
-        x -= err / (two_over_sqrt_pi * (-x * x).exp());
     }
-    x
 }
 
 /// Gauss–Legendre nodes and weights on [-1, 1] (Newton's method on the

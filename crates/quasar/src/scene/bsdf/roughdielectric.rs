@@ -172,11 +172,10 @@ impl Bsdf for RoughDielectric {
             return None;
         }
         let (f, cos_t, eta_it, eta_ti) = fresnel_dielectric(wi.dot(m), self.eta);
-        let (wo, lobe_weight, lobe_pdf, eta) = if u_lobe <= f {
+        let (wo, lobe_weight, eta) = if u_lobe <= f {
             (
                 reflect_about(wi, m),
                 self.specular_reflectance.eval(ctx.uv),
-                f,
                 1.0,
             )
         } else {
@@ -188,17 +187,18 @@ impl Bsdf for RoughDielectric {
             (
                 wo,
                 self.specular_transmittance.eval(ctx.uv) * factor,
-                1.0 - f,
                 eta_it,
             )
         };
-        let dwh_dwo = jacobian(wi, wo, m, u_lobe <= f, eta_it);
         let g = if distr.sample_visible {
             distr.smith_g1(wo, m)
         } else {
             distr.g(wi, wo, m) * wi.dot(m).abs() / (wi.z.abs() * m.z)
         };
-        let pdf = (pdf_m as f64 * lobe_pdf as f64 * dwh_dwo) as f32;
+        // The density of wo as pdf() computes it from (wi, wo), which MIS
+        // uses too: recomputing the half-vector from the rounded wo moves
+        // it by up to ~1e-3 relative near the critical angle.
+        let pdf = self.pdf(ctx, wi, wo);
         if g <= 0.0 || !(pdf > 0.0 && pdf.is_finite()) || wo.z == 0.0 {
             return None;
         }
