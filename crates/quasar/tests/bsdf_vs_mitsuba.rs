@@ -21,7 +21,12 @@ fn bsdfs_match_mitsuba() {
     let text = include_str!("data/mitsuba_bsdf_values.json");
     let data: serde_json::Value = serde_json::from_str(text).unwrap();
     let v3 = |v: &serde_json::Value| {
-        let a: Vec<f32> = v.as_array().unwrap().iter().map(|x| x.as_f64().unwrap() as f32).collect();
+        let a: Vec<f32> = v
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap() as f32)
+            .collect();
         Vec3::new(a[0], a[1], a[2])
     };
     let ctx = BsdfContext::default();
@@ -38,10 +43,17 @@ fn bsdfs_match_mitsuba() {
         // Values are compared relative to the largest of the pair and, as a
         // floor, to 1e-3 of the BSDF's largest value over all pairs (deep
         // in a lobe's tail both are rounding noise).
-        let peak_f = pairs.iter().map(|p| v3(&p[2]).max_element()).fold(0.0, f32::max) as f64;
-        let peak_p = pairs.iter().map(|p| p[3].as_f64().unwrap()).fold(0.0, f64::max);
+        let peak_f = pairs
+            .iter()
+            .map(|p| v3(&p[2]).max_element())
+            .fold(0.0, f32::max) as f64;
+        let peak_p = pairs
+            .iter()
+            .map(|p| p[3].as_f64().unwrap())
+            .fold(0.0, f64::max);
         for p in pairs {
-            let (wi, wo, f_ref, pdf_ref) = (v3(&p[0]), v3(&p[1]), v3(&p[2]), p[3].as_f64().unwrap());
+            let (wi, wo, f_ref, pdf_ref) =
+                (v3(&p[0]), v3(&p[1]), v3(&p[2]), p[3].as_f64().unwrap());
             let f = bsdf.eval(&ctx, wi, wo);
             let pdf = bsdf.pdf(&ctx, wi, wo) as f64;
             for c in 0..3 {
@@ -49,16 +61,26 @@ fn bsdfs_match_mitsuba() {
                 let e = (a - b).abs() / a.abs().max(b.abs()).max(1e-3 * peak_f).max(1e-12);
                 worst_f = worst_f.max(e);
                 if e > tol {
-                    failures.push(format!("{xml}\n  wi {wi:?} wo {wo:?}: eval {f:?}, Mitsuba {f_ref:?}"));
+                    failures.push(format!(
+                        "{xml}\n  wi {wi:?} wo {wo:?}: eval {f:?}, Mitsuba {f_ref:?}"
+                    ));
                 }
             }
-            let e = (pdf - pdf_ref).abs() / pdf.abs().max(pdf_ref.abs()).max(1e-3 * peak_p).max(1e-12);
+            let e =
+                (pdf - pdf_ref).abs() / pdf.abs().max(pdf_ref.abs()).max(1e-3 * peak_p).max(1e-12);
             worst_p = worst_p.max(e);
             if e > tol {
-                failures.push(format!("{xml}\n  wi {wi:?} wo {wo:?}: pdf {pdf}, Mitsuba {pdf_ref}"));
+                failures.push(format!(
+                    "{xml}\n  wi {wi:?} wo {wo:?}: pdf {pdf}, Mitsuba {pdf_ref}"
+                ));
             }
         }
         println!("{xml}\n  max relative difference: eval {worst_f:.2e}, pdf {worst_p:.2e}");
     }
-    assert!(failures.is_empty(), "{} mismatches:\n{}", failures.len(), failures.join("\n"));
+    assert!(
+        failures.is_empty(),
+        "{} mismatches:\n{}",
+        failures.len(),
+        failures.join("\n")
+    );
 }

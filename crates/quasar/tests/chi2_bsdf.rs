@@ -31,9 +31,9 @@ use quasar::scene::texture::Texture;
 mod common;
 use common::*;
 
-/// Number of chi-square tests in this file, for the Bonferroni correction
-/// (an upper bound is conservative).
-const CHI2_TEST_COUNT: usize = 64;
+/// Number of chi-square tests in this file, for the Bonferroni correction:
+/// roughconductor 18 + 6, roughdielectric 19, roughplastic 6, plastic 3.
+const CHI2_TEST_COUNT: usize = 52;
 
 /// Samples per chi-square test.
 const SAMPLES: usize = 300_000;
@@ -48,18 +48,23 @@ fn dir(cos: f32, phi: f32) -> Vec3 {
 }
 
 /// The chi-square test of `bsdf.sample(wi)` against `bsdf.pdf(wi, ·)` over
-/// the sphere, for the non-delta lobes. Delta samples are dropped; `mass`
-/// returns what the non-delta pdf must integrate to given the declined
-/// fraction (it is checked within 4 binomial standard errors plus
-/// `quad_tol`).
+/// the sphere, for the non-delta lobes. Delta samples are dropped; the
+/// non-delta pdf must integrate to the fraction of samples neither delta
+/// nor declined, within 4 binomial standard errors plus the quadrature
+/// error, and never above 1.
 fn bsdf_chi2(name: &str, bsdf: &dyn Bsdf, ctx: BsdfContext, wi: Vec3, seed: u64) -> Chi2Outcome {
     let mut max_pdf_err = 0.0f64;
     let mut max_weight_err = 0.0f64;
     let mut worst_weight = String::new();
     let mut delta = 0usize;
-    let test = Chi2::new(format!("{name}, wi = {wi:?}"), Domain::sphere(20, 40), SAMPLES, seed)
-        .integral_tol(f64::INFINITY)
-        .max_bad_per_million(1_000_000);
+    let test = Chi2::new(
+        format!("{name}, wi = {wi:?}"),
+        Domain::sphere(20, 40),
+        SAMPLES,
+        seed,
+    )
+    .integral_tol(f64::INFINITY)
+    .max_bad_per_million(1_000_000);
     let mut outcome = test.run(
         |rng| {
             let u_lobe = rng.next_f32();
@@ -75,7 +80,8 @@ fn bsdf_chi2(name: &str, bsdf: &dyn Bsdf, ctx: BsdfContext, wi: Vec3, seed: u64)
                 let e = rel_err(s.weight[c] as f64, w[c] as f64);
                 if e > max_weight_err {
                     max_weight_err = e;
-                    worst_weight = format!("wo = {:?}: weight {:?}, eval/pdf {w:?}", s.wo, s.weight);
+                    worst_weight =
+                        format!("wo = {:?}: weight {:?}, eval/pdf {w:?}", s.wo, s.weight);
                 }
             }
             Some(s.wo.as_dvec3())
@@ -101,10 +107,14 @@ fn bsdf_chi2(name: &str, bsdf: &dyn Bsdf, ctx: BsdfContext, wi: Vec3, seed: u64)
         ));
     }
     if outcome.integral > 1.0 + quad_tol {
-        outcome.failures.push(format!("the pdf integrates to {:.5} > 1", outcome.integral));
+        outcome
+            .failures
+            .push(format!("the pdf integrates to {:.5} > 1", outcome.integral));
     }
     if outcome.zero_pdf > 0 {
-        outcome.failures.push(format!("{} samples where pdf() is 0", outcome.zero_pdf));
+        outcome
+            .failures
+            .push(format!("{} samples where pdf() is 0", outcome.zero_pdf));
     }
     // f32 evaluation of half-vectors at grazing angles: 1e-3 relative.
     if max_pdf_err > 1e-3 {
@@ -200,15 +210,27 @@ fn chi2_roughdielectric() {
     // normals.
     let b = RoughDielectric::new(Ggx, 0.3, 1.0, 1.333);
     for cos in [0.7, -0.6] {
-        bsdf_chi2("roughdielectric eta < 1", &b, BsdfContext::default(), dir(cos, 0.3), seed)
-            .assert_pass();
+        bsdf_chi2(
+            "roughdielectric eta < 1",
+            &b,
+            BsdfContext::default(),
+            dir(cos, 0.3),
+            seed,
+        )
+        .assert_pass();
         seed += 1;
     }
     let mut b = RoughDielectric::new(Beckmann, 0.3, 1.5, 1.0);
     b.sample_visible = false;
     for cos in [0.6, -0.7] {
-        bsdf_chi2("roughdielectric (all normals)", &b, BsdfContext::default(), dir(cos, 1.0), seed)
-            .assert_pass();
+        bsdf_chi2(
+            "roughdielectric (all normals)",
+            &b,
+            BsdfContext::default(),
+            dir(cos, 1.0),
+            seed,
+        )
+        .assert_pass();
         seed += 1;
     }
 }
@@ -234,15 +256,12 @@ fn chi2_roughplastic() {
 
 #[test]
 fn chi2_plastic() {
-    // The diffuse lobe against its pdf; the delta lobe's frequency against
-    // the probability the pdf leaves to it.
-    let mut seed = 350;
+    // The diffuse lobe against its pdf (the delta lobe's frequency is
+    // checked by `plastic_specular_frequency`).
     let b = Plastic::new(Vec3::new(0.6, 0.3, 0.1), 1.49, 1.000277);
-    for cos in [1.0, 0.5, GRAZING] {
+    for (seed, cos) in (350..).zip([1.0, 0.5, GRAZING]) {
         let wi = dir(cos, 0.2);
-        let o = bsdf_chi2("plastic", &b, BsdfContext::default(), wi, seed);
-        o.assert_pass();
-        seed += 1;
+        bsdf_chi2("plastic", &b, BsdfContext::default(), wi, seed).assert_pass();
     }
 }
 
@@ -273,15 +292,31 @@ fn white_furnace() {
     };
     let white_plastic = Plastic::with(Texture::from(1.0), Texture::from(1.0), 1.5, false);
     let bsdfs: Vec<(String, Box<dyn Bsdf>, f32)> = vec![
-        ("roughconductor GGX 0.3".into(), Box::new(RoughConductor::mirror(Ggx, 0.3)), 0.0),
-        ("roughconductor Beckmann 0.6".into(), Box::new(RoughConductor::mirror(Beckmann, 0.6)), 0.0),
-        ("roughdielectric GGX 0.3".into(), Box::new(RoughDielectric::new(Ggx, 0.3, 1.5, 1.0)), 0.0),
+        (
+            "roughconductor GGX 0.3".into(),
+            Box::new(RoughConductor::mirror(Ggx, 0.3)),
+            0.0,
+        ),
+        (
+            "roughconductor Beckmann 0.6".into(),
+            Box::new(RoughConductor::mirror(Beckmann, 0.6)),
+            0.0,
+        ),
+        (
+            "roughdielectric GGX 0.3".into(),
+            Box::new(RoughDielectric::new(Ggx, 0.3, 1.5, 1.0)),
+            0.0,
+        ),
         (
             "roughdielectric Beckmann 0.5".into(),
             Box::new(RoughDielectric::new(Beckmann, 0.5, 1.33, 1.0)),
             0.0,
         ),
-        ("thindielectric".into(), Box::new(ThinDielectric::new(1.5, 1.0)), 0.0),
+        (
+            "thindielectric".into(),
+            Box::new(ThinDielectric::new(1.5, 1.0)),
+            0.0,
+        ),
         // Mitsuba's smooth plastic conserves energy only up to the error of
         // the polynomial fits of the diffuse Fresnel reflectance
         // (Egan & Hilgeman / d'Eon & Irving, ≤ 0.6 % here): allowed 1 %.
@@ -342,12 +377,25 @@ fn rough_mirror_converges_to_the_mirror() {
             devs.sort_by(f32::total_cmp);
             let median = devs[devs.len() / 2];
             let loss = 1.0 - (sum / n as f64) as f32;
-            println!("{kind:?} α {alpha}: albedo loss {loss:.2e}, median |wo - mirror| {median:.2e}");
-            assert!(loss >= -1e-4, "{kind:?} α {alpha}: albedo above 1 by {}", -loss);
+            println!(
+                "{kind:?} α {alpha}: albedo loss {loss:.2e}, median |wo - mirror| {median:.2e}"
+            );
+            assert!(
+                loss >= -1e-4,
+                "{kind:?} α {alpha}: albedo above 1 by {}",
+                -loss
+            );
             assert!(loss <= prev_loss + 1e-4, "{kind:?} α {alpha}: loss grew");
-            assert!(median < 2.0 * alpha, "{kind:?} α {alpha}: median deviation {median}");
+            assert!(
+                median < 2.0 * alpha,
+                "{kind:?} α {alpha}: median deviation {median}"
+            );
             if alpha <= 1e-3 {
-                assert!(loss < 1e-3, "{kind:?}: albedo {} at α = {alpha}", 1.0 - loss);
+                assert!(
+                    loss < 1e-3,
+                    "{kind:?}: albedo {} at α = {alpha}",
+                    1.0 - loss
+                );
             }
             prev_loss = loss;
         }
@@ -359,12 +407,27 @@ fn reciprocity() {
     let mut rng = Pcg32::new(700, 5);
     let reflection: Vec<(&str, Box<dyn Bsdf>)> = vec![
         ("roughconductor GGX", Box::new(gold_rough(Ggx, 0.3, 0.3))),
-        ("roughconductor Beckmann aniso", Box::new(gold_rough(Beckmann, 0.1, 0.4))),
-        ("roughdielectric", Box::new(RoughDielectric::new(Ggx, 0.25, 1.5, 1.0))),
-        ("plastic", Box::new(Plastic::new(Vec3::new(0.5, 0.2, 0.8), 1.5, 1.0))),
+        (
+            "roughconductor Beckmann aniso",
+            Box::new(gold_rough(Beckmann, 0.1, 0.4)),
+        ),
+        (
+            "roughdielectric",
+            Box::new(RoughDielectric::new(Ggx, 0.25, 1.5, 1.0)),
+        ),
+        (
+            "plastic",
+            Box::new(Plastic::new(Vec3::new(0.5, 0.2, 0.8), 1.5, 1.0)),
+        ),
         (
             "roughplastic",
-            Box::new(RoughPlastic::new(Beckmann, 0.2, Vec3::new(0.5, 0.2, 0.8), 1.5, 1.0)),
+            Box::new(RoughPlastic::new(
+                Beckmann,
+                0.2,
+                Vec3::new(0.5, 0.2, 0.8),
+                1.5,
+                1.0,
+            )),
         ),
     ];
     let ctx = BsdfContext::default();
@@ -386,11 +449,17 @@ fn reciprocity() {
                 continue;
             }
             let (f_ac, f_ca) = if a.z * c.z > 0.0 {
-                (b.eval(&ctx, a, c) / c.z.abs(), b.eval(&ctx, c, a) / a.z.abs())
+                (
+                    b.eval(&ctx, a, c) / c.z.abs(),
+                    b.eval(&ctx, c, a) / a.z.abs(),
+                )
             } else {
                 // Transmission: the radiance BSDF from a to c is the
                 // importance BSDF from c to a.
-                (b.eval(&ctx, a, c) / c.z.abs(), b.eval(&importance, c, a) / a.z.abs())
+                (
+                    b.eval(&ctx, a, c) / c.z.abs(),
+                    b.eval(&importance, c, a) / a.z.abs(),
+                )
             };
             for k in 0..3 {
                 let (x, y) = (f_ac[k] as f64, f_ca[k] as f64);

@@ -918,10 +918,7 @@ fn conductor_eta_k(b: &mut Builder, n: &Node) -> Result<(Texture, Texture)> {
     let material = n.string_or("material", "none")?;
     if n.has("eta") || n.child("eta").is_some() || material == "none" {
         if material != "none" {
-            return Err(n.prop_error(
-                "material",
-                "specify either (eta, k) or material, not both",
-            ));
+            return Err(n.prop_error("material", "specify either (eta, k) or material, not both"));
         }
         return Ok((
             texture_param(b, n, "eta", Vec3::ZERO)?,

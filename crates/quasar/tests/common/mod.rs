@@ -13,9 +13,8 @@ use std::f64::consts::PI;
 // ---------------------------------------------------------------------------
 // The harness.
 
-/// Number of chi-square tests in this file (the calls of [`Chi2::run`] whose
-/// outcome must pass), for the Bonferroni correction.
-// (CHI2_TEST_COUNT is defined by each test file that uses this module.)
+// The number of chi-square tests, `CHI2_TEST_COUNT`, is defined by each
+// test file that uses this module.
 
 /// Family-wise significance level.
 pub const SIGNIFICANCE: f64 = 0.01;
@@ -530,4 +529,3 @@ pub fn next_2d(rng: &mut Pcg32) -> Vec2 {
     let x = rng.next_f32();
     Vec2::new(x, rng.next_f32())
 }
-

@@ -111,7 +111,10 @@ mod tests {
                 })
                 .sum();
             let fit = fresnel_diffuse_reflectance(eta) as f64;
-            assert!((fit - avg).abs() < 0.01 * avg.max(0.05), "{eta}: fit {fit}, exact {avg}");
+            assert!(
+                (fit - avg).abs() < 0.01 * avg.max(0.05),
+                "{eta}: fit {fit}, exact {avg}"
+            );
         }
     }
 

@@ -97,7 +97,9 @@ impl MicrofacetDistribution {
         let (xu, yv) = (m.x / self.alpha_u, m.y / self.alpha_v);
         let a_uv = self.alpha_u * self.alpha_v;
         let d = match self.kind {
-            MicrofacetType::Beckmann => (-(xu * xu + yv * yv) / cos2).exp() / (PI * a_uv * cos2 * cos2),
+            MicrofacetType::Beckmann => {
+                (-(xu * xu + yv * yv) / cos2).exp() / (PI * a_uv * cos2 * cos2)
+            }
             MicrofacetType::Ggx => {
                 let t = xu * xu + yv * yv + cos2;
                 1.0 / (PI * a_uv * t * t)
@@ -256,7 +258,8 @@ fn beckmann_visible_slope(cos_theta: f64, u: Vec2) -> Vec2 {
         // The CDF, as a function of x = erf(slope) ∈ (-1, erf(cot θ)), is
         // proportional to 1 + x + tan θ exp(-slope²) / √π.
         let maxval = libm::erf(cot_theta);
-        let target = u.x * (1.0 + maxval + inv_sqrt_pi * tan_theta * (-cot_theta * cot_theta).exp());
+        let target =
+            u.x * (1.0 + maxval + inv_sqrt_pi * tan_theta * (-cot_theta * cot_theta).exp());
         // Initial guess: the exact inverse at θ = 90°.
         let mut x = maxval - (maxval + 1.0) * libm::erf((-u.x.ln()).sqrt());
         for _ in 0..6 {
@@ -479,7 +482,10 @@ mod tests {
                 }
                 assert!((a - 1.0).abs() < 2e-3, "{kind:?} {au} {av}: ∫D cos = {a}");
                 let g1 = d.smith_g1(wi, Vec3::Z) as f64;
-                assert!((b * g1 / wi.z as f64 - 1.0).abs() < 2e-3, "{kind:?} {au} {av}: {b} {g1}");
+                assert!(
+                    (b * g1 / wi.z as f64 - 1.0).abs() < 2e-3,
+                    "{kind:?} {au} {av}: {b} {g1}"
+                );
             }
         }
     }

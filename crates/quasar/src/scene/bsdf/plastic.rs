@@ -57,7 +57,12 @@ pub struct Plastic {
 impl Plastic {
     /// A plastic with the given base colour and indices.
     pub fn new(diffuse_reflectance: impl Into<Texture>, int_ior: f32, ext_ior: f32) -> Self {
-        Plastic::with(diffuse_reflectance.into(), Vec3::ONE.into(), int_ior / ext_ior, false)
+        Plastic::with(
+            diffuse_reflectance.into(),
+            Vec3::ONE.into(),
+            int_ior / ext_ior,
+            false,
+        )
     }
 
     /// Every parameter.

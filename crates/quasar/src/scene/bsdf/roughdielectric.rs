@@ -27,7 +27,7 @@
 //! ```
 
 use super::fresnel::fresnel_dielectric;
-use super::microfacet::{refract, reflect_about, MicrofacetDistribution, MicrofacetType};
+use super::microfacet::{reflect_about, refract, MicrofacetDistribution, MicrofacetType};
 use super::{Bsdf, BsdfContext, BsdfSample, TransportMode};
 use crate::scene::texture::Texture;
 use glam::{Vec2, Vec3};

@@ -178,8 +178,8 @@ impl Bsdf for RoughPlastic {
         };
         let t_i = self.external_transmittance(wi.z);
         let t_o = self.external_transmittance(wo.z);
-        let diffuse = rho / (Vec3::ONE - inner)
-            * (FRAC_1_PI / (self.eta * self.eta) * wo.z * t_i * t_o);
+        let diffuse =
+            rho / (Vec3::ONE - inner) * (FRAC_1_PI / (self.eta * self.eta) * wo.z * t_i * t_o);
         specular + diffuse
     }
 
