@@ -881,8 +881,8 @@ fn build_bsdf_object(b: &mut Builder, n: &Node) -> Result<Arc<dyn Bsdf>> {
             );
             let mut d =
                 SmoothDielectric::new(ior(n, "int_ior", 1.5046)?, ior(n, "ext_ior", 1.000277)?);
-            d.specular_reflectance = colour_param(n, "specular_reflectance", Vec3::ONE)?;
-            d.specular_transmittance = colour_param(n, "specular_transmittance", Vec3::ONE)?;
+            d.specular_reflectance = texture_param(b, n, "specular_reflectance", Vec3::ONE)?;
+            d.specular_transmittance = texture_param(b, n, "specular_transmittance", Vec3::ONE)?;
             Arc::new(d)
         }
         "twosided" => {

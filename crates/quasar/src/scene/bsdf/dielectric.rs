@@ -6,11 +6,12 @@
 //! |---|---|---|
 //! | `int_ior` | float or name | 1.5046 (bk7) |
 //! | `ext_ior` | float or name | 1.000277 (air) |
-//! | `specular_reflectance` | rgb | 1 |
-//! | `specular_transmittance` | rgb | 1 |
+//! | `specular_reflectance` | texture or rgb | 1 |
+//! | `specular_transmittance` | texture or rgb | 1 |
 
 use super::fresnel::fresnel_dielectric;
 use super::{reflect, Bsdf, BsdfContext, BsdfSample, TransportMode};
+use crate::scene::texture::Texture;
 use glam::{Vec2, Vec3};
 
 /// Smooth dielectric; the lobe is chosen with probability equal to its
@@ -20,9 +21,9 @@ pub struct SmoothDielectric {
     /// Relative index: interior over exterior.
     pub eta: f32,
     /// Reflection multiplier.
-    pub specular_reflectance: Vec3,
+    pub specular_reflectance: Texture,
     /// Transmission multiplier.
-    pub specular_transmittance: Vec3,
+    pub specular_transmittance: Texture,
 }
 
 impl SmoothDielectric {
@@ -30,8 +31,8 @@ impl SmoothDielectric {
     pub fn new(int_ior: f32, ext_ior: f32) -> Self {
         SmoothDielectric {
             eta: int_ior / ext_ior,
-            specular_reflectance: Vec3::ONE,
-            specular_transmittance: Vec3::ONE,
+            specular_reflectance: Vec3::ONE.into(),
+            specular_transmittance: Vec3::ONE.into(),
         }
     }
 }
@@ -50,7 +51,7 @@ impl Bsdf for SmoothDielectric {
         if u_lobe < r {
             Some(BsdfSample {
                 wo: reflect(wi),
-                weight: self.specular_reflectance,
+                weight: self.specular_reflectance.eval(ctx.uv),
                 pdf: r,
                 delta: true,
                 eta: 1.0,
@@ -66,7 +67,7 @@ impl Bsdf for SmoothDielectric {
             };
             Some(BsdfSample {
                 wo,
-                weight: self.specular_transmittance * factor,
+                weight: self.specular_transmittance.eval(ctx.uv) * factor,
                 pdf: 1.0 - r,
                 delta: true,
                 eta: eta_it,
