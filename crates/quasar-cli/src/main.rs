@@ -1,6 +1,7 @@
 //! The `quasar` command: render scenes, merge sample ranges, compare images.
 
 mod compare;
+mod integrator_args;
 mod points;
 mod render_cmd;
 mod study;

@@ -39,7 +39,8 @@ pub struct RenderArgs {
     /// Seed of the sampler.
     #[arg(long)]
     seed: Option<u64>,
-    /// Integrator (path).
+    /// Integrator: path, stochastic (branching factor), direct (direct
+    /// light only), ao (ambient occlusion).
     #[arg(long)]
     integrator: Option<String>,
     /// Longest path (-1: unlimited).
@@ -63,12 +64,15 @@ pub struct RenderArgs {
     /// Write the raw accumulation (for `quasar merge`) to this EXR.
     #[arg(long)]
     raw: Option<PathBuf>,
-    /// Extra EXR layers: variance (of each pixel's mean), spp.
+    /// Extra EXR layers: variance (of each pixel's mean), spp, albedo,
+    /// normal, depth (at the camera rays' first hits).
     #[arg(long, value_delimiter = ',')]
     aov: Vec<String>,
     /// PNG exposure in stops.
     #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     exposure: f32,
+    #[command(flatten)]
+    integrator_args: crate::integrator_args::IntegratorArgs,
     /// Scene parameter NAME=VALUE (overrides <default>); repeatable.
     #[arg(short = 'D', value_parser = parse_define)]
     define: Vec<(String, String)>,
@@ -133,22 +137,32 @@ fn parse_define(s: &str) -> Result<(String, String), String> {
 struct Aovs {
     variance: bool,
     spp: bool,
+    /// First-hit AOVs, rendered after the image.
+    hit: Vec<quasar::integrator::aov::Aov>,
+    /// Their channels, once rendered.
+    channels: Vec<(String, Vec<f32>)>,
 }
 
 fn parse_aovs(list: &[String]) -> Result<Aovs, Failure> {
     let mut a = Aovs {
         variance: false,
         spp: false,
+        hit: Vec::new(),
+        channels: Vec::new(),
     };
     for name in list {
         match name.as_str() {
             "variance" => a.variance = true,
             "spp" => a.spp = true,
-            other => {
-                return Err(Failure::usage(format!(
-                    "unknown AOV '{other}' (known: variance, spp)"
-                )))
-            }
+            other => match quasar::integrator::aov::Aov::parse(other) {
+                Some(h) if !a.hit.contains(&h) => a.hit.push(h),
+                Some(_) => {}
+                None => {
+                    return Err(Failure::usage(format!(
+                        "unknown AOV '{other}' (known: variance, spp, albedo, normal, depth)"
+                    )))
+                }
+            },
         }
     }
     Ok(a)
@@ -181,7 +195,12 @@ fn write_outputs(
             .extension()
             .is_some_and(|e| e.eq_ignore_ascii_case("exr"));
         if is_exr {
-            write_exr(out, &film.channels(aovs.variance, aovs.spp))?;
+            let mut img = film.channels(aovs.variance, aovs.spp);
+            for (name, data) in &aovs.channels {
+                img.channels
+                    .push((name.clone(), image_io::ChannelData::F32(data.clone())));
+            }
+            write_exr(out, &img)?;
         } else {
             write_rgb(out, &film.image(), exposure)?;
         }
@@ -191,24 +210,30 @@ fn write_outputs(
 
 fn apply_overrides(loaded: &mut LoadedScene, args: &RenderArgs) -> Result<(), Failure> {
     if let Some(name) = &args.integrator {
-        if name != "path" {
-            return Err(Failure::usage(format!(
-                "unknown integrator '{name}' (known: path)"
-            )));
-        }
+        loaded.integrator =
+            Integrator::with_name(name, &loaded.integrator).map_err(Failure::usage)?;
     }
-    let Integrator::Path(p) = &mut loaded.integrator;
     if let Some(d) = args.max_depth {
         if d < -1 {
             return Err(Failure::usage(
                 "--max-depth must be -1 (unlimited) or at least 0",
             ));
         }
-        p.max_depth = d;
+        loaded
+            .integrator
+            .set("max_depth", &d.to_string())
+            .map_err(|e| Failure::usage(format!("--max-depth: {e}")))?;
     }
     if let Some(d) = args.rr_depth {
-        p.rr_depth = d;
+        loaded
+            .integrator
+            .set("rr_depth", &d.to_string())
+            .map_err(|e| Failure::usage(format!("--rr-depth: {e}")))?;
     }
+    if let Some(filter) = args.integrator_args.apply(&mut loaded.integrator)? {
+        loaded.film.filter = filter;
+    }
+    loaded.integrator.validate().map_err(Failure::usage)?;
     if let Some((w, h)) = args.resolution {
         loaded.film.width = w;
         loaded.film.height = h;
@@ -247,7 +272,7 @@ fn apply_overrides(loaded: &mut LoadedScene, args: &RenderArgs) -> Result<(), Fa
 
 /// Runs `quasar render`.
 pub fn render(args: RenderArgs) -> Result<(), Failure> {
-    let aovs = parse_aovs(&args.aov)?;
+    let mut aovs = parse_aovs(&args.aov)?;
     let outputs: Vec<PathBuf> = if args.output.is_empty() {
         let stem = args
             .scene
@@ -357,6 +382,11 @@ pub fn render(args: RenderArgs) -> Result<(), Failure> {
     };
     bar.finish_and_clear();
 
+    if !aovs.hit.is_empty() {
+        aovs.channels = pool.install(|| {
+            quasar::integrator::aov::render_aovs(&job, &film, sample_range.0, &aovs.hit)
+        });
+    }
     write_outputs(&film, &outputs, &aovs, args.exposure)?;
     if let Some(raw) = &args.raw {
         write_exr(raw, &film.to_raw())?;
@@ -487,6 +517,11 @@ fn summary(
 /// Runs `quasar merge`.
 pub fn merge(args: MergeArgs) -> Result<(), Failure> {
     let aovs = parse_aovs(&args.aov)?;
+    if !aovs.hit.is_empty() {
+        return Err(Failure::usage(
+            "merge writes only the variance and spp AOVs (albedo, normal, depth need the scene: render them)",
+        ));
+    }
     for o in &args.output {
         check_output_extension(o)?;
     }

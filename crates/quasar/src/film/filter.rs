@@ -7,9 +7,26 @@
 //! | `box` | `radius` | 0.5 |
 //! | `tent` | `radius` | 1 |
 //! | `gaussian` | `stddev` (radius is 4 `stddev`) | 0.5 |
+//! | `mitchell` | `B`, `C`, `radius` (Mitchell & Netravali 1988) | 1/3, 1/3, 2 |
+//! | `lanczos` | `tau` (Mitsuba: `lobes`), `radius` (default `tau`) | 3 |
+//! | `none` | every sample through the pixel centre (aliases) | |
+//!
+//! Mitchell and Lanczos have negative lobes: they are sampled from |f| and
+//! their samples carry signed weights ([`filter_table`]).
+//! On the command line a filter is `NAME[:KEY=VALUE,...]`:
+//!
+//! ```
+//! use quasar::film::Filter;
+//! let f = Filter::parse("mitchell:b=0.5,c=0.25").unwrap();
+//! assert_eq!(f.name(), "mitchell");
+//! assert!(Filter::parse("lanczos:tau=2").unwrap().radius() == 2.0);
+//! assert!(Filter::parse("box:stddev=1").is_err());
+//! ```
 
+use super::filter_table::FilterTable;
 use crate::sampling::warp;
 use glam::Vec2;
+use std::f32::consts::PI;
 
 const TABLE_SIZE: usize = 1024;
 
@@ -38,6 +55,63 @@ pub enum Filter {
         /// Integral of the 1D filter.
         integral: f32,
     },
+    /// The Mitchell–Netravali cubic, scaled to the radius.
+    Mitchell {
+        /// The B parameter.
+        b: f32,
+        /// The C parameter.
+        c: f32,
+        /// Support half width (2 for the unscaled filter).
+        radius: f32,
+        /// |f| tabulated for sampling.
+        table: FilterTable,
+    },
+    /// The Lanczos windowed sinc, sinc(x) sinc(x/τ) on |x| ≤ radius.
+    Lanczos {
+        /// Window width τ (Mitsuba's `lobes`).
+        tau: f32,
+        /// Support half width.
+        radius: f32,
+        /// |f| tabulated for sampling.
+        table: FilterTable,
+    },
+    /// No filter: every sample at the pixel centre.
+    None,
+}
+
+/// The filter names [`Filter::parse`] knows.
+pub const FILTER_NAMES: &[&str] = &["box", "tent", "gaussian", "mitchell", "lanczos", "none"];
+
+/// The Mitchell–Netravali cubic for |x| ≤ 2.
+pub fn mitchell_1d(x: f32, b: f32, c: f32) -> f32 {
+    let x = x.abs();
+    if x <= 1.0 {
+        ((12.0 - 9.0 * b - 6.0 * c) * x * x * x + (-18.0 + 12.0 * b + 6.0 * c) * x * x + (6.0 - 2.0 * b))
+            / 6.0
+    } else if x <= 2.0 {
+        ((-b - 6.0 * c) * x * x * x + (6.0 * b + 30.0 * c) * x * x + (-12.0 * b - 48.0 * c) * x
+            + (8.0 * b + 24.0 * c))
+            / 6.0
+    } else {
+        0.0
+    }
+}
+
+/// sin(πx) / (πx).
+fn sinc(x: f32) -> f32 {
+    let x = x.abs();
+    if x < 1e-5 {
+        return 1.0 - PI * PI * x * x / 6.0;
+    }
+    (PI * x).sin() / (PI * x)
+}
+
+/// The Lanczos window sinc(x) sinc(x/τ) on |x| ≤ radius.
+pub fn lanczos_1d(x: f32, tau: f32, radius: f32) -> f32 {
+    if x.abs() > radius {
+        return 0.0;
+    }
+    sinc(x) * sinc(x / tau)
 }
 
 impl Filter {
@@ -64,11 +138,140 @@ impl Filter {
         }
     }
 
-    /// Support half width.
+    /// Mitchell–Netravali with parameters B, C over [-radius, radius].
+    pub fn mitchell(b: f32, c: f32, radius: f32) -> Filter {
+        let table = FilterTable::new(radius, |x| mitchell_1d(2.0 * x / radius, b, c));
+        Filter::Mitchell {
+            b,
+            c,
+            radius,
+            table,
+        }
+    }
+
+    /// Lanczos with window τ over [-radius, radius].
+    pub fn lanczos(tau: f32, radius: f32) -> Filter {
+        let table = FilterTable::new(radius, |x| lanczos_1d(x, tau, radius));
+        Filter::Lanczos { tau, radius, table }
+    }
+
+    /// Parses `NAME[:KEY=VALUE,...]` (keys: `radius`; `stddev` for
+    /// gaussian; `b`, `c` for mitchell; `tau` or `lobes` for lanczos).
+    pub fn parse(spec: &str) -> Result<Filter, String> {
+        let (name, params) = spec.split_once(':').unwrap_or((spec, ""));
+        let mut kv: Vec<(String, f32)> = Vec::new();
+        for item in params.split(',').filter(|s| !s.trim().is_empty()) {
+            let (k, v) = item
+                .split_once('=')
+                .ok_or_else(|| format!("filter parameter '{item}': expected KEY=VALUE"))?;
+            let v: f32 = v
+                .trim()
+                .parse()
+                .map_err(|_| format!("filter parameter '{k}': bad number '{v}'"))?;
+            if !v.is_finite() {
+                return Err(format!("filter parameter '{k}' must be finite"));
+            }
+            kv.push((k.trim().to_ascii_lowercase(), v));
+        }
+        let known: &[&str] = match name {
+            "box" | "tent" => &["radius"],
+            "gaussian" => &["stddev"],
+            "mitchell" => &["b", "c", "radius"],
+            "lanczos" => &["tau", "lobes", "radius"],
+            "none" => &[],
+            other => {
+                return Err(format!(
+                    "unknown filter '{other}' (known: {})",
+                    FILTER_NAMES.join(", ")
+                ))
+            }
+        };
+        for (k, _) in &kv {
+            if !known.contains(&k.as_str()) {
+                return Err(format!(
+                    "filter '{name}' has no parameter '{k}' (it has: {})",
+                    if known.is_empty() { "none".to_string() } else { known.join(", ") }
+                ));
+            }
+        }
+        let get = |k: &str| kv.iter().rev().find(|(n, _)| n == k).map(|(_, v)| *v);
+        Filter::build(name, get)
+    }
+
+    /// Builds filter `name` from a parameter lookup (shared by
+    /// [`Filter::parse`] and the scene loader's `<rfilter>`).
+    pub fn build(name: &str, get: impl Fn(&str) -> Option<f32>) -> Result<Filter, String> {
+        let f = match name {
+            "box" => Filter::Box {
+                radius: get("radius").unwrap_or(0.5),
+            },
+            "tent" => Filter::Tent {
+                radius: get("radius").unwrap_or(1.0),
+            },
+            "gaussian" => {
+                let s = get("stddev").unwrap_or(0.5);
+                if !(s > 0.0) {
+                    return Err("gaussian stddev must be positive".into());
+                }
+                Filter::gaussian(s)
+            }
+            "mitchell" => {
+                let r = get("radius").unwrap_or(2.0);
+                if !(r > 0.0 && r <= 16.0) {
+                    return Err("filter radius must lie in (0, 16]".into());
+                }
+                let f = Filter::mitchell(get("b").unwrap_or(1.0 / 3.0), get("c").unwrap_or(1.0 / 3.0), r);
+                if let Filter::Mitchell { table, .. } = &f {
+                    if !(table.integral() > 0.0) {
+                        return Err("mitchell B, C give a filter that does not integrate to a positive value".into());
+                    }
+                }
+                f
+            }
+            "lanczos" => {
+                let tau = get("tau").or(get("lobes")).unwrap_or(3.0);
+                if !(tau > 0.0) {
+                    return Err("lanczos tau must be positive".into());
+                }
+                let r = get("radius").unwrap_or(tau);
+                if !(r > 0.0 && r <= 16.0) {
+                    return Err("filter radius must lie in (0, 16]".into());
+                }
+                Filter::lanczos(tau, r)
+            }
+            "none" => Filter::None,
+            other => {
+                return Err(format!(
+                    "unknown filter '{other}' (known: {})",
+                    FILTER_NAMES.join(", ")
+                ))
+            }
+        };
+        if !(f.radius() > 0.0 && f.radius() <= 16.0) && !matches!(f, Filter::None) {
+            return Err("filter radius must lie in (0, 16]".into());
+        }
+        Ok(f)
+    }
+
+    /// The filter's name.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Filter::Box { .. } => "box",
+            Filter::Tent { .. } => "tent",
+            Filter::Gaussian { .. } => "gaussian",
+            Filter::Mitchell { .. } => "mitchell",
+            Filter::Lanczos { .. } => "lanczos",
+            Filter::None => "none",
+        }
+    }
+
+    /// Support half width (0 for `none`).
     pub fn radius(&self) -> f32 {
         match self {
             Filter::Box { radius } | Filter::Tent { radius } => *radius,
             Filter::Gaussian { radius, .. } => *radius,
+            Filter::Mitchell { radius, .. } | Filter::Lanczos { radius, .. } => *radius,
+            Filter::None => 0.0,
         }
     }
 
@@ -82,7 +285,38 @@ impl Filter {
             Filter::Box { radius } => (x.abs() <= *radius) as u8 as f32,
             Filter::Tent { radius } => (1.0 - x.abs() / radius).max(0.0),
             Filter::Gaussian { stddev, radius, .. } => gaussian_1d(x, *stddev, *radius),
+            Filter::Mitchell { b, c, radius, .. } => mitchell_1d(2.0 * x / radius, *b, *c),
+            Filter::Lanczos { tau, radius, .. } => lanczos_1d(x, *tau, *radius),
+            Filter::None => (x == 0.0) as u8 as f32,
         }
+    }
+
+    /// The density of [`Filter::sample`]'s offsets at p (None: a Dirac
+    /// delta at the centre).
+    pub fn sample_pdf(&self, p: Vec2) -> Option<f32> {
+        let d1 = |x: f32| -> f32 {
+            match self {
+                Filter::Box { radius } => (x.abs() <= *radius) as u8 as f32 / (2.0 * radius),
+                Filter::Tent { radius } => (1.0 - x.abs() / radius).max(0.0) / radius,
+                Filter::Gaussian {
+                    radius, cdf, ..
+                } => {
+                    let n = cdf.len() - 1;
+                    if x.abs() > *radius {
+                        return 0.0;
+                    }
+                    let dx = 2.0 * radius / n as f32;
+                    let i = (((x + radius) / dx) as usize).min(n - 1);
+                    (cdf[i + 1] - cdf[i]) / (cdf[n] * dx)
+                }
+                Filter::Mitchell { table, .. } | Filter::Lanczos { table, .. } => table.pdf(x),
+                Filter::None => 0.0,
+            }
+        };
+        if matches!(self, Filter::None) {
+            return None;
+        }
+        Some(d1(p.x) * d1(p.y))
     }
 
     /// An offset from the pixel centre distributed as the filter, and the
@@ -112,7 +346,30 @@ impl Filter {
                 };
                 (Vec2::new(x, y), w)
             }
+            Filter::Mitchell { b, c, radius, table } => {
+                let (x, px) = table.sample(u.x);
+                let (y, py) = table.sample(u.y);
+                let f = mitchell_1d(2.0 * x / radius, *b, *c) * mitchell_1d(2.0 * y / radius, *b, *c);
+                (Vec2::new(x, y), signed_weight(f, px * py, table.integral()))
+            }
+            Filter::Lanczos { tau, radius, table } => {
+                let (x, px) = table.sample(u.x);
+                let (y, py) = table.sample(u.y);
+                let f = lanczos_1d(x, *tau, *radius) * lanczos_1d(y, *tau, *radius);
+                (Vec2::new(x, y), signed_weight(f, px * py, table.integral()))
+            }
+            Filter::None => (Vec2::ZERO, 1.0),
         }
+    }
+}
+
+/// f / (pdf (∫f)²): E[w] = 1, negative where f is.
+#[inline]
+fn signed_weight(f: f32, pdf: f32, integral_1d: f32) -> f32 {
+    if pdf > 0.0 {
+        f / (pdf * integral_1d * integral_1d)
+    } else {
+        0.0
     }
 }
 
@@ -152,6 +409,10 @@ mod tests {
             Filter::Box { radius: 0.5 },
             Filter::Tent { radius: 1.0 },
             Filter::gaussian(0.5),
+            Filter::mitchell(1.0 / 3.0, 1.0 / 3.0, 2.0),
+            Filter::mitchell(0.0, 0.5, 2.0),
+            Filter::lanczos(3.0, 3.0),
+            Filter::lanczos(2.0, 1.5),
         ] {
             let r = filter.radius();
             let n = 400;

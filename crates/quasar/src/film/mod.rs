@@ -20,6 +20,7 @@
 //! ```
 
 pub mod filter;
+pub mod filter_table;
 pub mod image_io;
 
 pub use filter::Filter;

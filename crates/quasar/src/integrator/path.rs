@@ -1,18 +1,34 @@
 //! `path`: unidirectional path tracing with next-event estimation and BSDF
-//! sampling combined by multiple importance sampling (power heuristic),
-//! and Russian roulette, as Mitsuba 3's `path` integrator.
+//! sampling combined by multiple importance sampling, and Russian
+//! roulette, as Mitsuba 3's `path` integrator; every part is a switch.
 //!
 //! | parameter | type | default |
 //! |---|---|---|
 //! | `max_depth` | integer | -1 (unlimited); 1 = emitters only, 2 = direct light |
 //! | `rr_depth` | integer | 5: depth from which Russian roulette may end paths |
 //! | `hide_emitters` | boolean | false |
+//! | `rr` | string | `throughput`, `reflectance` or `off` ([`RussianRoulette`]) |
+//! | `radiance_threshold` | float | 0 (off): end paths whose throughput falls below it (biased) |
+//! | `hemisphere` | string | `cosine` or `uniform` at diffuse surfaces ([`Hemisphere`]) |
+//! | `nee` | boolean | true: next-event estimation (light sampling) |
+//! | `mis` | string | `power`, `balance` or `off` ([`Mis`]) |
+//!
+//! With `nee` off, emitters count only when a BSDF-sampled ray hits them
+//! (delta lights are then invisible). With `mis` off, light sampling
+//! takes all the direct light it can sample and BSDF sampling the rest.
+//!
+//! The same code traces the `stochastic` integrator's trees
+//! ([`super::stochastic`]); with branching factor 1 it is this path
+//! tracer, bit for bit.
 
-use super::mis::power_heuristic;
+use super::hemisphere::Hemisphere;
+use super::mis::Mis;
+use super::roulette::RussianRoulette;
+use super::stochastic::Branching;
 use super::Counters;
 use crate::geometry::ray::{spawn_ray, spawn_ray_to};
 use crate::geometry::Ray;
-use crate::sampling::{dims, SampleStream};
+use crate::sampling::SampleStream;
 use crate::scene::bsdf::BsdfContext;
 use crate::scene::light::LightContext;
 use crate::scene::Scene;
@@ -27,6 +43,17 @@ pub struct PathIntegrator {
     pub rr_depth: u32,
     /// Do not show emitters seen directly by the camera.
     pub hide_emitters: bool,
+    /// The Russian roulette rule.
+    pub rr: RussianRoulette,
+    /// End paths whose throughput (largest channel) falls below this
+    /// (0: never). Biased.
+    pub radiance_threshold: f32,
+    /// Direction sampling at diffuse surfaces.
+    pub hemisphere: Hemisphere,
+    /// Next-event estimation.
+    pub nee: bool,
+    /// How light and BSDF sampling are combined.
+    pub mis: Mis,
 }
 
 impl Default for PathIntegrator {
@@ -35,8 +62,32 @@ impl Default for PathIntegrator {
             max_depth: -1,
             rr_depth: 5,
             hide_emitters: false,
+            rr: RussianRoulette::Throughput,
+            radiance_threshold: 0.0,
+            hemisphere: Hemisphere::Cosine,
+            nee: true,
+            mis: Mis::Power,
         }
     }
+}
+
+/// The state of a path (or of one branch of a tree) leaving a vertex.
+#[derive(Clone, Copy)]
+struct PathState {
+    /// Path throughput (without the branching factors).
+    beta: Vec3,
+    /// Product of 1/B over the branchings above (1 for a path).
+    split: f32,
+    /// Product of relative indices of refraction.
+    eta: f32,
+    /// Segments traced so far.
+    depth: u32,
+    /// Index of the next vertex among those of its depth in the tree.
+    index: u32,
+    /// The previous scattering event, for MIS on emitters hit by chance.
+    prev_delta: bool,
+    prev_pdf: f32,
+    prev_p: glam::Vec3,
 }
 
 impl PathIntegrator {
@@ -45,46 +96,93 @@ impl PathIntegrator {
         &self,
         scene: &Scene,
         lights: &LightContext,
-        mut ray: Ray,
+        ray: Ray,
         stream: &mut SampleStream,
         counters: &mut Counters,
     ) -> Vec3 {
-        let dist = &scene.light_distribution;
-        let mut l = Vec3::ZERO;
-        let mut beta = Vec3::ONE;
-        let mut eta = 1.0f32;
-        let mut depth = 0u32;
-        // The previous scattering event, for MIS on emitters hit by chance.
-        let mut prev_delta = true;
-        let mut prev_pdf = 0.0f32;
-        let mut prev_p = ray.o;
-        let max_depth = if self.max_depth < 0 {
-            u32::MAX
-        } else {
-            self.max_depth as u32
-        };
-        if max_depth == 0 {
+        self.radiance_branching(scene, lights, ray, stream, counters, Branching::NONE)
+    }
+
+    /// The estimate of a tree that branches `branching.factor` ways at its
+    /// first `branching.depth` vertices (a path for factor 1).
+    pub(crate) fn radiance_branching(
+        &self,
+        scene: &Scene,
+        lights: &LightContext,
+        ray: Ray,
+        stream: &mut SampleStream,
+        counters: &mut Counters,
+        branching: Branching,
+    ) -> Vec3 {
+        if self.max_depth == 0 {
             return Vec3::ZERO;
         }
+        let mut l = Vec3::ZERO;
+        let state = PathState {
+            beta: Vec3::ONE,
+            split: 1.0,
+            eta: 1.0,
+            depth: 0,
+            index: 0,
+            prev_delta: true,
+            prev_pdf: 0.0,
+            prev_p: ray.o,
+        };
+        let mut t = Tracer {
+            it: self,
+            scene,
+            lights,
+            stream,
+            counters,
+            branching,
+            max_depth: if self.max_depth < 0 {
+                u32::MAX
+            } else {
+                self.max_depth as u32
+            },
+        };
+        t.trace(ray, state, &mut l);
+        l
+    }
+}
+
+struct Tracer<'a, 'b, 's> {
+    it: &'a PathIntegrator,
+    scene: &'a Scene,
+    lights: &'a LightContext<'a>,
+    stream: &'b mut SampleStream<'s>,
+    counters: &'b mut Counters,
+    branching: Branching,
+    max_depth: u32,
+}
+
+impl Tracer<'_, '_, '_> {
+    /// Follows one path from `ray`, adding its contributions to `l`; at a
+    /// branching vertex recurses into each branch.
+    fn trace(&mut self, mut ray: Ray, mut st: PathState, l: &mut Vec3) {
+        let scene = self.scene;
+        let lights = self.lights;
+        let it = self.it;
+        let dist = &scene.light_distribution;
         loop {
-            counters.rays += 1;
-            let visible = !(depth == 0 && self.hide_emitters);
+            self.counters.rays += 1;
+            let visible = !(st.depth == 0 && it.hide_emitters);
             let Some(its) = scene.intersect(&ray) else {
                 if visible {
                     for &li in &scene.infinite_lights {
                         let light = &scene.lights[li as usize];
                         let le = light.environment(ray.d);
-                        let w = if prev_delta {
+                        let w = if st.prev_delta || !it.nee {
                             1.0
                         } else {
                             let pdf = dist.pmf(li as usize)
-                                * light.pdf_li(lights, prev_p, ray.d, Vec3::ZERO);
-                            power_heuristic(prev_pdf, pdf)
+                                * light.pdf_li(lights, st.prev_p, ray.d, Vec3::ZERO);
+                            it.mis.bsdf_weight(st.prev_pdf, pdf)
                         };
-                        l += beta * le * w;
+                        *l += st.beta * le * (w * st.split);
                     }
                 }
-                break;
+                return;
             };
             let shape = &scene.shapes[its.shape as usize];
             let hit = &its.hit;
@@ -95,89 +193,141 @@ impl PathIntegrator {
                 let light = &scene.lights[li as usize];
                 let le = light.radiance(hit.shading.n, wi_world);
                 if le != Vec3::ZERO {
-                    let w = if prev_delta {
+                    let w = if st.prev_delta || !it.nee {
                         1.0
                     } else {
-                        let pdf =
-                            dist.pmf(li as usize) * light.pdf_li(lights, prev_p, hit.p, hit.n);
-                        power_heuristic(prev_pdf, pdf)
+                        let pdf = dist.pmf(li as usize)
+                            * light.pdf_li(lights, st.prev_p, hit.p, hit.n);
+                        it.mis.bsdf_weight(st.prev_pdf, pdf)
                     };
-                    l += beta * le * w;
+                    *l += st.beta * le * (w * st.split);
                 }
             }
-            if depth + 1 >= max_depth {
-                break;
+            if st.depth + 1 >= self.max_depth {
+                return;
             }
+            let branches = self.branching.branches_at(st.depth);
+            if branches == 1 {
+                match self.scatter(&its, wi_world, &st, st.index, st.split, l) {
+                    Some((r, s)) => {
+                        ray = r;
+                        st = s;
+                    }
+                    None => return,
+                }
+            } else {
+                let split = st.split / branches as f32;
+                for c in 0..branches {
+                    let edge = st.index * branches + c;
+                    if let Some((r, s)) = self.scatter(&its, wi_world, &st, edge, split, l) {
+                        self.trace(r, s, l);
+                    }
+                }
+                return;
+            }
+        }
+    }
 
-            let bsdf = &scene.bsdfs[shape.bsdf as usize];
-            let ctx = BsdfContext {
-                uv: hit.uv,
-                ..Default::default()
-            };
-            let frame = hit.shading;
-            let wi = frame.to_local(wi_world);
-            stream.seek(dims::bounce(depth));
-            let u_light = stream.next_1d();
-            let u_light_point = stream.next_2d();
-            let u_lobe = stream.next_1d();
-            let u_dir = stream.next_2d();
-            let u_rr = stream.next_1d();
+    /// One branch leaving the vertex `its`: next-event estimation, then
+    /// the sampled direction of the next segment and Russian roulette.
+    /// `edge` numbers the branch among those leaving vertices of this
+    /// depth (it picks the branch's dimensions); `split` is its weight.
+    fn scatter(
+        &mut self,
+        its: &crate::scene::Intersection,
+        wi_world: Vec3,
+        st: &PathState,
+        edge: u32,
+        split: f32,
+        l: &mut Vec3,
+    ) -> Option<(Ray, PathState)> {
+        let scene = self.scene;
+        let it = self.it;
+        let dist = &scene.light_distribution;
+        let shape = &scene.shapes[its.shape as usize];
+        let hit = &its.hit;
+        let bsdf = scene.bsdfs[shape.bsdf as usize].as_ref();
+        let ctx = BsdfContext {
+            uv: hit.uv,
+            ..Default::default()
+        };
+        let frame = hit.shading;
+        let wi = frame.to_local(wi_world);
+        self.stream.seek(self.branching.block(st.depth, edge));
+        let u_light = self.stream.next_1d();
+        let u_light_point = self.stream.next_2d();
+        let u_lobe = self.stream.next_1d();
+        let u_dir = self.stream.next_2d();
+        let u_rr = self.stream.next_1d();
+        let beta = st.beta;
 
-            // Next-event estimation.
-            if !bsdf.is_delta() {
-                if let Some((li, pmf)) = dist.sample(u_light) {
-                    let light = &scene.lights[li];
-                    if let Some(ls) = light.sample_li(lights, hit.p, u_light_point) {
-                        let wo = frame.to_local(ls.wi);
-                        let f = bsdf.eval(&ctx, wi, wo);
-                        if ls.radiance != Vec3::ZERO && f != Vec3::ZERO && ls.pdf > 0.0 {
-                            let shadow = if ls.infinite {
-                                let mut r = spawn_ray(hit.p, hit.n, ls.wi);
-                                r.t_max = f32::INFINITY;
-                                r
+        // Next-event estimation.
+        if it.nee && !bsdf.is_delta() {
+            if let Some((li, pmf)) = dist.sample(u_light) {
+                let light = &scene.lights[li];
+                if let Some(ls) = light.sample_li(self.lights, hit.p, u_light_point) {
+                    let wo = frame.to_local(ls.wi);
+                    let f = bsdf.eval(&ctx, wi, wo);
+                    if ls.radiance != Vec3::ZERO && f != Vec3::ZERO && ls.pdf > 0.0 {
+                        let shadow = if ls.infinite {
+                            let mut r = spawn_ray(hit.p, hit.n, ls.wi);
+                            r.t_max = f32::INFINITY;
+                            r
+                        } else {
+                            spawn_ray_to(hit.p, hit.n, ls.p, ls.n)
+                        };
+                        self.counters.rays += 1;
+                        if !scene.occluded(&shadow) {
+                            let light_pdf = pmf * ls.pdf;
+                            let w = if ls.delta {
+                                1.0
                             } else {
-                                spawn_ray_to(hit.p, hit.n, ls.p, ls.n)
+                                it.mis.light_weight(
+                                    light_pdf,
+                                    it.hemisphere.pdf(bsdf, &ctx, wi, wo),
+                                )
                             };
-                            counters.rays += 1;
-                            if !scene.occluded(&shadow) {
-                                let light_pdf = pmf * ls.pdf;
-                                let w = if ls.delta {
-                                    1.0
-                                } else {
-                                    power_heuristic(light_pdf, bsdf.pdf(&ctx, wi, wo))
-                                };
-                                l += beta * f * ls.radiance * (w / light_pdf);
-                            }
+                            *l += beta * f * ls.radiance * (w * split / light_pdf);
                         }
                     }
                 }
             }
-
-            // BSDF sampling for the next segment.
-            let Some(bs) = bsdf.sample(&ctx, wi, u_lobe, u_dir) else {
-                break;
-            };
-            let wo_world = frame.to_world(bs.wo);
-            beta *= bs.weight;
-            eta *= bs.eta;
-            prev_delta = bs.delta;
-            prev_pdf = bs.pdf;
-            prev_p = hit.p;
-            ray = spawn_ray(hit.p, hit.n, wo_world);
-            depth += 1;
-
-            // Russian roulette (unbiased: survivors are reweighted by 1/q).
-            if depth >= self.rr_depth {
-                let q = (beta.max_element() * eta * eta).min(0.95);
-                if u_rr >= q {
-                    break;
-                }
-                beta /= q;
-            }
-            if beta.max_element() <= 0.0 {
-                break;
-            }
         }
-        l
+
+        // Direction sampling for the next segment.
+        let bs = it.hemisphere.sample(bsdf, &ctx, wi, u_lobe, u_dir)?;
+        let wo_world = frame.to_world(bs.wo);
+        let mut next = PathState {
+            beta: beta * bs.weight,
+            split,
+            eta: st.eta * bs.eta,
+            depth: st.depth + 1,
+            index: edge,
+            prev_delta: bs.delta,
+            prev_pdf: bs.pdf,
+            prev_p: hit.p,
+        };
+        let ray = spawn_ray(hit.p, hit.n, wo_world);
+
+        // Russian roulette (unbiased: survivors are reweighted by 1/q).
+        if next.depth >= it.rr_depth && it.rr != RussianRoulette::Off {
+            let albedo = if it.rr == RussianRoulette::Reflectance {
+                bsdf.albedo(&ctx)
+            } else {
+                Vec3::ZERO
+            };
+            let q = it.rr.survival(next.beta, next.eta, albedo);
+            if u_rr >= q {
+                return None;
+            }
+            next.beta /= q;
+        }
+        if next.beta.max_element() <= 0.0 {
+            return None;
+        }
+        if it.radiance_threshold > 0.0 && next.beta.max_element() < it.radiance_threshold {
+            return None;
+        }
+        Some((ray, next))
     }
 }

@@ -12,7 +12,7 @@ use crate::error::{Error, Location, Result};
 use crate::film::Filter;
 use crate::geometry::shape::{Disk, Sphere, TriangleMesh};
 use crate::geometry::{Shape, ShapeGeometry};
-use crate::integrator::{Integrator, PathIntegrator};
+use crate::integrator::{Integrator, OPTION_NAMES};
 use crate::render::{FilmSpec, RenderJob};
 use crate::sampling::{make_sampler, Randomize, Sampler, SamplerConfig};
 use crate::scene::bsdf::{Bsdf, Diffuse, SmoothConductor, SmoothDielectric, TwoSided};
@@ -195,7 +195,7 @@ fn build(parsed: xml::ParsedScene) -> Result<LoadedScene> {
     }
     let integrator = match integrator_node {
         Some(n) => build_integrator(&mut b, n)?,
-        None => Integrator::Path(PathIntegrator::default()),
+        None => Integrator::default(),
     };
     let scene_file = root.location.clone();
     let (camera, film, sampler_spec, fov) = match sensor {
@@ -222,29 +222,37 @@ fn build(parsed: xml::ParsedScene) -> Result<LoadedScene> {
     })
 }
 
+/// Any integrator of [`crate::integrator::INTEGRATOR_NAMES`]; every
+/// property named as an option of [`Integrator::set`] is applied.
 fn build_integrator(b: &mut Builder, n: &Node) -> Result<Integrator> {
-    match n.plugin.as_str() {
-        "path" => {
-            b.warn_unused(n, &["max_depth", "rr_depth", "hide_emitters"]);
-            let max_depth = n.int_or("max_depth", -1)?;
-            let rr_depth = n.int_or("rr_depth", 5)?;
-            if max_depth < -1 {
-                return Err(n.prop_error(
-                    "max_depth",
-                    "max_depth must be -1 (unlimited) or at least 0",
-                ));
-            }
-            if rr_depth < 0 {
-                return Err(n.prop_error("rr_depth", "rr_depth must be non-negative"));
-            }
-            Ok(Integrator::Path(PathIntegrator {
-                max_depth: max_depth as i32,
-                rr_depth: rr_depth as u32,
-                hide_emitters: n.bool_or("hide_emitters", false)?,
-            }))
+    let mut it = Integrator::with_name(&n.plugin, &Integrator::default()).map_err(|e| n.error(e))?;
+    for p in &n.props {
+        if !OPTION_NAMES.contains(&p.name.as_str()) {
+            b.warn_unused(n, OPTION_NAMES);
+            break;
         }
-        other => Err(n.error(format!("unknown integrator '{other}' (known: path)"))),
     }
+    for p in &n.props {
+        if !OPTION_NAMES.contains(&p.name.as_str()) {
+            continue;
+        }
+        let text = match &p.value {
+            xml::Value::Integer(v) => v.to_string(),
+            xml::Value::Float(v) => v.to_string(),
+            xml::Value::Boolean(v) => v.to_string(),
+            xml::Value::String(v) => v.clone(),
+            _ => return Err(p.error(format!("'{}' must be a number, boolean or string", p.name))),
+        };
+        if let Err(e) = it.set(&p.name, &text) {
+            if e.contains("does not apply") {
+                b.warnings.push(format!("{}: {e}; ignored", p.location));
+            } else {
+                return Err(p.error(e));
+            }
+        }
+    }
+    it.validate().map_err(|e| n.error(e))?;
+    Ok(it)
 }
 
 fn default_sensor() -> (Camera, FilmSpec, SamplerSpec, (f32, FovAxis)) {
@@ -426,23 +434,36 @@ fn build_film(b: &mut Builder, n: &Node) -> Result<FilmSpec> {
         if child.tag != "rfilter" {
             return Err(child.error(format!("unexpected <{}> in <film>", child.tag)));
         }
-        filter = match child.plugin.as_str() {
-            "box" => Filter::Box {
-                radius: child.float_or("radius", 0.5)? as f32,
-            },
-            "tent" => Filter::Tent {
-                radius: child.float_or("radius", 1.0)? as f32,
-            },
-            "gaussian" => Filter::gaussian(child.float_or("stddev", 0.5)? as f32),
-            other => {
-                b.warnings.push(format!(
-                    "{}: rfilter '{other}' is not implemented; using 'gaussian'",
-                    child.location
-                ));
-                Filter::gaussian(0.5)
+        let mut params: Vec<(&str, f32)> = Vec::new();
+        for key in ["radius", "stddev", "B", "C", "b", "c", "tau", "lobes"] {
+            if let Some(v) = child.get_float(key)? {
+                params.push((key, v as f32));
             }
+        }
+        let name = match child.plugin.as_str() {
+            // Catmull-Rom is the Mitchell cubic with B = 0, C = 1/2.
+            "catmullrom" => {
+                params.extend([("b", 0.0), ("c", 0.5)]);
+                "mitchell"
+            }
+            other => other,
         };
-        if !(filter.radius() > 0.0 && filter.radius() <= 16.0) {
+        let get = |k: &str| {
+            params
+                .iter()
+                .find(|(n, _)| n.eq_ignore_ascii_case(k))
+                .map(|(_, v)| *v)
+        };
+        filter = if crate::film::filter::FILTER_NAMES.contains(&name) {
+            Filter::build(name, get).map_err(|e| child.error(e))?
+        } else {
+            b.warnings.push(format!(
+                "{}: rfilter '{name}' is not implemented; using 'gaussian'",
+                child.location
+            ));
+            Filter::gaussian(0.5)
+        };
+        if !(filter.radius() > 0.0 && filter.radius() <= 16.0) && filter.name() != "none" {
             return Err(child.error("filter radius must lie in (0, 16]"));
         }
     }

@@ -63,4 +63,8 @@ impl Bsdf for Diffuse {
     fn albedo(&self, ctx: &BsdfContext) -> Vec3 {
         self.reflectance.eval(ctx.uv)
     }
+
+    fn is_diffuse(&self) -> bool {
+        true
+    }
 }

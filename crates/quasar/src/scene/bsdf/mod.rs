@@ -77,6 +77,11 @@ pub trait Bsdf: Send + Sync + std::fmt::Debug {
     /// Hemispherical reflectance-like colour, for albedo AOVs and for the
     /// reflectance form of Russian roulette.
     fn albedo(&self, ctx: &BsdfContext) -> Vec3;
+    /// True for a Lambertian BSDF, whose directions an integrator may
+    /// sample from another hemisphere density (`--hemisphere`).
+    fn is_diffuse(&self) -> bool {
+        false
+    }
 }
 
 /// Mirror reflection about +z.

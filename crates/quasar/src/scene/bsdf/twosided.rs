@@ -53,4 +53,8 @@ impl Bsdf for TwoSided {
     fn albedo(&self, ctx: &BsdfContext) -> Vec3 {
         self.front.albedo(ctx)
     }
+
+    fn is_diffuse(&self) -> bool {
+        self.front.is_diffuse() && self.back.is_diffuse()
+    }
 }

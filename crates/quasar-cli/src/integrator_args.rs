@@ -1,0 +1,108 @@
+//! The integrator and filter switches of `quasar render` (each overrides
+//! the scene's `<integrator>` / `<rfilter>`).
+
+use crate::Failure;
+use clap::Args;
+use quasar::film::Filter;
+use quasar::integrator::Integrator;
+
+/// Integrator switches. The names follow the scene file's properties.
+#[derive(Args, Clone, Debug, Default)]
+pub struct IntegratorArgs {
+    /// Branching factor B of the stochastic integrator: B rays at each of
+    /// the first --branch-depth hits, so up to B^K paths per camera sample
+    /// (cost grows as B^K); B = 1 is the path tracer.
+    #[arg(long, help_heading = "Integrator")]
+    pub branching: Option<u32>,
+    /// Number K of vertices that branch (stochastic; default 1).
+    #[arg(long, help_heading = "Integrator")]
+    pub branch_depth: Option<u32>,
+    /// Russian roulette: throughput (default; survival by path throughput),
+    /// reflectance (survival P = surface albedo), off (paths end at
+    /// --max-depth only: biased).
+    #[arg(long, help_heading = "Integrator")]
+    pub rr: Option<String>,
+    /// End paths whose throughput falls below this value (biased: darker).
+    #[arg(long, help_heading = "Integrator")]
+    pub radiance_threshold: Option<f32>,
+    /// Direction sampling at diffuse surfaces: cosine (default) or uniform;
+    /// other BSDFs use their own sampling.
+    #[arg(long, help_heading = "Integrator")]
+    pub hemisphere: Option<String>,
+    /// Next-event estimation (light sampling): on or off.
+    #[arg(long, help_heading = "Integrator")]
+    pub nee: Option<String>,
+    /// Combination of light and BSDF sampling: power (default), balance, or
+    /// off (light sampling for direct light, BSDF sampling for the rest).
+    #[arg(long, help_heading = "Integrator")]
+    pub mis: Option<String>,
+    /// Light samples per hit (direct).
+    #[arg(long, help_heading = "Integrator")]
+    pub emitter_samples: Option<u32>,
+    /// BSDF samples per hit (direct).
+    #[arg(long, help_heading = "Integrator")]
+    pub bsdf_samples: Option<u32>,
+    /// Occlusion rays per camera sample (ao).
+    #[arg(long, help_heading = "Integrator")]
+    pub shading_samples: Option<u32>,
+    /// Largest occluder distance (ao; default: unlimited).
+    #[arg(long, help_heading = "Integrator")]
+    pub ao_distance: Option<f32>,
+    /// Hide emitters seen directly by the camera: true or false.
+    #[arg(long, help_heading = "Integrator")]
+    pub hide_emitters: Option<bool>,
+    /// Pixel filter NAME[:KEY=VALUE,...]: box[:radius=0.5], tent[:radius=1],
+    /// gaussian[:stddev=0.5], mitchell[:b=1/3,c=1/3,radius=2],
+    /// lanczos[:tau=3,radius=tau], none (every sample at the pixel centre:
+    /// aliasing).
+    #[arg(long, help_heading = "Integrator")]
+    pub filter: Option<String>,
+}
+
+impl IntegratorArgs {
+    /// The (option, value) pairs given, in the names of [`Integrator::set`].
+    pub fn options(&self) -> Vec<(&'static str, String)> {
+        let mut v = Vec::new();
+        let mut push = |k: &'static str, x: Option<String>| {
+            if let Some(x) = x {
+                v.push((k, x));
+            }
+        };
+        push("branching", self.branching.map(|x| x.to_string()));
+        push("branch_depth", self.branch_depth.map(|x| x.to_string()));
+        push("rr", self.rr.clone());
+        push("radiance_threshold", self.radiance_threshold.map(|x| x.to_string()));
+        push("hemisphere", self.hemisphere.clone());
+        push("nee", self.nee.clone());
+        push("mis", self.mis.clone());
+        push("emitter_samples", self.emitter_samples.map(|x| x.to_string()));
+        push("bsdf_samples", self.bsdf_samples.map(|x| x.to_string()));
+        push("shading_samples", self.shading_samples.map(|x| x.to_string()));
+        push("ray_length", self.ao_distance.map(|x| x.to_string()));
+        push("hide_emitters", self.hide_emitters.map(|x| x.to_string()));
+        v
+    }
+
+    /// Applies the switches to `integrator` and returns the filter asked
+    /// for, if any.
+    pub fn apply(&self, integrator: &mut Integrator) -> Result<Option<Filter>, Failure> {
+        for (k, v) in self.options() {
+            integrator
+                .set(k, &v)
+                .map_err(|e| Failure::usage(format!("--{}: {e}", flag_name(k))))?;
+        }
+        self.filter
+            .as_deref()
+            .map(Filter::parse)
+            .transpose()
+            .map_err(|e| Failure::usage(format!("--filter: {e}")))
+    }
+}
+
+/// The command-line flag of an integrator option.
+pub fn flag_name(option: &str) -> String {
+    match option {
+        "ray_length" => "ao-distance".into(),
+        o => o.replace('_', "-"),
+    }
+}
