@@ -46,6 +46,25 @@ fn bin_masses(filter: &Filter) -> Vec<f64> {
         .collect()
 }
 
+/// ∫ f g / ∫ f over the support (midpoint rule).
+fn filtered_average(filter: &Filter, g: impl Fn(Vec2) -> f64) -> f64 {
+    let r = filter.radius();
+    let n = 600;
+    let (mut num, mut den) = (0.0f64, 0.0f64);
+    for i in 0..n {
+        for j in 0..n {
+            let p = Vec2::new(
+                -r + 2.0 * r * (i as f32 + 0.5) / n as f32,
+                -r + 2.0 * r * (j as f32 + 0.5) / n as f32,
+            );
+            let f = filter.eval(p) as f64;
+            num += f * g(p);
+            den += f;
+        }
+    }
+    num / den
+}
+
 fn pearson_p(observed: &[u64], expected: &[f64]) -> f64 {
     // Pool the bins expecting fewer than 5 samples into one cell.
     let (mut chi2, mut cells, mut po, mut pe) = (0.0, 0usize, 0.0, 0.0);
@@ -75,6 +94,9 @@ fn filter_importance_sampling_chi2() {
         let mut rng = Pcg32::new(k as u64, 7);
         let mut hist = vec![0u64; BINS * BINS];
         let (mut wsum, mut wsq) = (0.0f64, 0.0f64);
+        // The filtered average of g, Σ w g / Σ w as the film computes it.
+        let g = |p: Vec2| ((p.x * 1.3).cos() + p.y * p.y) as f64;
+        let mut wg = Vec::with_capacity(SAMPLES);
         for _ in 0..SAMPLES {
             let u = Vec2::new(rng.next_f32(), rng.next_f32());
             let (o, w) = filter.sample(u);
@@ -83,6 +105,7 @@ fn filter_importance_sampling_chi2() {
             assert!(f * w >= 0.0, "{name}: weight {w} has the wrong sign for f = {f} at {o}");
             wsum += w as f64;
             wsq += (w as f64).powi(2);
+            wg.push((w as f64, w as f64 * g(o)));
             let bin = |x: f32| (((x + r) / (2.0 * r) * BINS as f32) as usize).min(BINS - 1);
             hist[bin(o.y) * BINS + bin(o.x)] += 1;
         }
@@ -96,7 +119,13 @@ fn filter_importance_sampling_chi2() {
         let n = SAMPLES as f64;
         let mean = wsum / n;
         let se = ((wsq / n - mean * mean) / n).sqrt();
-        println!("{name}: p = {p:.4}, mean weight {mean:.5} ± {se:.5}");
+        let ratio = wg.iter().map(|x| x.1).sum::<f64>() / wsum;
+        // Delta-method standard error of the ratio estimator.
+        let se_ratio = (wg.iter().map(|x| (x.1 - ratio * x.0).powi(2)).sum::<f64>() / n).sqrt()
+            / (mean * n.sqrt());
+        let exact = filtered_average(filter, g);
+        println!("{name}: p = {p:.4}, mean weight {mean:.5} ± {se:.5}, filtered g {ratio:.5} ± {se_ratio:.5} (exact {exact:.5})");
+        assert!((ratio - exact).abs() < 4.0 * se_ratio, "{name}: filtered average {ratio} vs {exact}");
         assert!(p > alpha, "{name}: chi-square p = {p}");
         assert!((mean - 1.0).abs() < 4.0 * se + 1e-4, "{name}: mean weight {mean} ± {se}");
     }
