@@ -10,6 +10,7 @@ use crate::Failure;
 use clap::{Args, Subcommand};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use quasar::film::image_io::{read_rgb, srgb_eotf, write_png, RgbImage};
+use quasar::integrator::Integrator;
 use quasar::load::{load_cornell_box, load_scene_file, LoadOptions, LoadedScene};
 use quasar::render::{render as render_job, RenderOptions};
 use quasar::sampling::{Randomize, SAMPLER_NAMES};
@@ -101,9 +102,13 @@ struct SceneArgs {
     /// two from A to B.
     #[arg(long, value_parser = parse_spp)]
     spp: Option<SppList>,
-    /// What to vary, KEY=LIST: spp=LIST or sampler=LIST (the same as --spp
-    /// and --samplers). rr, nee and branching come with the integrator
-    /// switches that are not written yet.
+    /// What to vary, KEY=LIST (repeatable; several keys give every
+    /// combination): spp=LIST or sampler=LIST (the same as --spp and
+    /// --samplers), integrator=path,stochastic,direct,ao, or any integrator
+    /// option: rr=throughput,reflectance,off, nee=on,off,
+    /// mis=power,balance,off, hemisphere=cosine,uniform, branching=1,2,4
+    /// (stochastic), branch_depth, max_depth, rr_depth, radiance_threshold,
+    /// emitter_samples, bsdf_samples.
     #[arg(long, value_name = "KEY=LIST")]
     vary: Vec<String>,
     /// Renders per setting (trial t uses seed SEED + t); errors and times
@@ -440,12 +445,23 @@ fn write_text(path: &Path, text: &str) -> Result<(), Failure> {
 
 struct SceneResult {
     setting: Setting,
+    /// The integrator options of this run (empty: the scene's).
+    variant: Vec<(String, String)>,
     relmse: Vec<f64>,
     rmse: Vec<f64>,
     seconds: Vec<f64>,
 }
 
 impl SceneResult {
+    /// The sampler, then the varied integrator options.
+    fn label(&self) -> String {
+        let mut l = self.setting.label();
+        for (k, v) in &self.variant {
+            l += &format!(" {k}={v}");
+        }
+        l
+    }
+
     fn efficiency(&self) -> Vec<f64> {
         self.relmse
             .iter()
@@ -458,6 +474,7 @@ impl SceneResult {
 fn study_scene(args: SceneArgs) -> Result<(), Failure> {
     let mut samplers = args.samplers.clone();
     let mut spp = args.spp.clone().map(|s| s.0);
+    let mut vary_keys: Vec<(String, Vec<String>)> = Vec::new();
     for v in &args.vary {
         let (key, list) = v
             .split_once('=')
@@ -475,14 +492,21 @@ fn study_scene(args: SceneArgs) -> Result<(), Failure> {
                 }
                 samplers = Some(list.split(',').map(str::to_string).collect());
             }
-            "rr" | "nee" | "branching" => {
-                return Err(Failure::usage(format!(
-                    "--vary {key}=...: not available yet (it needs integrator switches Quasar does not have yet); --vary takes spp and sampler for now"
-                )))
+            k if k == "integrator" || quasar::integrator::OPTION_NAMES.contains(&k) => {
+                let values: Vec<String> = list
+                    .split(',')
+                    .map(|x| x.trim().to_string())
+                    .filter(|x| !x.is_empty())
+                    .collect();
+                if values.is_empty() {
+                    return Err(Failure::usage(format!("--vary {k}=: no values")));
+                }
+                vary_keys.push((k.to_string(), values));
             }
             other => {
                 return Err(Failure::usage(format!(
-                    "--vary: unknown key '{other}' (known: spp, sampler)"
+                    "--vary: unknown key '{other}' (known: spp, sampler, integrator, {})",
+                    quasar::integrator::OPTION_NAMES.join(", ")
                 )))
             }
         }
@@ -519,6 +543,26 @@ fn study_scene(args: SceneArgs) -> Result<(), Failure> {
             reference.height
         )));
     }
+    // Every combination of the varied integrator options, built up front
+    // so that a bad value fails at once.
+    let mut variants: Vec<Vec<(String, String)>> = vec![vec![]];
+    for (k, values) in &vary_keys {
+        variants = variants
+            .iter()
+            .flat_map(|v| {
+                values.iter().map(move |x| {
+                    let mut v = v.clone();
+                    v.push((k.clone(), x.clone()));
+                    v
+                })
+            })
+            .collect();
+    }
+    let base_integrator = loaded.integrator.clone();
+    let integrators: Vec<Integrator> = variants
+        .iter()
+        .map(|v| integrator_variant(&base_integrator, v))
+        .collect::<Result<_, _>>()?;
     // Build every sampler once up front, so that a bad name fails at once.
     for s in &settings {
         let mut spec = loaded.sampler_spec.clone();
@@ -535,7 +579,10 @@ fn study_scene(args: SceneArgs) -> Result<(), Failure> {
         .build()
         .map_err(|e| Failure::usage(format!("cannot start threads: {e}")))?;
     let interactive = !args.quiet && std::io::stderr().is_terminal();
-    let total = settings.len() as u64 * spp.len() as u64 * u64::from(args.trials);
+    let total = settings.len() as u64
+        * variants.len() as u64
+        * spp.len() as u64
+        * u64::from(args.trials);
     let bar = if interactive {
         let bar = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr());
         bar.set_style(
@@ -552,15 +599,20 @@ fn study_scene(args: SceneArgs) -> Result<(), Failure> {
     };
     let cancel = AtomicBool::new(false);
     let mut results = Vec::new();
-    for s in &settings {
+    for (s, (variant, integrator)) in settings
+        .iter()
+        .flat_map(|s| variants.iter().zip(&integrators).map(move |v| (s, v)))
+    {
+        loaded.integrator = integrator.clone();
         let mut r = SceneResult {
             setting: s.clone(),
+            variant: variant.clone(),
             relmse: vec![],
             rmse: vec![],
             seconds: vec![],
         };
         for &n in &spp {
-            bar.set_message(format!("{} at {n} spp", s.label()));
+            bar.set_message(format!("{} at {n} spp", r.label()));
             let (mut rel, mut mse, mut secs) = (0.0, 0.0, 0.0);
             for t in 0..args.trials {
                 let mut spec = loaded.sampler_spec.clone();
@@ -603,13 +655,14 @@ fn study_scene(args: SceneArgs) -> Result<(), Failure> {
         |p| p.display().to_string(),
     );
     if let Some(path) = &args.csv {
-        let mut text = String::from("scene,sampler,randomize,spp,relmse,rmse,seconds,efficiency\n");
+        let mut text =
+            String::from("scene,sampler,randomize,spp,relmse,rmse,seconds,efficiency,integrator\n");
         for r in &results {
             let eff = r.efficiency();
             for i in 0..spp.len() {
                 let _ = writeln!(
                     text,
-                    "{},{},{},{},{:e},{:e},{:e},{:e}",
+                    "{},{},{},{},{:e},{:e},{:e},{:e},{}",
                     scene_name,
                     r.setting.sampler,
                     randomize_name(r.setting.randomize),
@@ -617,7 +670,12 @@ fn study_scene(args: SceneArgs) -> Result<(), Failure> {
                     r.relmse[i],
                     r.rmse[i],
                     r.seconds[i],
-                    eff[i]
+                    eff[i],
+                    r.variant
+                        .iter()
+                        .map(|(k, v)| format!("{k}={v}"))
+                        .collect::<Vec<_>>()
+                        .join(";")
                 );
             }
         }
@@ -641,7 +699,7 @@ fn study_scene(args: SceneArgs) -> Result<(), Failure> {
                     Series {
                         label: format!(
                             "{} ({})",
-                            r.setting.label(),
+                            r.label(),
                             fmt_slope(if by_time { s_time } else { s_spp })
                         ),
                         xs: if by_time {
@@ -689,6 +747,7 @@ fn study_scene(args: SceneArgs) -> Result<(), Failure> {
                 serde_json::json!({
                     "sampler": r.setting.sampler,
                     "randomize": randomize_name(r.setting.randomize),
+                    "integrator": r.variant.iter().map(|(k, v)| (k.clone(), serde_json::Value::from(v.clone()))).collect::<serde_json::Map<_, _>>(),
                     "spp": spp,
                     "relmse": r.relmse,
                     "rmse": r.rmse,
@@ -709,16 +768,22 @@ fn study_scene(args: SceneArgs) -> Result<(), Failure> {
         args.trials,
         args.seed
     );
+    let width = results
+        .iter()
+        .map(|r| r.label().len() + 2)
+        .max()
+        .unwrap_or(0)
+        .max(22);
     println!(
-        "{:<22}{:>8}{:>14}{:>14}{:>12}{:>14}",
-        "sampler", "spp", "relMSE", "RMSE", "seconds", "1/(relMSE s)"
+        "{:<width$}{:>8}{:>14}{:>14}{:>12}{:>14}",
+        "setting", "spp", "relMSE", "RMSE", "seconds", "1/(relMSE s)"
     );
     for r in &results {
         let eff = r.efficiency();
         for i in 0..spp.len() {
             println!(
-                "{:<22}{:>8}{:>14.4e}{:>14.4e}{:>12.4}{:>14.4e}",
-                r.setting.label(),
+                "{:<width$}{:>8}{:>14.4e}{:>14.4e}{:>12.4}{:>14.4e}",
+                r.label(),
                 spp[i],
                 r.relmse[i],
                 r.rmse[i],
@@ -728,14 +793,36 @@ fn study_scene(args: SceneArgs) -> Result<(), Failure> {
         }
         let (s_rel, s_rmse, s_time) = slopes(r);
         println!(
-            "{:<22}slopes: relMSE/spp {}, RMSE/spp {}, relMSE/seconds {}",
-            r.setting.label(),
+            "{:<width$}slopes: relMSE/spp {}, RMSE/spp {}, relMSE/seconds {}",
+            r.label(),
             fmt_slope(s_rel),
             fmt_slope(s_rmse),
             fmt_slope(s_time)
         );
     }
     Ok(())
+}
+
+/// The scene's integrator with the options of one `--vary` combination:
+/// `integrator=NAME` switches it; `branching`/`branch_depth` imply
+/// `stochastic`.
+fn integrator_variant(base: &Integrator, variant: &[(String, String)]) -> Result<Integrator, Failure> {
+    let mut it = base.clone();
+    for (k, v) in variant {
+        if k == "integrator" {
+            it = Integrator::with_name(v, &it).map_err(Failure::usage)?;
+        } else if (k == "branching" || k == "branch_depth") && it.name() != "stochastic" {
+            it = Integrator::with_name("stochastic", &it).map_err(Failure::usage)?;
+        }
+    }
+    for (k, v) in variant {
+        if k != "integrator" {
+            it.set(k, v)
+                .map_err(|e| Failure::usage(format!("--vary {k}={v}: {e}")))?;
+        }
+    }
+    it.validate().map_err(Failure::usage)?;
+    Ok(it)
 }
 
 /// `--resolution`: the film size, no crop, the scene's fov kept along its

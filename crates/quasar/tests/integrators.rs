@@ -257,3 +257,48 @@ fn first_hit_aovs() {
     // The back wall's centre is farther than the front edge of the left wall.
     assert!(depth[c] > depth[(n / 2) * n] && depth[(n / 2) * n] > 0.0);
 }
+
+/// The switches in the scene file: `<integrator>` properties by their
+/// option names and `<rfilter>` with Mitsuba's parameter names; a bad
+/// value is an error naming the file and line.
+#[test]
+fn switches_from_the_scene_file() {
+    use quasar::load::load_scene_str;
+    let scene = |integrator: &str, filter: &str| {
+        format!(
+            r#"<scene version="3.0.0">
+              {integrator}
+              <sensor type="perspective"><film type="hdrfilm"><integer name="width" value="4"/><integer name="height" value="4"/>{filter}</film></sensor>
+            </scene>"#
+        )
+    };
+    let load = |xml: &str| load_scene_str(xml, "s.xml".as_ref(), &LoadOptions::default());
+    let s = load(&scene(
+        r#"<integrator type="stochastic"><integer name="branching" value="4"/><integer name="branch_depth" value="2"/>
+             <string name="rr" value="reflectance"/><string name="hemisphere" value="uniform"/>
+             <boolean name="nee" value="false"/><string name="mis" value="balance"/><integer name="max_depth" value="6"/></integrator>"#,
+        r#"<rfilter type="mitchell"><float name="B" value="0.5"/><float name="C" value="0.25"/></rfilter>"#,
+    ))
+    .unwrap();
+    let Integrator::Stochastic(st) = &s.integrator else { panic!("{:?}", s.integrator) };
+    assert_eq!((st.branching.factor, st.branching.depth), (4, 2));
+    assert_eq!(st.path.rr.name(), "reflectance");
+    assert_eq!(st.path.hemisphere.name(), "uniform");
+    assert!(!st.path.nee);
+    assert_eq!(st.path.mis.name(), "balance");
+    assert!(matches!(s.film.filter, quasar::film::Filter::Mitchell { b, c, .. } if b == 0.5 && c == 0.25));
+    let s = load(&scene(r#"<integrator type="direct"><integer name="emitter_samples" value="0"/></integrator>"#, r#"<rfilter type="lanczos"><integer name="lobes" value="2"/></rfilter>"#)).unwrap();
+    assert!(matches!(&s.integrator, Integrator::Direct(d) if d.emitter_samples == 0 && d.bsdf_samples == 1));
+    assert!(matches!(s.film.filter, quasar::film::Filter::Lanczos { tau, .. } if tau == 2.0));
+    let s = load(&scene(r#"<integrator type="ao"><float name="ray_length" value="0.5"/></integrator>"#, r#"<rfilter type="catmullrom"/>"#)).unwrap();
+    assert!(matches!(&s.integrator, Integrator::Ao(a) if a.ray_length == 0.5));
+    for bad in [
+        r#"<integrator type="path"><string name="rr" value="bogus"/></integrator>"#,
+        r#"<integrator type="stochastic"><integer name="branching" value="0"/></integrator>"#,
+        r#"<integrator type="path"><string name="rr" value="off"/></integrator>"#,
+        r#"<integrator type="bdpt"/>"#,
+    ] {
+        let e = load(&scene(bad, "")).err().unwrap_or_else(|| panic!("{bad} loaded"));
+        assert!(e.to_string().contains("s.xml"), "{e}");
+    }
+}
