@@ -71,13 +71,22 @@ impl IntegratorArgs {
         push("branching", self.branching.map(|x| x.to_string()));
         push("branch_depth", self.branch_depth.map(|x| x.to_string()));
         push("rr", self.rr.clone());
-        push("radiance_threshold", self.radiance_threshold.map(|x| x.to_string()));
+        push(
+            "radiance_threshold",
+            self.radiance_threshold.map(|x| x.to_string()),
+        );
         push("hemisphere", self.hemisphere.clone());
         push("nee", self.nee.clone());
         push("mis", self.mis.clone());
-        push("emitter_samples", self.emitter_samples.map(|x| x.to_string()));
+        push(
+            "emitter_samples",
+            self.emitter_samples.map(|x| x.to_string()),
+        );
         push("bsdf_samples", self.bsdf_samples.map(|x| x.to_string()));
-        push("shading_samples", self.shading_samples.map(|x| x.to_string()));
+        push(
+            "shading_samples",
+            self.shading_samples.map(|x| x.to_string()),
+        );
         push("ray_length", self.ao_distance.map(|x| x.to_string()));
         push("hide_emitters", self.hide_emitters.map(|x| x.to_string()));
         v

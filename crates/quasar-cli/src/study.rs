@@ -579,10 +579,8 @@ fn study_scene(args: SceneArgs) -> Result<(), Failure> {
         .build()
         .map_err(|e| Failure::usage(format!("cannot start threads: {e}")))?;
     let interactive = !args.quiet && std::io::stderr().is_terminal();
-    let total = settings.len() as u64
-        * variants.len() as u64
-        * spp.len() as u64
-        * u64::from(args.trials);
+    let total =
+        settings.len() as u64 * variants.len() as u64 * spp.len() as u64 * u64::from(args.trials);
     let bar = if interactive {
         let bar = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr());
         bar.set_style(
@@ -806,7 +804,10 @@ fn study_scene(args: SceneArgs) -> Result<(), Failure> {
 /// The scene's integrator with the options of one `--vary` combination:
 /// `integrator=NAME` switches it; `branching`/`branch_depth` imply
 /// `stochastic`.
-fn integrator_variant(base: &Integrator, variant: &[(String, String)]) -> Result<Integrator, Failure> {
+fn integrator_variant(
+    base: &Integrator,
+    variant: &[(String, String)],
+) -> Result<Integrator, Failure> {
     let mut it = base.clone();
     for (k, v) in variant {
         if k == "integrator" {

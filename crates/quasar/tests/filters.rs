@@ -17,7 +17,10 @@ const SAMPLES: usize = 400_000;
 
 fn filters() -> Vec<(&'static str, Filter)> {
     vec![
-        ("mitchell B=C=1/3", Filter::mitchell(1.0 / 3.0, 1.0 / 3.0, 2.0)),
+        (
+            "mitchell B=C=1/3",
+            Filter::mitchell(1.0 / 3.0, 1.0 / 3.0, 2.0),
+        ),
         ("catmull-rom", Filter::mitchell(0.0, 0.5, 2.0)),
         ("mitchell B=1 C=0 r=1.5", Filter::mitchell(1.0, 0.0, 1.5)),
         ("lanczos tau=3", Filter::lanczos(3.0, 3.0)),
@@ -100,9 +103,15 @@ fn filter_importance_sampling_chi2() {
         for _ in 0..SAMPLES {
             let u = Vec2::new(rng.next_f32(), rng.next_f32());
             let (o, w) = filter.sample(u);
-            assert!(o.abs().max_element() <= r * (1.0 + 1e-5), "{name}: {o} outside");
+            assert!(
+                o.abs().max_element() <= r * (1.0 + 1e-5),
+                "{name}: {o} outside"
+            );
             let f = filter.eval(o);
-            assert!(f * w >= 0.0, "{name}: weight {w} has the wrong sign for f = {f} at {o}");
+            assert!(
+                f * w >= 0.0,
+                "{name}: weight {w} has the wrong sign for f = {f} at {o}"
+            );
             wsum += w as f64;
             wsq += (w as f64).powi(2);
             wg.push((w as f64, w as f64 * g(o)));
@@ -125,9 +134,15 @@ fn filter_importance_sampling_chi2() {
             / (mean * n.sqrt());
         let exact = filtered_average(filter, g);
         println!("{name}: p = {p:.4}, mean weight {mean:.5} ± {se:.5}, filtered g {ratio:.5} ± {se_ratio:.5} (exact {exact:.5})");
-        assert!((ratio - exact).abs() < 4.0 * se_ratio, "{name}: filtered average {ratio} vs {exact}");
+        assert!(
+            (ratio - exact).abs() < 4.0 * se_ratio,
+            "{name}: filtered average {ratio} vs {exact}"
+        );
         assert!(p > alpha, "{name}: chi-square p = {p}");
-        assert!((mean - 1.0).abs() < 4.0 * se + 1e-4, "{name}: mean weight {mean} ± {se}");
+        assert!(
+            (mean - 1.0).abs() < 4.0 * se + 1e-4,
+            "{name}: mean weight {mean} ± {se}"
+        );
     }
 }
 
@@ -153,10 +168,28 @@ fn chi2_rejects_a_wrong_shape() {
 
 #[test]
 fn filter_names_parse() {
-    for spec in ["box", "box:radius=1", "tent", "gaussian:stddev=0.3", "mitchell", "mitchell:b=0,c=0.5", "lanczos", "lanczos:tau=2,radius=2", "lanczos:lobes=2", "none"] {
+    for spec in [
+        "box",
+        "box:radius=1",
+        "tent",
+        "gaussian:stddev=0.3",
+        "mitchell",
+        "mitchell:b=0,c=0.5",
+        "lanczos",
+        "lanczos:tau=2,radius=2",
+        "lanczos:lobes=2",
+        "none",
+    ] {
         Filter::parse(spec).unwrap_or_else(|e| panic!("{spec}: {e}"));
     }
-    for bad in ["sinc", "box:stddev=1", "mitchell:b", "lanczos:tau=-1", "box:radius=100", "gaussian:stddev=nan"] {
+    for bad in [
+        "sinc",
+        "box:stddev=1",
+        "mitchell:b",
+        "lanczos:tau=-1",
+        "box:radius=100",
+        "gaussian:stddev=nan",
+    ] {
         assert!(Filter::parse(bad).is_err(), "{bad} parsed");
     }
     assert_eq!(Filter::None.sample(Vec2::new(0.9, 0.1)), (Vec2::ZERO, 1.0));
@@ -222,7 +255,10 @@ fn box_filter_antialiases_an_edge_that_none_jaggies() {
             .sum::<f64>()
             / k)
             .sqrt();
-        assert!(slope.abs() > 0.2, "{filter}: the edge is not tilted (slope {slope})");
+        assert!(
+            slope.abs() > 0.2,
+            "{filter}: the edge is not tilted (slope {slope})"
+        );
         (rms, binary)
     };
     let (boxed, box_binary) = residual("box");
@@ -231,5 +267,8 @@ fn box_filter_antialiases_an_edge_that_none_jaggies() {
     assert!(none_binary, "none: pixels must be all or nothing");
     assert!(!box_binary, "box: edge pixels must be partial");
     assert!(none > 0.2, "none: expected the staircase, residual {none}");
-    assert!(boxed < 0.08, "box: expected a smooth edge, residual {boxed}");
+    assert!(
+        boxed < 0.08,
+        "box: expected a smooth edge, residual {boxed}"
+    );
 }

@@ -35,7 +35,10 @@ fn cornell() -> LoadedScene {
 }
 
 fn glossy() -> LoadedScene {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/scenes/cbox-spheres/scene.xml");
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../../shared/scenes/cbox-spheres/scene.xml"
+    );
     let mut s = small(load_scene_file(path.as_ref(), &LoadOptions::default()).unwrap());
     s.integrator.set("max_depth", "6").unwrap();
     s
@@ -109,18 +112,46 @@ fn with(base: &Integrator, name: &str, opts: &[(&str, &str)]) -> Integrator {
 
 /// The unbiased combinations, as (label, integrator name, options).
 const UNBIASED: &[(&str, &str, &[(&str, &str)])] = &[
-    ("stochastic B=1", "stochastic", &[("branching", "1"), ("branch_depth", "3")]),
-    ("stochastic B=2 K=2", "stochastic", &[("branching", "2"), ("branch_depth", "2")]),
-    ("stochastic B=4 K=1", "stochastic", &[("branching", "4"), ("branch_depth", "1")]),
-    ("rr throughput from depth 1", "path", &[("rr", "throughput"), ("rr_depth", "1")]),
-    ("rr reflectance from depth 2", "path", &[("rr", "reflectance"), ("rr_depth", "2")]),
+    (
+        "stochastic B=1",
+        "stochastic",
+        &[("branching", "1"), ("branch_depth", "3")],
+    ),
+    (
+        "stochastic B=2 K=2",
+        "stochastic",
+        &[("branching", "2"), ("branch_depth", "2")],
+    ),
+    (
+        "stochastic B=4 K=1",
+        "stochastic",
+        &[("branching", "4"), ("branch_depth", "1")],
+    ),
+    (
+        "rr throughput from depth 1",
+        "path",
+        &[("rr", "throughput"), ("rr_depth", "1")],
+    ),
+    (
+        "rr reflectance from depth 2",
+        "path",
+        &[("rr", "reflectance"), ("rr_depth", "2")],
+    ),
     ("hemisphere uniform", "path", &[("hemisphere", "uniform")]),
     ("hemisphere cosine", "path", &[("hemisphere", "cosine")]),
     ("nee off", "path", &[("nee", "off")]),
     ("mis balance", "path", &[("mis", "balance")]),
     ("mis off", "path", &[("mis", "off")]),
-    ("stochastic B=2, uniform, mis off, rr reflectance", "stochastic",
-        &[("branching", "2"), ("hemisphere", "uniform"), ("mis", "off"), ("rr", "reflectance")]),
+    (
+        "stochastic B=2, uniform, mis off, rr reflectance",
+        "stochastic",
+        &[
+            ("branching", "2"),
+            ("hemisphere", "uniform"),
+            ("mis", "off"),
+            ("rr", "reflectance"),
+        ],
+    ),
 ];
 
 fn check_unbiased(mut scene: LoadedScene, spp_ref: u32, spp: u32, what: &str) {
@@ -138,7 +169,9 @@ fn check_unbiased(mut scene: LoadedScene, spp_ref: u32, spp: u32, what: &str) {
         let (whole, block) = deviation(&film, &reference);
         eprintln!("{what}: {label}: image {whole:+.2} SE, worst block {block:.2} SE");
         if whole.abs() > 3.0 || block > 4.0 {
-            failures.push(format!("{label}: image {whole:+.2} SE, block {block:.2} SE"));
+            failures.push(format!(
+                "{label}: image {whole:+.2} SE, block {block:.2} SE"
+            ));
         }
     }
     assert!(failures.is_empty(), "{what}: biased: {failures:?}");
@@ -160,7 +193,16 @@ fn branching_one_is_the_path_tracer_bit_for_bit() {
     let mut scene = cornell();
     let base = scene.integrator.clone();
     let path = run(&mut scene, &base, 8, 5);
-    let tree = run(&mut scene, &with(&base, "stochastic", &[("branching", "1"), ("branch_depth", "4")]), 8, 5);
+    let tree = run(
+        &mut scene,
+        &with(
+            &base,
+            "stochastic",
+            &[("branching", "1"), ("branch_depth", "4")],
+        ),
+        8,
+        5,
+    );
     assert_eq!(path, tree);
 }
 
@@ -178,17 +220,26 @@ fn direct_strategies_match_depth_two_paths() {
             ("mis off", vec![("mis", "off")]),
             ("light only", vec![("bsdf_samples", "0")]),
             ("bsdf only", vec![("nee", "off")]),
-            ("2 + 3 samples", vec![("emitter_samples", "2"), ("bsdf_samples", "3")]),
+            (
+                "2 + 3 samples",
+                vec![("emitter_samples", "2"), ("bsdf_samples", "3")],
+            ),
         ] {
             let it = with(&base, "direct", &opts);
             let film = run(&mut scene, &it, 128, 2);
             let (whole, block) = deviation(&film, &reference);
             eprintln!("direct {label}: image {whole:+.2} SE, block {block:.2} SE");
             if k == 1 && label == "light only" {
-                assert!(whole < -4.0, "light sampling sees the light in a mirror: {whole}");
+                assert!(
+                    whole < -4.0,
+                    "light sampling sees the light in a mirror: {whole}"
+                );
                 continue;
             }
-            assert!(whole.abs() <= 3.0 && block <= 4.0, "direct {label}: {whole} {block}");
+            assert!(
+                whole.abs() <= 3.0 && block <= 4.0,
+                "direct {label}: {whole} {block}"
+            );
         }
     }
 }
@@ -201,13 +252,22 @@ fn biased_switches_are_darker() {
     let base = scene.integrator.clone();
     let reference = run(&mut scene, &base, 128, 1);
     for (label, opts) in [
-        ("rr off, max depth 3", vec![("rr", "off"), ("max_depth", "3")]),
-        ("radiance threshold 0.6", vec![("radiance_threshold", "0.6")]),
+        (
+            "rr off, max depth 3",
+            vec![("rr", "off"), ("max_depth", "3")],
+        ),
+        (
+            "radiance threshold 0.6",
+            vec![("radiance_threshold", "0.6")],
+        ),
     ] {
         let film = run(&mut scene, &with(&base, "path", &opts), 128, 2);
         let (whole, _) = deviation(&film, &reference);
         eprintln!("{label}: image {whole:+.2} SE");
-        assert!(whole < -6.0, "{label}: expected a darker image, got {whole:+.2} SE");
+        assert!(
+            whole < -6.0,
+            "{label}: expected a darker image, got {whole:+.2} SE"
+        );
     }
 }
 
@@ -217,18 +277,51 @@ fn biased_switches_are_darker() {
 fn ambient_occlusion() {
     let mut scene = cornell();
     let base = scene.integrator.clone();
-    let short = run(&mut scene, &with(&base, "ao", &[("ray_length", "1e-4")]), 4, 1);
+    let short = run(
+        &mut scene,
+        &with(&base, "ao", &[("ray_length", "1e-4")]),
+        4,
+        1,
+    );
     for p in &short.pixels {
         let m = p.mean();
         // Every sample is 1 (hit, unoccluded) or 0 (escaped camera ray).
-        assert!((m.x * 4.0 - (m.x * 4.0).round()).abs() < 1e-5 && m.x <= 1.0, "{m}");
+        assert!(
+            (m.x * 4.0 - (m.x * 4.0).round()).abs() < 1e-5 && m.x <= 1.0,
+            "{m}"
+        );
     }
-    let cos = run(&mut scene, &with(&base, "ao", &[("shading_samples", "4")]), 64, 1);
-    let uni = run(&mut scene, &with(&base, "ao", &[("shading_samples", "4"), ("hemisphere", "uniform")]), 64, 2);
+    let cos = run(
+        &mut scene,
+        &with(&base, "ao", &[("shading_samples", "4")]),
+        64,
+        1,
+    );
+    let uni = run(
+        &mut scene,
+        &with(
+            &base,
+            "ao",
+            &[("shading_samples", "4"), ("hemisphere", "uniform")],
+        ),
+        64,
+        2,
+    );
     let (whole, block) = deviation(&uni, &cos);
-    assert!(whole.abs() <= 3.0 && block <= 4.0, "ao uniform vs cosine: {whole} {block}");
-    let near = run(&mut scene, &with(&base, "ao", &[("ray_length", "0.3")]), 64, 3);
-    assert!(region(&near, 0, 0, RES as usize, RES as usize).0 > region(&cos, 0, 0, RES as usize, RES as usize).0 + 0.05);
+    assert!(
+        whole.abs() <= 3.0 && block <= 4.0,
+        "ao uniform vs cosine: {whole} {block}"
+    );
+    let near = run(
+        &mut scene,
+        &with(&base, "ao", &[("ray_length", "0.3")]),
+        64,
+        3,
+    );
+    assert!(
+        region(&near, 0, 0, RES as usize, RES as usize).0
+            > region(&cos, 0, 0, RES as usize, RES as usize).0 + 0.05
+    );
 }
 
 /// The AOVs at the first hit: the back wall's albedo, unit normals, and
@@ -250,9 +343,17 @@ fn first_hit_aovs() {
     let c = (n / 2) * n + n / 2; // centre: the back wall
     let white = [0.885809f32, 0.698859, 0.666422];
     for k in 0..3 {
-        assert!((aovs[k].1[c] - white[k]).abs() < 1e-5, "albedo {k}: {}", aovs[k].1[c]);
+        assert!(
+            (aovs[k].1[c] - white[k]).abs() < 1e-5,
+            "albedo {k}: {}",
+            aovs[k].1[c]
+        );
     }
-    assert!(aovs[5].1[c] > 0.99, "back wall normal faces the camera: {}", aovs[5].1[c]);
+    assert!(
+        aovs[5].1[c] > 0.99,
+        "back wall normal faces the camera: {}",
+        aovs[5].1[c]
+    );
     let depth = &aovs[6].1;
     // The back wall's centre is farther than the front edge of the left wall.
     assert!(depth[c] > depth[(n / 2) * n] && depth[(n / 2) * n] > 0.0);
@@ -280,17 +381,31 @@ fn switches_from_the_scene_file() {
         r#"<rfilter type="mitchell"><float name="B" value="0.5"/><float name="C" value="0.25"/></rfilter>"#,
     ))
     .unwrap();
-    let Integrator::Stochastic(st) = &s.integrator else { panic!("{:?}", s.integrator) };
+    let Integrator::Stochastic(st) = &s.integrator else {
+        panic!("{:?}", s.integrator)
+    };
     assert_eq!((st.branching.factor, st.branching.depth), (4, 2));
     assert_eq!(st.path.rr.name(), "reflectance");
     assert_eq!(st.path.hemisphere.name(), "uniform");
     assert!(!st.path.nee);
     assert_eq!(st.path.mis.name(), "balance");
-    assert!(matches!(s.film.filter, quasar::film::Filter::Mitchell { b, c, .. } if b == 0.5 && c == 0.25));
-    let s = load(&scene(r#"<integrator type="direct"><integer name="emitter_samples" value="0"/></integrator>"#, r#"<rfilter type="lanczos"><integer name="lobes" value="2"/></rfilter>"#)).unwrap();
-    assert!(matches!(&s.integrator, Integrator::Direct(d) if d.emitter_samples == 0 && d.bsdf_samples == 1));
+    assert!(
+        matches!(s.film.filter, quasar::film::Filter::Mitchell { b, c, .. } if b == 0.5 && c == 0.25)
+    );
+    let s = load(&scene(
+        r#"<integrator type="direct"><integer name="emitter_samples" value="0"/></integrator>"#,
+        r#"<rfilter type="lanczos"><integer name="lobes" value="2"/></rfilter>"#,
+    ))
+    .unwrap();
+    assert!(
+        matches!(&s.integrator, Integrator::Direct(d) if d.emitter_samples == 0 && d.bsdf_samples == 1)
+    );
     assert!(matches!(s.film.filter, quasar::film::Filter::Lanczos { tau, .. } if tau == 2.0));
-    let s = load(&scene(r#"<integrator type="ao"><float name="ray_length" value="0.5"/></integrator>"#, r#"<rfilter type="catmullrom"/>"#)).unwrap();
+    let s = load(&scene(
+        r#"<integrator type="ao"><float name="ray_length" value="0.5"/></integrator>"#,
+        r#"<rfilter type="catmullrom"/>"#,
+    ))
+    .unwrap();
     assert!(matches!(&s.integrator, Integrator::Ao(a) if a.ray_length == 0.5));
     for bad in [
         r#"<integrator type="path"><string name="rr" value="bogus"/></integrator>"#,
@@ -298,7 +413,9 @@ fn switches_from_the_scene_file() {
         r#"<integrator type="path"><string name="rr" value="off"/></integrator>"#,
         r#"<integrator type="bdpt"/>"#,
     ] {
-        let e = load(&scene(bad, "")).err().unwrap_or_else(|| panic!("{bad} loaded"));
+        let e = load(&scene(bad, ""))
+            .err()
+            .unwrap_or_else(|| panic!("{bad} loaded"));
         assert!(e.to_string().contains("s.xml"), "{e}");
     }
 }

@@ -86,10 +86,14 @@ pub const FILTER_NAMES: &[&str] = &["box", "tent", "gaussian", "mitchell", "lanc
 pub fn mitchell_1d(x: f32, b: f32, c: f32) -> f32 {
     let x = x.abs();
     if x <= 1.0 {
-        ((12.0 - 9.0 * b - 6.0 * c) * x * x * x + (-18.0 + 12.0 * b + 6.0 * c) * x * x + (6.0 - 2.0 * b))
+        ((12.0 - 9.0 * b - 6.0 * c) * x * x * x
+            + (-18.0 + 12.0 * b + 6.0 * c) * x * x
+            + (6.0 - 2.0 * b))
             / 6.0
     } else if x <= 2.0 {
-        ((-b - 6.0 * c) * x * x * x + (6.0 * b + 30.0 * c) * x * x + (-12.0 * b - 48.0 * c) * x
+        ((-b - 6.0 * c) * x * x * x
+            + (6.0 * b + 30.0 * c) * x * x
+            + (-12.0 * b - 48.0 * c) * x
             + (8.0 * b + 24.0 * c))
             / 6.0
     } else {
@@ -190,7 +194,11 @@ impl Filter {
             if !known.contains(&k.as_str()) {
                 return Err(format!(
                     "filter '{name}' has no parameter '{k}' (it has: {})",
-                    if known.is_empty() { "none".to_string() } else { known.join(", ") }
+                    if known.is_empty() {
+                        "none".to_string()
+                    } else {
+                        known.join(", ")
+                    }
                 ));
             }
         }
@@ -220,7 +228,11 @@ impl Filter {
                 if !(r > 0.0 && r <= 16.0) {
                     return Err("filter radius must lie in (0, 16]".into());
                 }
-                let f = Filter::mitchell(get("b").unwrap_or(1.0 / 3.0), get("c").unwrap_or(1.0 / 3.0), r);
+                let f = Filter::mitchell(
+                    get("b").unwrap_or(1.0 / 3.0),
+                    get("c").unwrap_or(1.0 / 3.0),
+                    r,
+                );
                 if let Filter::Mitchell { table, .. } = &f {
                     if !(table.integral() > 0.0) {
                         return Err("mitchell B, C give a filter that does not integrate to a positive value".into());
@@ -298,9 +310,7 @@ impl Filter {
             match self {
                 Filter::Box { radius } => (x.abs() <= *radius) as u8 as f32 / (2.0 * radius),
                 Filter::Tent { radius } => (1.0 - x.abs() / radius).max(0.0) / radius,
-                Filter::Gaussian {
-                    radius, cdf, ..
-                } => {
+                Filter::Gaussian { radius, cdf, .. } => {
                     let n = cdf.len() - 1;
                     if x.abs() > *radius {
                         return 0.0;
@@ -346,10 +356,16 @@ impl Filter {
                 };
                 (Vec2::new(x, y), w)
             }
-            Filter::Mitchell { b, c, radius, table } => {
+            Filter::Mitchell {
+                b,
+                c,
+                radius,
+                table,
+            } => {
                 let (x, px) = table.sample(u.x);
                 let (y, py) = table.sample(u.y);
-                let f = mitchell_1d(2.0 * x / radius, *b, *c) * mitchell_1d(2.0 * y / radius, *b, *c);
+                let f =
+                    mitchell_1d(2.0 * x / radius, *b, *c) * mitchell_1d(2.0 * y / radius, *b, *c);
                 (Vec2::new(x, y), signed_weight(f, px * py, table.integral()))
             }
             Filter::Lanczos { tau, radius, table } => {

@@ -66,7 +66,12 @@ impl Aov {
 /// Renders `aovs` for the pixels of `film` (the radiance film of `job`,
 /// whose sample counts say how many samples each pixel gets, starting at
 /// sample index `first`); returns (channel name, values) pairs.
-pub fn render_aovs(job: &RenderJob, film: &Film, first: u32, aovs: &[Aov]) -> Vec<(String, Vec<f32>)> {
+pub fn render_aovs(
+    job: &RenderJob,
+    film: &Film,
+    first: u32,
+    aovs: &[Aov],
+) -> Vec<(String, Vec<f32>)> {
     let spec = job.film;
     let (w, h) = (film.width, film.height);
     let inv = Vec2::new(1.0 / spec.width as f32, 1.0 / spec.height as f32);
@@ -85,8 +90,7 @@ pub fn render_aovs(job: &RenderJob, film: &Film, first: u32, aovs: &[Aov]) -> Ve
                         let (offset, weight) = spec.filter.sample(stream.next_2d());
                         let lens = stream.next_2d();
                         stream.seek(dims::CAMERA);
-                        let film_pos =
-                            (Vec2::new(px as f32 + 0.5, py as f32 + 0.5) + offset) * inv;
+                        let film_pos = (Vec2::new(px as f32 + 0.5, py as f32 + 0.5) + offset) * inv;
                         if !(film_pos.cmpge(Vec2::ZERO).all() && film_pos.cmplt(Vec2::ONE).all())
                             || !weight.is_finite()
                         {

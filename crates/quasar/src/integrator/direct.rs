@@ -150,7 +150,8 @@ impl DirectIntegrator {
                     let Some(li) = s2.light else { continue };
                     let light = &scene.lights[li as usize];
                     let le = light.radiance(h2.hit.shading.n, -wo_world);
-                    let pdf = dist.pmf(li as usize) * light.pdf_li(lights, hit.p, h2.hit.p, h2.hit.n);
+                    let pdf =
+                        dist.pmf(li as usize) * light.pdf_li(lights, hit.p, h2.hit.p, h2.hit.n);
                     (le, pdf)
                 }
                 None => {
@@ -159,7 +160,8 @@ impl DirectIntegrator {
                     for &li in &scene.infinite_lights {
                         let light = &scene.lights[li as usize];
                         le += light.environment(wo_world);
-                        pdf += dist.pmf(li as usize) * light.pdf_li(lights, hit.p, wo_world, Vec3::ZERO);
+                        pdf += dist.pmf(li as usize)
+                            * light.pdf_li(lights, hit.p, wo_world, Vec3::ZERO);
                     }
                     (le, pdf)
                 }

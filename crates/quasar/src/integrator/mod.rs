@@ -192,7 +192,15 @@ impl Integrator {
     /// option the integrator does not have, or a bad value, is an error.
     pub fn set(&mut self, key: &str, value: &str) -> Result<(), String> {
         let name = self.name();
-        let not_here = || format!("'{key}' does not apply to the {name} integrator");
+        let not_here = || {
+            let hint = match key {
+                "branching" | "branch_depth" => " (it is an option of stochastic)",
+                "emitter_samples" | "bsdf_samples" => " (it is an option of direct)",
+                "ray_length" => " (it is an option of ao)",
+                _ => "",
+            };
+            format!("'{key}' does not apply to the {name} integrator{hint}")
+        };
         let v = value.trim();
         match self {
             Integrator::Path(p) => set_path(p, key, v).unwrap_or_else(|| Err(not_here())),
@@ -323,9 +331,8 @@ fn set_path(p: &mut PathIntegrator, key: &str, v: &str) -> Option<Result<(), Str
             }
             "rr_depth" => p.rr_depth = parse_num(v, "a depth ≥ 0")?,
             "rr" => {
-                p.rr = RussianRoulette::parse(v).ok_or_else(|| {
-                    format!("expected throughput, reflectance or off, got '{v}'")
-                })?
+                p.rr = RussianRoulette::parse(v)
+                    .ok_or_else(|| format!("expected throughput, reflectance or off, got '{v}'"))?
             }
             "radiance_threshold" => {
                 let t: f32 = parse_num(v, "a throughput threshold ≥ 0")?;

@@ -196,8 +196,8 @@ impl Tracer<'_, '_, '_> {
                     let w = if st.prev_delta || !it.nee {
                         1.0
                     } else {
-                        let pdf = dist.pmf(li as usize)
-                            * light.pdf_li(lights, st.prev_p, hit.p, hit.n);
+                        let pdf =
+                            dist.pmf(li as usize) * light.pdf_li(lights, st.prev_p, hit.p, hit.n);
                         it.mis.bsdf_weight(st.prev_pdf, pdf)
                     };
                     *l += st.beta * le * (w * st.split);
@@ -282,10 +282,8 @@ impl Tracer<'_, '_, '_> {
                             let w = if ls.delta {
                                 1.0
                             } else {
-                                it.mis.light_weight(
-                                    light_pdf,
-                                    it.hemisphere.pdf(bsdf, &ctx, wi, wo),
-                                )
+                                it.mis
+                                    .light_weight(light_pdf, it.hemisphere.pdf(bsdf, &ctx, wi, wo))
                             };
                             *l += beta * f * ls.radiance * (w * split / light_pdf);
                         }

@@ -225,7 +225,8 @@ fn build(parsed: xml::ParsedScene) -> Result<LoadedScene> {
 /// Any integrator of [`crate::integrator::INTEGRATOR_NAMES`]; every
 /// property named as an option of [`Integrator::set`] is applied.
 fn build_integrator(b: &mut Builder, n: &Node) -> Result<Integrator> {
-    let mut it = Integrator::with_name(&n.plugin, &Integrator::default()).map_err(|e| n.error(e))?;
+    let mut it =
+        Integrator::with_name(&n.plugin, &Integrator::default()).map_err(|e| n.error(e))?;
     for p in &n.props {
         if !OPTION_NAMES.contains(&p.name.as_str()) {
             b.warn_unused(n, OPTION_NAMES);
