@@ -72,7 +72,7 @@ pub struct RenderArgs {
     #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     exposure: f32,
     #[command(flatten)]
-    integrator_args: crate::integrator_args::IntegratorArgs,
+    integrator_args: Box<crate::integrator_args::IntegratorArgs>,
     /// Scene parameter NAME=VALUE (overrides <default>); repeatable.
     #[arg(short = 'D', value_parser = parse_define)]
     define: Vec<(String, String)>,

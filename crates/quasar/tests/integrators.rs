@@ -110,8 +110,11 @@ fn with(base: &Integrator, name: &str, opts: &[(&str, &str)]) -> Integrator {
     it
 }
 
+/// Integrator options, as (name, value) pairs.
+type Options = &'static [(&'static str, &'static str)];
+
 /// The unbiased combinations, as (label, integrator name, options).
-const UNBIASED: &[(&str, &str, &[(&str, &str)])] = &[
+const UNBIASED: &[(&str, &str, Options)] = &[
     (
         "stochastic B=1",
         "stochastic",

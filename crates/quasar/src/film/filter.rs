@@ -259,7 +259,7 @@ impl Filter {
                 ))
             }
         };
-        if !(f.radius() > 0.0 && f.radius() <= 16.0) && !matches!(f, Filter::None) {
+        if !(matches!(f, Filter::None) || f.radius() > 0.0 && f.radius() <= 16.0) {
             return Err("filter radius must lie in (0, 16]".into());
         }
         Ok(f)

@@ -91,9 +91,9 @@ pub fn render_aovs(
                         let lens = stream.next_2d();
                         stream.seek(dims::CAMERA);
                         let film_pos = (Vec2::new(px as f32 + 0.5, py as f32 + 0.5) + offset) * inv;
-                        if !(film_pos.cmpge(Vec2::ZERO).all() && film_pos.cmplt(Vec2::ONE).all())
-                            || !weight.is_finite()
-                        {
+                        let on_film =
+                            film_pos.cmpge(Vec2::ZERO).all() && film_pos.cmplt(Vec2::ONE).all();
+                        if !(on_film && weight.is_finite()) {
                             continue;
                         }
                         wsum += weight as f64;
