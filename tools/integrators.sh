@@ -118,8 +118,8 @@ print("  sample) at each of the first K hits, weighted 1/B; B = 1 is `path` samp
 print("- `--rr throughput|reflectance|off`, `--rr-depth D`: Russian roulette by path throughput (Mitsuba/pbrt),")
 print("  by the surface albedo (the lecture's P = albedo), or none (paths end at `--max-depth`: biased when that")
 print("  depth cuts light off). `--radiance-threshold T` ends paths whose throughput falls below T (biased).")
-print("  With diffuse surfaces, throughput RR from depth 1 equals reflectance RR from depth 1: after the first")
-print("  survival the throughput is renormalized to 1 and the rule reduces to the albedo.")
+print("  From depth 1 on grey diffuse surfaces the two rules coincide (after a survival the throughput's largest")
+print("  channel is 1, so the throughput rule reduces to the albedo); coloured surfaces make them differ.")
 print("- `--hemisphere uniform|cosine` at diffuse surfaces; `--nee on|off`; `--mis power|balance|off` (off: light")
 print("  sampling takes the direct light, BSDF sampling only what light sampling cannot reach).\n")
 
