@@ -369,6 +369,7 @@ fn study_scene_against_a_reference() {
         keys(r),
         [
             "efficiency",
+            "integrator",
             "randomize",
             "relmse",
             "relmse_slope",
