@@ -2,6 +2,7 @@
 
 mod bench;
 mod compare;
+mod integrator_args;
 mod points;
 mod render_cmd;
 mod study;
