@@ -33,6 +33,7 @@ pub mod geometry;
 pub mod integrator;
 pub mod load;
 pub mod render;
+pub mod render_adaptive;
 pub mod sampling;
 pub mod scene;
 pub mod study;

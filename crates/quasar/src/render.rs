@@ -198,7 +198,6 @@ fn render_tile(
 ) -> Vec<PixelStats> {
     let spec = job.film;
     let mut out = vec![PixelStats::default(); (tile.w * tile.h) as usize];
-    let inv = Vec2::new(1.0 / spec.width as f32, 1.0 / spec.height as f32);
     for y in 0..tile.h {
         for x in 0..tile.w {
             // Pixel coordinates on the full film, so that a crop renders
@@ -207,29 +206,56 @@ fn render_tile(
             let py = spec.crop_offset.1 + tile.y0 + y;
             let stats = &mut out[(y * tile.w + x) as usize];
             for index in s0..s1 {
-                let mut stream = SampleStream::new(job.sampler, (px, py), index);
-                let (offset, weight) = spec.filter.sample(stream.next_2d());
-                let lens = stream.next_2d();
-                stream.seek(dims::CAMERA);
-                let film_pos = (Vec2::new(px as f32 + 0.5, py as f32 + 0.5) + offset) * inv;
-                // Like Mitsuba's hdrfilm (sample_border = false), the filter
-                // is truncated at the film's edge and renormalized: a
-                // sample off the film counts with weight 0.
-                if !(film_pos.cmpge(Vec2::ZERO).all() && film_pos.cmplt(Vec2::ONE).all()) {
-                    stats.add(glam::Vec3::ZERO, 0.0);
-                    continue;
-                }
-                let ray = job.camera.generate_ray(film_pos, lens);
-                let l = job
-                    .integrator
-                    .radiance(job.scene, lights, ray, &mut stream, counters);
-                if l.is_finite() && weight.is_finite() {
-                    stats.add(l, weight);
-                } else {
-                    *dropped += 1;
+                match sample_pixel(job, lights, (px, py), index, counters) {
+                    PixelSample::Value(l, w) => stats.add(l, w),
+                    PixelSample::Dropped => *dropped += 1,
                 }
             }
         }
     }
     out
+}
+
+/// One sample of a pixel: its radiance and filter weight, or a dropped
+/// (NaN or infinite) sample.
+#[derive(Clone, Copy, Debug)]
+pub enum PixelSample {
+    /// Radiance and filter weight (weight 0 for a film position off the
+    /// film).
+    Value(glam::Vec3, f32),
+    /// A NaN or infinite sample, not to be added to the film.
+    Dropped,
+}
+
+/// Sample `index` of pixel `(px, py)` (full-film coordinates): a pure
+/// function of pixel, index and the sampler's seed.
+pub fn sample_pixel(
+    job: &RenderJob,
+    lights: &crate::scene::light::LightContext,
+    (px, py): (u32, u32),
+    index: u32,
+    counters: &mut Counters,
+) -> PixelSample {
+    let spec = job.film;
+    let inv = Vec2::new(1.0 / spec.width as f32, 1.0 / spec.height as f32);
+    let mut stream = SampleStream::new(job.sampler, (px, py), index);
+    let (offset, weight) = spec.filter.sample(stream.next_2d());
+    let lens = stream.next_2d();
+    stream.seek(dims::CAMERA);
+    let film_pos = (Vec2::new(px as f32 + 0.5, py as f32 + 0.5) + offset) * inv;
+    // Like Mitsuba's hdrfilm (sample_border = false), the filter is
+    // truncated at the film's edge and renormalized: a sample off the film
+    // counts with weight 0.
+    if !(film_pos.cmpge(Vec2::ZERO).all() && film_pos.cmplt(Vec2::ONE).all()) {
+        return PixelSample::Value(glam::Vec3::ZERO, 0.0);
+    }
+    let ray = job.camera.generate_ray(film_pos, lens);
+    let l = job
+        .integrator
+        .radiance(job.scene, lights, ray, &mut stream, counters);
+    if l.is_finite() && weight.is_finite() {
+        PixelSample::Value(l, weight)
+    } else {
+        PixelSample::Dropped
+    }
 }

@@ -19,8 +19,10 @@
 //! assert_eq!(a.pixel_mean(0, 0), Vec3::splat(2.0));
 //! ```
 
+pub mod adaptive;
 pub mod filter;
 pub mod image_io;
+pub mod spp_map;
 
 pub use filter::Filter;
 
