@@ -1,5 +1,6 @@
 //! The `quasar` command: render scenes, merge sample ranges, compare images.
 
+mod adaptive_cmd;
 mod compare;
 mod points;
 mod render_cmd;

@@ -83,6 +83,8 @@ pub struct RenderArgs {
     /// No progress bar and no summary.
     #[arg(short, long)]
     quiet: bool,
+    #[command(flatten)]
+    adaptive: crate::adaptive_cmd::AdaptiveArgs,
 }
 
 /// Arguments of `quasar merge`.
@@ -283,6 +285,18 @@ pub fn render(args: RenderArgs) -> Result<(), Failure> {
         Some(path) => load_scene_file(path, &options)?,
         None => load_cornell_box(&options)?,
     };
+    let adaptive_plan = args.adaptive.plan(
+        args.spp,
+        loaded.sampler_spec.spp,
+        args.sampler.as_deref().unwrap_or(&loaded.sampler_spec.name),
+        args.time_limit,
+        args.sample_range.is_some(),
+    )?;
+    let mut args = args;
+    if let Some(plan) = &adaptive_plan {
+        // The sampler is built for the adaptive render's sample indices.
+        args.spp = Some(plan.sampler_spp);
+    }
     apply_overrides(&mut loaded, &args)?;
     for w in &loaded.warnings {
         eprintln!("quasar: warning: {w}");
@@ -326,6 +340,7 @@ pub fn render(args: RenderArgs) -> Result<(), Failure> {
     };
     let start = std::time::Instant::now();
     let report = |p: quasar::render::Progress| {
+        bar.set_length(p.samples_total);
         bar.set_position(p.samples_done);
         let secs = start.elapsed().as_secs_f64().max(1e-3);
         bar.set_message(format!(
@@ -341,6 +356,14 @@ pub fn render(args: RenderArgs) -> Result<(), Failure> {
     };
     let job = loaded.job();
     let (film, stats) = match &args.mse_reference {
+        _ if adaptive_plan.is_some() => {
+            let plan = adaptive_plan.as_ref().expect("adaptive plan");
+            let reference = match &args.mse_reference {
+                Some(path) => Some(read_reference(path, cw, ch)?),
+                None => None,
+            };
+            crate::adaptive_cmd::run(&pool, &job, plan, &report, &cancel, reference.as_ref())?
+        }
         None => pool.install(|| render_job(&job, &render_options, &report, &cancel)),
         Some(path) => {
             let reference = quasar::film::image_io::read_rgb(path)?;
@@ -358,6 +381,7 @@ pub fn render(args: RenderArgs) -> Result<(), Failure> {
     bar.finish_and_clear();
 
     write_outputs(&film, &outputs, &aovs, args.exposure)?;
+    crate::adaptive_cmd::write_spp_map(&args.adaptive, &film)?;
     if let Some(raw) = &args.raw {
         write_exr(raw, &film.to_raw())?;
     }
@@ -373,6 +397,20 @@ pub fn render(args: RenderArgs) -> Result<(), Failure> {
         );
     }
     Ok(())
+}
+
+/// Reads the `--mse-reference` image, which must be `w × h`.
+fn read_reference(path: &Path, w: u32, h: u32) -> Result<image_io::RgbImage, Failure> {
+    let reference = image_io::read_rgb(path)?;
+    if (reference.width, reference.height) != (w as usize, h as usize) {
+        return Err(Failure::usage(format!(
+            "{}: the reference is {}x{}, the render {w}x{h}",
+            path.display(),
+            reference.width,
+            reference.height
+        )));
+    }
+    Ok(reference)
 }
 
 /// Renders the sample range in chunks ending at powers of two ([a, a+1),

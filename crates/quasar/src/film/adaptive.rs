@@ -91,6 +91,10 @@ pub struct AdaptiveParams {
     pub smooth_radius: u32,
     /// Radius of the max-filter dilation of the estimate (0: none).
     pub dilate_radius: u32,
+    /// Weight of the pixel's own per-sample variance in
+    /// [`ErrorEstimate::Hybrid`] (the neighbourhood has `1 − self_weight`):
+    /// 0 makes a pixel's sample count independent of its own samples.
+    pub self_weight: f64,
 }
 
 impl Default for AdaptiveParams {
@@ -99,6 +103,7 @@ impl Default for AdaptiveParams {
             estimate: ErrorEstimate::Hybrid,
             smooth_radius: 1,
             dilate_radius: 1,
+            self_weight: 0.0,
         }
     }
 }
@@ -173,8 +178,11 @@ pub fn per_sample_errors(full: &Film, half: &Film, params: &AdaptiveParams) -> V
             let sd2: Vec<f64> = sd.iter().map(|x| x * x).collect();
             let msd = box_mean(&sd2, w, h, r, true);
             let ml = box_mean(&lum, w, h, r, true);
+            let a = params.self_weight.clamp(0.0, 1.0);
             for i in 0..n_pix {
-                s[i] = msd[i].sqrt() / brightness_norm(ml[i]);
+                let v = a * sd2[i] + (1.0 - a) * msd[i];
+                let l = a * lum[i] + (1.0 - a) * ml[i];
+                s[i] = v.sqrt() / brightness_norm(l);
             }
         }
     }
