@@ -103,7 +103,10 @@ impl AdaptiveArgs {
                 ("--adaptive-radius", self.adaptive_radius.is_some()),
                 ("--adaptive-dilate", self.adaptive_dilate.is_some()),
                 ("--adaptive-growth", self.adaptive_growth.is_some()),
-                ("--adaptive-self-weight", self.adaptive_self_weight.is_some()),
+                (
+                    "--adaptive-self-weight",
+                    self.adaptive_self_weight.is_some(),
+                ),
             ];
             if let Some((name, _)) = given.iter().find(|(_, g)| *g) {
                 return Err(Failure::usage(format!("{name} needs --adaptive")));
@@ -159,15 +162,17 @@ impl AdaptiveArgs {
         }
         if let Some(w) = self.adaptive_self_weight {
             if !(0.0..=1.0).contains(&w) {
-                return Err(Failure::usage(
-                    "--adaptive-self-weight must lie in [0, 1]",
-                ));
+                return Err(Failure::usage("--adaptive-self-weight must lie in [0, 1]"));
             }
             params.self_weight = w;
         }
-        if let Some(r) = self.adaptive_dilate {
-            params.dilate_radius = r;
-        }
+        // The neighbourhood of the hybrid estimate is its dilation (a box
+        // filter); the per-pixel estimates get Cycles' 3×3 max filter.
+        params.dilate_radius = match (self.adaptive_dilate, params.estimate) {
+            (Some(r), _) => r,
+            (None, ErrorEstimate::Hybrid) => 0,
+            (None, _) => 1,
+        };
         let mut options = AdaptiveOptions::new(mode, min_spp, max_spp);
         options.granule = granule;
         options.params = params;

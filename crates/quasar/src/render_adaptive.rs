@@ -45,8 +45,7 @@
 
 use crate::error::{Error, Result};
 use crate::film::adaptive::{
-    active_pixels, allocate_budget, allocate_towards, is_class_a, per_sample_errors,
-    AdaptiveParams,
+    active_pixels, allocate_budget, allocate_towards, is_class_a, per_sample_errors, AdaptiveParams,
 };
 use crate::film::{Film, PixelStats};
 use crate::integrator::Counters;
@@ -138,7 +137,10 @@ impl AdaptiveOptions {
             ));
         }
         if !(self.growth > 1.0 && self.growth.is_finite()) {
-            return bad(format!("the round growth must exceed 1, not {}", self.growth));
+            return bad(format!(
+                "the round growth must exceed 1, not {}",
+                self.growth
+            ));
         }
         match self.mode {
             AdaptiveMode::Budget { avg_spp } => {
@@ -158,7 +160,9 @@ impl AdaptiveOptions {
             }
             AdaptiveMode::Threshold { threshold } => {
                 if !(threshold > 0.0 && threshold.is_finite()) {
-                    return bad(format!("--threshold must be a positive number, not {threshold}"));
+                    return bad(format!(
+                        "--threshold must be a positive number, not {threshold}"
+                    ));
                 }
             }
             AdaptiveMode::Time => {

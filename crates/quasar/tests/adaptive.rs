@@ -3,15 +3,13 @@
 //! depend on the thread count.
 
 use glam::Vec3;
-use quasar::film::adaptive::{
-    allocate_budget, per_sample_errors, AdaptiveParams, ErrorEstimate,
-};
+use quasar::film::adaptive::{allocate_budget, per_sample_errors, AdaptiveParams, ErrorEstimate};
 use quasar::film::Film;
+use quasar::load::SamplerSpec;
 use quasar::load::{load_cornell_box, LoadOptions, LoadedScene};
 use quasar::render::{render, RenderOptions};
 use quasar::render_adaptive::{render_adaptive, AdaptiveMode, AdaptiveOptions};
 use quasar::sampling::pcg32::Pcg32;
-use quasar::load::SamplerSpec;
 use std::sync::atomic::AtomicBool;
 
 /// A 32 × 16 film with `n` samples per pixel of mean 1; the left half has
@@ -93,7 +91,15 @@ fn run_adaptive(scene: &LoadedScene, options: &AdaptiveOptions, threads: usize) 
         .unwrap();
     let job = scene.job();
     let (film, stats, rounds) = pool
-        .install(|| render_adaptive(&job, options, &|_| {}, &mut |_, _| {}, &AtomicBool::new(false)))
+        .install(|| {
+            render_adaptive(
+                &job,
+                options,
+                &|_| {},
+                &mut |_, _| {},
+                &AtomicBool::new(false),
+            )
+        })
         .unwrap();
     assert!(rounds >= 2);
     assert_eq!(stats.dropped, 0);
@@ -125,7 +131,10 @@ fn budget_is_exact_and_deterministic_at_any_thread_count() {
     let mut options = AdaptiveOptions::new(AdaptiveMode::Budget { avg_spp: 9 }, 4, 64);
     options.granule = 4;
     let film = run_adaptive(&scene, &options, 2);
-    assert_eq!(film.pixels.iter().map(|p| p.count).sum::<u64>(), 13 * 11 * 9);
+    assert_eq!(
+        film.pixels.iter().map(|p| p.count).sum::<u64>(),
+        13 * 11 * 9
+    );
     let off_pattern = film.pixels.iter().filter(|p| p.count % 4 != 0).count();
     assert!(off_pattern <= 3, "{off_pattern}");
 }
@@ -133,8 +142,7 @@ fn budget_is_exact_and_deterministic_at_any_thread_count() {
 #[test]
 fn threshold_mode_is_deterministic_and_stops() {
     let scene = small_cbox(64, "independent");
-    let mut options =
-        AdaptiveOptions::new(AdaptiveMode::Threshold { threshold: 0.3 }, 4, 64);
+    let mut options = AdaptiveOptions::new(AdaptiveMode::Threshold { threshold: 0.3 }, 4, 64);
     options.tile_size = 4;
     let one = run_adaptive(&scene, &options, 1);
     let two = run_adaptive(&scene, &options, 2);
@@ -155,7 +163,11 @@ fn each_pixel_continues_its_own_sequence() {
     counts.sort_unstable();
     counts.dedup();
     let mut checked = 0;
-    for n in [counts[0], counts[counts.len() / 2], counts[counts.len() - 1]] {
+    for n in [
+        counts[0],
+        counts[counts.len() / 2],
+        counts[counts.len() - 1],
+    ] {
         let i = film.pixels.iter().position(|p| p.count == n).unwrap();
         let uniform = RenderOptions {
             sample_range: (0, n as u32),
@@ -176,7 +188,13 @@ fn contradictions_are_usage_errors() {
         AdaptiveOptions::new(AdaptiveMode::Budget { avg_spp: 4 }, 8, 64),
         AdaptiveOptions::new(AdaptiveMode::Budget { avg_spp: 128 }, 8, 64),
         AdaptiveOptions::new(AdaptiveMode::Threshold { threshold: -1.0 }, 8, 64),
-        AdaptiveOptions::new(AdaptiveMode::Threshold { threshold: f64::NAN }, 8, 64),
+        AdaptiveOptions::new(
+            AdaptiveMode::Threshold {
+                threshold: f64::NAN,
+            },
+            8,
+            64,
+        ),
         AdaptiveOptions::new(AdaptiveMode::Time, 8, 64),
         AdaptiveOptions::new(AdaptiveMode::Budget { avg_spp: 8 }, 1, 64),
     ];

@@ -20,16 +20,20 @@
 //!   squares, `Σ_c σ_c / D(L)` with `σ_c² = s_c² / n` (the sample variance over
 //!   the sample count, [`PixelStats::variance_of_mean`]).
 //! - `hybrid`: the variance estimate with the per-sample variance and the
-//!   brightness taken over the pixel's neighbourhood, the pixel itself left
-//!   out. A pixel's sample count then does not depend on its own samples, so
-//!   stopping cannot bias it (a pixel that happened to miss a rare bright
+//!   brightness taken over the pixel's `(2r + 1)²` neighbourhood without the
+//!   pixel, blended with the pixel's own at [`AdaptiveParams::self_weight`].
+//!   At weight 0 a pixel's sample count does not depend on its own samples,
+//!   so stopping cannot bias it (a pixel that happened to miss a rare bright
 //!   path would otherwise look converged and stop low; one that caught it
-//!   would get more samples and be pulled down: both bias the image dark).
+//!   would get more samples and be pulled down: both bias the image dark);
+//!   a small weight buys back some of the gain of per-pixel decisions.
 //!
-//! Every estimate is then dilated (a box max filter of [`AdaptiveParams::dilate_radius`]),
-//! so that the neighbours of an unconverged pixel stay active and a noisy
-//! region cannot stop early because a few of its pixels look converged by
-//! chance.
+//! Neighbours of unconverged pixels stay active, so that a noisy region
+//! cannot stop early because a few of its pixels look converged by chance:
+//! the hybrid estimate's neighbourhood is a box-filter dilation, and any
+//! estimate can further be dilated by a max filter of
+//! [`AdaptiveParams::dilate_radius`] (Cycles' rule, 1 for the per-pixel
+//! estimates).
 //!
 //! Budget allocation ([`allocate_budget`]): with the error of pixel `i`
 //! falling as `s_i / √n_i` (`s_i` the per-sample error), the squared error
@@ -101,9 +105,9 @@ impl Default for AdaptiveParams {
     fn default() -> Self {
         AdaptiveParams {
             estimate: ErrorEstimate::Hybrid,
-            smooth_radius: 1,
-            dilate_radius: 1,
-            self_weight: 0.0,
+            smooth_radius: 2,
+            dilate_radius: 0,
+            self_weight: 0.005,
         }
     }
 }
@@ -120,6 +124,11 @@ impl Default for AdaptiveParams {
 pub fn is_class_a(index: u32) -> bool {
     index.count_ones() % 2 == 0
 }
+
+/// The floor ε of the relative error `v / (m² + ε)` of
+/// [`ErrorEstimate::Hybrid`], as in the relMSE of
+/// [`crate::study::metrics`]: black pixels do not take the whole budget.
+pub const RELATIVE_EPSILON: f64 = 1e-2;
 
 /// The brightness normaliser `D(L) = 10⁻⁴ + max(L, √L)`.
 #[inline]
@@ -163,26 +172,30 @@ pub fn per_sample_errors(full: &Film, half: &Film, params: &AdaptiveParams) -> V
             }
         }
         ErrorEstimate::Hybrid => {
-            // Per-sample standard deviation (L1 over channels) and
-            // brightness of every pixel, then averaged over the
-            // neighbourhood without the centre.
-            let mut sd = vec![0.0f64; n_pix];
-            let mut lum = vec![0.0f64; n_pix];
-            for (i, p) in full.pixels.iter().enumerate() {
-                let v = p.variance_of_mean();
-                let n = p.count as f64;
-                sd[i] = (0..3).map(|c| (v[c] as f64 * n).sqrt()).sum();
-                lum[i] = mean_f64(p).iter().sum();
-            }
+            // Per-sample variance and mean of every channel, averaged over
+            // the neighbourhood without the centre and blended with the
+            // pixel's own; the error is relative per channel with a floor
+            // (the relMSE of `study::metrics`), Σ_c v_c / (m_c² + ε).
             let r = params.smooth_radius.max(1) as usize;
-            let sd2: Vec<f64> = sd.iter().map(|x| x * x).collect();
-            let msd = box_mean(&sd2, w, h, r, true);
-            let ml = box_mean(&lum, w, h, r, true);
             let a = params.self_weight.clamp(0.0, 1.0);
+            let mut terms = vec![0.0f64; n_pix];
+            for c in 0..3 {
+                let mut var = vec![0.0f64; n_pix];
+                let mut mean = vec![0.0f64; n_pix];
+                for (i, p) in full.pixels.iter().enumerate() {
+                    var[i] = p.variance_of_mean()[c] as f64 * p.count as f64;
+                    mean[i] = mean_f64(p)[c];
+                }
+                let nv = box_mean(&var, w, h, r, true);
+                let nm = box_mean(&mean, w, h, r, true);
+                for i in 0..n_pix {
+                    let v = a * var[i] + (1.0 - a) * nv[i];
+                    let m = a * mean[i] + (1.0 - a) * nm[i];
+                    terms[i] += v / (m * m + RELATIVE_EPSILON);
+                }
+            }
             for i in 0..n_pix {
-                let v = a * sd2[i] + (1.0 - a) * msd[i];
-                let l = a * lum[i] + (1.0 - a) * ml[i];
-                s[i] = v.sqrt() / brightness_norm(l);
+                s[i] = terms[i].sqrt();
             }
         }
     }
@@ -321,7 +334,9 @@ pub fn allocate_towards(
             (t - counts[i] as f64) * frac / g as f64
         })
         .collect();
-    let cap: Vec<u64> = (0..n).map(|i| max_spp.saturating_sub(counts[i]) / g).collect();
+    let cap: Vec<u64> = (0..n)
+        .map(|i| max_spp.saturating_sub(counts[i]) / g)
+        .collect();
     let mut add: Vec<u64> = (0..n)
         .map(|i| (want[i].floor() as u64).min(cap[i]))
         .collect();

@@ -1,0 +1,121 @@
+//! `quasar render --adaptive`: the budget is spent exactly, the `spp` layer
+//! and the `--spp-map` heat map are written, and contradictory flags exit
+//! with status 2 without writing anything.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn quasar(args: &[&str], dir: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_quasar"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("run quasar")
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("quasar-adaptive-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+#[test]
+fn budget_render_writes_image_spp_layer_and_map() {
+    let d = temp_dir("budget");
+    let out = quasar(
+        &[
+            "render",
+            "--resolution",
+            "24x16",
+            "--adaptive",
+            "--budget",
+            "6",
+            "--min-spp",
+            "2",
+            "--sampler",
+            "sobol",
+            "-o",
+            "a.exr",
+            "--aov",
+            "spp",
+            "--spp-map",
+            "map.png",
+        ],
+        &d,
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let img = quasar::film::image_io::read_exr(&d.join("a.exr")).unwrap();
+    let spp = img
+        .channels
+        .iter()
+        .find(|(n, _)| n == "spp")
+        .map(|(_, c)| match c {
+            quasar::film::image_io::ChannelData::F32(v) => v.clone(),
+            _ => panic!("spp is float"),
+        })
+        .expect("spp layer");
+    let total: f64 = spp.iter().map(|&x| x as f64).sum();
+    assert_eq!(total, 24.0 * 16.0 * 6.0);
+    assert!(
+        spp.iter().any(|&x| x != 6.0),
+        "the samples were not spread evenly"
+    );
+    let map = quasar::film::image_io::read_rgb(&d.join("map.png")).unwrap();
+    assert!(
+        map.width > 24 && map.height >= 16,
+        "{}x{}",
+        map.width,
+        map.height
+    );
+}
+
+#[test]
+fn contradictions_exit_with_status_2() {
+    let d = temp_dir("bad");
+    let cases: &[&[&str]] = &[
+        &["--adaptive", "--min-spp", "32", "--max-spp", "16"],
+        &["--adaptive", "--budget", "8", "--min-spp", "16"],
+        &["--adaptive", "--budget", "64", "--max-spp", "32"],
+        &["--adaptive", "--budget", "8", "--threshold", "0.01"],
+        &["--adaptive", "--budget", "8", "--time-limit", "3"],
+        &["--adaptive", "--threshold", "-1"],
+        &["--adaptive", "--min-spp", "1"],
+        &["--adaptive", "--spp", "64", "--max-spp", "64"],
+        &["--adaptive", "--sample-range", "0:4"],
+        &["--adaptive", "--adaptive-estimate", "nonsense"],
+        &["--adaptive", "--spp-map", "map.exr"],
+        &["--threshold", "0.01"],
+        &["--budget", "16"],
+        &["--min-spp", "4"],
+        // Stratified patterns are built for --min-spp samples: --max-spp
+        // must be a whole number of them.
+        &[
+            "--adaptive",
+            "--sampler",
+            "stratified",
+            "--min-spp",
+            "16",
+            "--max-spp",
+            "40",
+        ],
+    ];
+    for extra in cases {
+        let mut args = vec!["render", "--resolution", "8x8", "-o", "x.exr"];
+        args.extend_from_slice(extra);
+        let out = quasar(&args, &d);
+        assert_eq!(
+            out.status.code(),
+            Some(2),
+            "{extra:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(!stderr.contains("panicked"), "{stderr}");
+        assert!(!d.join("x.exr").exists(), "{extra:?} wrote an image");
+    }
+}
