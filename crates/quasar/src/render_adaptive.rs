@@ -129,7 +129,7 @@ impl AdaptiveOptions {
             ));
         }
         let g = self.granule.max(1);
-        if self.min_spp % g != 0 || self.max_spp % g != 0 {
+        if !self.min_spp.is_multiple_of(g) || !self.max_spp.is_multiple_of(g) {
             return bad(format!(
                 "--min-spp {} and --max-spp {} must be multiples of {g} with this sampler \
                  (its pattern size in adaptive rounds)",
@@ -262,7 +262,7 @@ pub fn render_adaptive(
                     // The last round: granules, then the remainder one by one.
                     let whole = left - left % g;
                     let mut a = allocate_budget(&s, &counts, whole, max_spp, g);
-                    if left % g != 0 {
+                    if !left.is_multiple_of(g) {
                         let c2: Vec<u64> = counts.iter().zip(&a).map(|(c, a)| c + a).collect();
                         let b = allocate_budget(&s, &c2, left % g, max_spp, 1);
                         a.iter_mut().zip(b).for_each(|(a, b)| *a += b);

@@ -122,7 +122,7 @@ impl Default for AdaptiveParams {
 /// pair of the net's finest elementary intervals.
 #[inline]
 pub fn is_class_a(index: u32) -> bool {
-    index.count_ones() % 2 == 0
+    index.count_ones().is_multiple_of(2)
 }
 
 /// The floor ε of the relative error `v / (m² + ε)` of
@@ -151,16 +151,14 @@ pub fn per_sample_errors(full: &Film, half: &Film, params: &AdaptiveParams) -> V
     let mut s = vec![0.0f64; n_pix];
     match params.estimate {
         ErrorEstimate::Cycles => {
-            for i in 0..n_pix {
-                let p = &full.pixels[i];
-                let a = &half.pixels[i];
+            for ((si, p), a) in s.iter_mut().zip(&full.pixels).zip(&half.pixels) {
                 if p.count < 2 || a.count == 0 || a.count == p.count {
                     continue;
                 }
                 let (mi, ma) = (mean_f64(p), mean_f64(a));
                 let diff: f64 = (0..3).map(|c| (mi[c] - ma[c]).abs()).sum();
                 let l: f64 = mi.iter().sum();
-                s[i] = diff / brightness_norm(l) * (p.count as f64).sqrt();
+                *si = diff / brightness_norm(l) * (p.count as f64).sqrt();
             }
         }
         ErrorEstimate::Variance => {
@@ -194,8 +192,8 @@ pub fn per_sample_errors(full: &Film, half: &Film, params: &AdaptiveParams) -> V
                     terms[i] += v / (m * m + RELATIVE_EPSILON);
                 }
             }
-            for i in 0..n_pix {
-                s[i] = terms[i].sqrt();
+            for (si, t) in s.iter_mut().zip(&terms) {
+                *si = t.sqrt();
             }
         }
     }
@@ -291,7 +289,9 @@ pub fn allocate_towards(
     granule: u64,
 ) -> Vec<u64> {
     let g = granule.max(1);
-    assert!(round_total % g == 0 && max_spp % g == 0 && round_total <= final_extra);
+    assert!(
+        round_total.is_multiple_of(g) && max_spp.is_multiple_of(g) && round_total <= final_extra
+    );
     let room: u64 = counts.iter().map(|&c| max_spp.saturating_sub(c)).sum();
     assert!(final_extra <= room, "the budget exceeds max_spp");
     let n = counts.len();
