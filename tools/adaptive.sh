@@ -132,8 +132,9 @@ and stops the ones that did not, low: the image comes out dark by a few tenths o
 its relMSE looks better than any unbiased allocation could make it (part of the gain is firefly suppression). The
 table shows it for the Cycles and variance estimates. With the pixel left out (`hybrid-0`) a pixel's samples no
 longer decide its own count and the mean is right, but the neighbourhood only knows the *expected* noise of the
-region: an oracle allocation from a 512-spp variance map, smoothed over 3×3, gains only to about 0.72–0.77×
-here. The self weight trades bias for relMSE (the
+region: an oracle allocation n_i ∝ σ_i (relMSE-weighted), with σ_i from the variance layer of a 512-spp Quasar
+render smoothed over 3×3 to 7×7 and min-spp 8 or 16, predicts only 0.72–0.78× here (computed once during
+development, not by this script). The self weight trades bias for relMSE (the
 `hybrid` rows): the default, 0.005, is the largest of 0, 0.005, 0.01, 0.02 whose mean stayed within 0.5 % on
 this scene in a 3-seed sweep during development (0.01 gave 0.64× at −0.42 %, worst seed −0.63 %).
 
