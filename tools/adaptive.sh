@@ -138,8 +138,14 @@ development, not by this script). The self weight trades bias for relMSE (the
 `hybrid` rows): the default, 0.005, is the largest of 0, 0.005, 0.01, 0.02 whose mean stayed within 0.5 % on
 this scene in a 3-seed sweep during development (0.01 gave 0.64× at −0.42 %, worst seed −0.63 %).
 
-The Cornell box has no such paths: the noise is spread evenly, the allocation stays close to uniform and the
-relMSE and the mean match the uniform render's.
+The Cornell box has no such paths: every estimate keeps its mean within 0.1 % of the reference, and the default
+gains a little (darker and brighter regions differ in relative noise). The Cycles-style estimate alone is worse
+than uniform there (1.07× in the run above): with one degree of freedom per channel its noise, not the scene,
+decides where samples go when the true differences are small.
+
+Known limits: on cbox-spheres the default's worst seed is at −0.51 % (mean −0.34 %; uniform's own seeds spread
+over −0.02 … +0.16 %); the numbers are from one scene pair and 3 seeds; with `--adaptive-self-weight 0` the mean
+is unbiased up to the rounds' second-order feedback (−0.19 %) at 0.78× relMSE.
 """
 
 labels = ["uniform", "cycles", "variance", "hybrid-0", "hybrid-0.02", "hybrid"]
