@@ -88,8 +88,8 @@ quasar render SCENE.xml --adaptive --time-limit 60 [--max-spp N]                
 ```
 
 - `--budget AVG` spends exactly width·height·AVG samples: `--min-spp` (default AVG/4) everywhere, then rounds in
-  which the samples spent grow by 1.25× (`--adaptive-growth`), each moving every pixel a quarter of the way to the
-  allocation that minimises the summed squared error for the whole budget, `n_i ∝ s_i` (the per-sample error),
+  which the samples spent grow by 1.25× (`--adaptive-growth`), each moving every pixel the same fraction of the way
+  to the allocation that minimises the summed squared error for the whole budget, `n_i ∝ s_i` (the per-sample error),
   bounded by the samples already taken and `--max-spp` (default 16·AVG) — that is, where the estimated error per
   added sample falls fastest. The last round spends exactly what is left.
 - `--threshold T` (Cycles' noise threshold; default 0.01 when neither `--budget` nor `--time-limit` is given):
