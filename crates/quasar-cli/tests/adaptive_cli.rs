@@ -125,7 +125,16 @@ fn time_and_threshold_modes_finish() {
     let d = temp_dir("modes");
     for extra in [
         &["--time-limit", "1", "--max-spp", "32"][..],
-        &["--threshold", "0.2", "--max-spp", "32", "--sampler", "stratified", "--min-spp", "4"][..],
+        &[
+            "--threshold",
+            "0.2",
+            "--max-spp",
+            "32",
+            "--sampler",
+            "stratified",
+            "--min-spp",
+            "4",
+        ][..],
     ] {
         let mut args = vec![
             "render",
@@ -140,9 +149,16 @@ fn time_and_threshold_modes_finish() {
         ];
         args.extend_from_slice(extra);
         let out = quasar(&args, &d);
-        assert!(out.status.success(), "{extra:?}: {}", String::from_utf8_lossy(&out.stderr));
+        assert!(
+            out.status.success(),
+            "{extra:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
         let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-        let (lo, hi) = (j["spp_min"].as_u64().unwrap(), j["spp_max"].as_u64().unwrap());
+        let (lo, hi) = (
+            j["spp_min"].as_u64().unwrap(),
+            j["spp_max"].as_u64().unwrap(),
+        );
         assert!(lo >= 4 && hi <= 32 && lo <= hi, "{extra:?}: {lo}..{hi}");
     }
 }

@@ -436,7 +436,13 @@ mod tests {
         let m = box_mean(&v, 5, 5, 1, true);
         assert_eq!(m[12], 0.0);
         assert!((m[6] - 1.0 / 8.0).abs() < 1e-12);
-        assert!((m[0] - 1.0 / 3.0).abs() < 1e-12);
+        assert_eq!(m[0], 0.0);
+        // At the edge the box is clipped: pixel (1, 0) has 5 neighbours.
+        let mut e = vec![0.0; 25];
+        e[0] = 1.0;
+        let m = box_mean(&e, 5, 5, 1, true);
+        assert!((m[1] - 1.0 / 5.0).abs() < 1e-12);
+        assert_eq!(m[0], 0.0);
     }
 
     #[test]
