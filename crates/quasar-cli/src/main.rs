@@ -1,6 +1,7 @@
 //! The `quasar` command: render scenes, merge sample ranges, compare images.
 
 mod adaptive_cmd;
+mod bench;
 mod compare;
 mod points;
 mod render_cmd;
@@ -29,6 +30,8 @@ enum Command {
     Study(study::StudyArgs),
     /// Sample patterns and their discrepancy.
     Points(points::PointsArgs),
+    /// Ray-casting and rendering benchmarks.
+    Bench(bench::BenchArgs),
 }
 
 /// An error with the exit status it maps to.
@@ -66,6 +69,7 @@ fn main() -> ExitCode {
         Command::Compare(args) => compare::compare(args),
         Command::Points(args) => points::points(args, &quasar::sampling::make_sampler),
         Command::Study(args) => study::study(args),
+        Command::Bench(args) => bench::bench(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -3,6 +3,7 @@
 
 pub mod mesh;
 pub mod mitsuba;
+pub mod serialized;
 pub mod xml;
 
 pub use mitsuba::{load_scene_file, load_scene_str, LoadOptions, LoadedScene, SamplerSpec};
