@@ -22,7 +22,7 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Render a Mitsuba 3 scene (no SCENE: the built-in Cornell box).
-    Render(render_cmd::RenderArgs),
+    Render(Box<render_cmd::RenderArgs>),
     /// Combine raw accumulations of sample ranges into one image.
     Merge(render_cmd::MergeArgs),
     /// Compare two images: MSE, relMSE, RMSE, PSNR, mean difference.
@@ -65,7 +65,7 @@ impl Failure {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Render(args) => render_cmd::render(args),
+        Command::Render(args) => render_cmd::render(*args),
         Command::Merge(args) => render_cmd::merge(args),
         Command::Compare(args) => compare::compare(args),
         Command::Points(args) => points::points(args, &quasar::sampling::make_sampler),
