@@ -18,12 +18,18 @@ impl IndependentSampler {
         IndependentSampler { seed }
     }
 
+    /// The generator at dimension 0 of sample `index` of `pixel`.
+    #[inline]
+    fn rng_start(&self, pixel: (u32, u32), index: u32) -> Pcg32 {
+        let stream = hash_words(&[((pixel.0 as u64) << 32) | pixel.1 as u64, self.seed]);
+        let start = mix_bits((index as u64) ^ self.seed.rotate_left(32));
+        Pcg32::new(stream, start)
+    }
+
     /// The generator positioned at dimension `dim`.
     #[inline]
     fn rng_at(&self, pixel: (u32, u32), index: u32, dim: u32) -> Pcg32 {
-        let stream = hash_words(&[((pixel.0 as u64) << 32) | pixel.1 as u64, self.seed]);
-        let start = mix_bits((index as u64) ^ self.seed.rotate_left(32));
-        let mut rng = Pcg32::new(stream, start);
+        let mut rng = self.rng_start(pixel, index);
         rng.advance(dim as u64);
         rng
     }
@@ -43,6 +49,10 @@ impl Sampler for IndependentSampler {
         let x = rng.next_f32();
         glam::Vec2::new(x, rng.next_f32())
     }
+
+    fn sequential_rng(&self, pixel: (u32, u32), index: u32) -> Option<Pcg32> {
+        Some(self.rng_start(pixel, index))
+    }
 }
 
 #[cfg(test)]
@@ -61,6 +71,35 @@ mod tests {
             s.get_1d((1, 2), 5, 9),
             IndependentSampler::new(4).get_1d((1, 2), 5, 9)
         );
+    }
+
+    #[test]
+    fn stream_matches_get_1d_in_any_seek_order() {
+        // SampleStream steps the generator; every value must equal the pure
+        // function, for consecutive draws, forward and backward seeks and 2D.
+        use crate::sampling::SampleStream;
+        let s = IndependentSampler::new(11);
+        for index in [0u32, 7, 1000] {
+            let mut st = SampleStream::new(&s, (5, 9), index);
+            let check = |st: &mut SampleStream, two: bool| {
+                let d = st.dimension();
+                if two {
+                    let p = st.next_2d();
+                    assert_eq!(p, s.get_2d((5, 9), index, d));
+                    assert_eq!(p.y.to_bits(), s.get_1d((5, 9), index, d + 1).to_bits());
+                } else {
+                    assert_eq!(st.next_1d().to_bits(), s.get_1d((5, 9), index, d).to_bits());
+                }
+            };
+            for step in 0..40u32 {
+                match step % 5 {
+                    0 => st.seek(st.dimension() + 3),
+                    3 => st.seek(step / 2),
+                    _ => {}
+                }
+                check(&mut st, step % 2 == 0);
+            }
+        }
     }
 
     #[test]

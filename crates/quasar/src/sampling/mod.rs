@@ -47,6 +47,7 @@ pub use sobol::{PaddedSobolSampler, SobolSampler, ZSobolSampler};
 pub use stratified::StratifiedSampler;
 
 use glam::Vec2;
+use pcg32::Pcg32;
 
 /// The fixed dimension budget (DESIGN.md invariant 2): the camera consumes
 /// [`dims::CAMERA`] dimensions, each bounce [`dims::PER_BOUNCE`], always in
@@ -210,6 +211,41 @@ pub trait Sampler: Send + Sync {
             self.get_1d(pixel, index, dim + 1),
         )
     }
+    /// For samplers whose dimension `d` of a sample is output `d` of one
+    /// PCG32 generator (`independent`), that generator at dimension 0 of
+    /// sample `index` of `pixel`; `None` (the default) otherwise. Such a
+    /// sampler's `get_2d(p, i, d)` must equal `(get_1d(p, i, d), get_1d(p, i,
+    /// d + 1))`. [`SampleStream`] then steps the generator instead of hashing
+    /// (pixel, index) and jumping to the dimension on every draw; the values
+    /// are the same bit for bit.
+    fn sequential_rng(&self, _pixel: (u32, u32), _index: u32) -> Option<Pcg32> {
+        None
+    }
+}
+
+/// A PCG32 generator kept at a known dimension, for [`SampleStream`].
+struct SequentialRng {
+    /// The generator at dimension 0 (kept for backward seeks).
+    start: Pcg32,
+    /// The generator at dimension `at`.
+    cur: Pcg32,
+    at: u32,
+}
+
+impl SequentialRng {
+    /// The generator positioned at dimension `dim`: a forward jump costs
+    /// O(log delta) and none at all when draws are consecutive.
+    #[inline]
+    fn at(&mut self, dim: u32) -> &mut Pcg32 {
+        if dim != self.at {
+            if dim < self.at {
+                self.cur = self.start.clone();
+                self.at = 0;
+            }
+            self.cur.advance(u64::from(dim - self.at));
+        }
+        &mut self.cur
+    }
 }
 
 /// A cursor over the dimensions of one pixel sample.
@@ -218,23 +254,40 @@ pub struct SampleStream<'a> {
     pixel: (u32, u32),
     index: u32,
     dim: u32,
+    /// The sampler's generator, when it has one (see [`Sampler::sequential_rng`]).
+    rng: Option<SequentialRng>,
 }
 
 impl<'a> SampleStream<'a> {
     /// Starts sample `index` of `pixel` at dimension 0.
     pub fn new(sampler: &'a dyn Sampler, pixel: (u32, u32), index: u32) -> Self {
+        let rng = sampler
+            .sequential_rng(pixel, index)
+            .map(|start| SequentialRng {
+                cur: start.clone(),
+                start,
+                at: 0,
+            });
         SampleStream {
             sampler,
             pixel,
             index,
             dim: 0,
+            rng,
         }
     }
 
     /// The next dimension.
     #[inline]
     pub fn next_1d(&mut self) -> f32 {
-        let v = self.sampler.get_1d(self.pixel, self.index, self.dim);
+        let v = match &mut self.rng {
+            Some(rng) => {
+                let v = rng.at(self.dim).next_f32();
+                rng.at = self.dim + 1;
+                v
+            }
+            None => self.sampler.get_1d(self.pixel, self.index, self.dim),
+        };
         self.dim += 1;
         v
     }
@@ -242,7 +295,16 @@ impl<'a> SampleStream<'a> {
     /// The next two dimensions as a 2D point.
     #[inline]
     pub fn next_2d(&mut self) -> Vec2 {
-        let v = self.sampler.get_2d(self.pixel, self.index, self.dim);
+        let v = match &mut self.rng {
+            Some(rng) => {
+                let g = rng.at(self.dim);
+                let x = g.next_f32();
+                let v = Vec2::new(x, g.next_f32());
+                rng.at = self.dim + 2;
+                v
+            }
+            None => self.sampler.get_2d(self.pixel, self.index, self.dim),
+        };
         self.dim += 2;
         v
     }
