@@ -10,6 +10,24 @@ Needs `pip install mitsuba numpy`; not part of CI. From the repository root:
     python3 benchmarks/vs_mitsuba.py --self-test          # low-spp Mitsuba in place of Quasar
     python3 benchmarks/vs_mitsuba.py --unit-test          # the comparison on synthetic data
     python3 benchmarks/vs_mitsuba.py --check-cornell      # scenes/cornell-box.xml == mi.cornell_box()
+    python3 benchmarks/vs_mitsuba.py --time-to-error --scenes cornell-box --spp 64
+
+Time to equal error (--time-to-error). Quasar and Mitsuba 3 (scalar_rgb and
+llvm_ad_rgb) render the same scene file at the same spp, interleaved over
+--tte-rounds rounds with different seeds. Reported per renderer: scene loading
+(Quasar: wall time minus the render time it reports, i.e. process start, loading
+and EXR writing), JIT compilation (llvm: code generation + LLVM time of a first,
+untimed render, from Dr.Jit's kernel history; the timed renders reuse the
+kernels), render time (best of the rounds), relMSE = mean((x - ref)^2 /
+(ref^2 + 0.01)) against the cached reference (mean over the rounds), and
+time x relMSE; also the relMSE of 32x32-pixel block means, which a pixel filter's
+correlation between pixels does not lower. Since relMSE ~ 1/spp, time x relMSE does not depend on spp; its
+ratio Quasar / Mitsuba is the ratio of the times to reach equal error (lower is
+better for Quasar). Mitsuba splats samples into neighbouring pixels, which lowers
+its per-pixel variance (by about the ref_inflation factor, ~3 for the gaussian
+filter) without lowering that of block means; Quasar's filter importance sampling
+keeps pixels independent. Hence the two relMSEs. JIT s is ~0 when Dr.Jit's
+on-disk kernel cache (~/.drjit) already holds the kernels ("disk cache").
 
 References. For each scene a high-spp Mitsuba render is made once and cached in
 benchmarks/refs/ (git-ignored) as NAME.exr (the mean) plus NAME.part{k}.exr, K
@@ -301,6 +319,180 @@ def run_quasar(quasar, scene_path, spp, seed, out_path, extra):
     return estimate_from_variance(rgb, var), secs
 
 
+# ----------------------------------------------------------------------------- time to equal error
+
+RELMSE_EPS = 1e-2   # relMSE = mean over pixels and channels of (x - ref)^2 / (ref^2 + RELMSE_EPS)
+TTE_SEED = 3000     # round r renders with seed TTE_SEED + r (Mitsuba) and --seed + r (Quasar)
+TTE_WARMUP_SEED = 2999
+TTE_VARIANTS = ("scalar_rgb", "llvm_ad_rgb")
+
+
+TTE_BLOCK = BLOCK   # the second relMSE is of TTE_BLOCK x TTE_BLOCK block means (as ref_inflation)
+
+
+def rel_mse(img, ref, eps=RELMSE_EPS):
+    """Relative MSE of img against ref, both (H,W,3)."""
+    return float(np.mean((img - ref) ** 2 / (ref ** 2 + eps)))
+
+
+def rel_mse_blocks(img, ref, block=TTE_BLOCK, eps=RELMSE_EPS):
+    """relMSE of block means: insensitive to how a pixel filter correlates pixels."""
+    return rel_mse(block_means(img, block), block_means(ref, block), eps)
+
+
+def reference_floor(meta, refs_dir, ref_img, eps=RELMSE_EPS):
+    """The reference's own contribution to a relMSE measured against it: the variance of
+    its mean per pixel (from its K parts) over ref^2 + eps. Small against the test's relMSE
+    when the reference has many more samples; it is printed so that one can check."""
+    parts = np.stack([read_exr(refs_dir / f)[0] for f in meta["part_files"]])
+    var_mean = parts.var(0, ddof=1) / parts.shape[0]
+    return float(np.mean(var_mean / (ref_img ** 2 + eps)))
+
+
+def tte_mitsuba_load(variant, scene_path):
+    """Loads the scene in `variant`; for a JIT variant also renders once (seed
+    TTE_WARMUP_SEED) so that the timed renders find their kernels compiled. Returns a dict
+    with the scene, load_s and, for JIT variants, jit_s (code generation + LLVM compilation
+    of the first render, from Dr.Jit's kernel history) and first_render_s (its wall time)."""
+    mi = mitsuba()
+    import drjit as dr
+    mi.set_variant(variant)
+    t0 = time.perf_counter()
+    scene = mi.load_file(str(scene_path))
+    out = {"variant": variant, "scene": scene, "load_s": time.perf_counter() - t0,
+           "jit_s": None, "first_render_s": None, "disk_cache_hits": None}
+    return out
+
+
+def tte_mitsuba_render(m, spp, seed):
+    """One timed Mitsuba render (wall time, including the copy to numpy that waits for it)."""
+    mi = mitsuba()
+    import drjit as dr
+    mi.set_variant(m["variant"])
+    jit = m["variant"].startswith(("llvm", "cuda"))
+    if jit:
+        dr.set_flag(dr.JitFlag.KernelHistory, True)
+        dr.kernel_history()  # clears it
+    t0 = time.perf_counter()
+    img = np.array(mi.render(m["scene"], seed=seed, spp=spp), dtype=np.float64)[..., :3]
+    secs = time.perf_counter() - t0
+    compile_s = None
+    if jit:
+        hist = dr.kernel_history()
+        dr.set_flag(dr.JitFlag.KernelHistory, False)
+        compile_s = sum((k.get("codegen_time") or 0.0) + (k.get("backend_time") or 0.0)
+                        for k in hist) / 1000.0
+        m["last_disk_cache_hits"] = sum(1 for k in hist if k.get("cache_disk"))
+    return img, secs, compile_s
+
+
+def tte_quasar_render(quasar, scene_path, spp, seed, out_path, extra):
+    """One Quasar render: (image, render seconds as Quasar reports them, wall seconds)."""
+    cmd = [str(quasar), "render", str(scene_path), "--spp", str(spp), "--seed", str(seed),
+           "--json", "-q", "-o", str(out_path)] + extra
+    log("  $ " + " ".join(cmd))
+    t0 = time.perf_counter()
+    res = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    wall = time.perf_counter() - t0
+    if res.returncode != 0:
+        raise RuntimeError(f"quasar exited with {res.returncode}: {res.stderr.strip()[-2000:]}")
+    summary = json.loads(res.stdout)
+    return read_exr(out_path)[0], float(summary["seconds"]), wall
+
+
+def time_to_error(a, quasar, out_dir):
+    """--time-to-error: Quasar and Mitsuba (TTE_VARIANTS) at equal spp, interleaved over
+    a.tte_rounds rounds; render time (best of the rounds), relMSE (mean of the rounds)
+    against the cached reference, and time x relMSE with the Quasar / Mitsuba ratio."""
+    results = []
+    extra = a.quasar_args.split() + (["--threads", str(a.threads)] if a.threads else [])
+    for name in a.scenes:
+        scene_path, default_spp = SCENES[name]
+        ref, meta = reference(name, scene_path, a.ref_spp or default_spp, a.ref_spp is not None,
+                              a.ref_parts, a.refs_dir, a.force_refs)
+        ref_img = ref["image"]
+        row = {"scene": name, "spp": a.spp, "rounds": a.tte_rounds, "ref_spp": meta["spp"],
+               "relmse_eps": RELMSE_EPS,
+               "ref_floor": reference_floor(meta, a.refs_dir, ref_img),
+               "load_before": os.getloadavg()}
+        mits = {}
+        for v in a.tte_variants:
+            m = tte_mitsuba_load(v, scene_path)
+            log(f"{name}: mitsuba {v}: loaded in {m['load_s']:.2f} s")
+            if v.startswith(("llvm", "cuda")):
+                img, secs, comp = tte_mitsuba_render(m, a.spp, TTE_WARMUP_SEED)
+                m["first_render_s"], m["jit_s"] = secs, comp
+                m["disk_cache_hits"] = m["last_disk_cache_hits"]
+                log(f"{name}: mitsuba {v}: first render {secs:.2f} s, of which JIT {comp:.2f} s")
+            m.update(render_s=[], relmse=[], relmse_blocks=[])
+            mits[v] = m
+        q = {"renderer": "quasar", "render_s": [], "wall_s": [], "relmse": [], "relmse_blocks": []}
+        for r in range(a.tte_rounds):
+            img, secs, wall = tte_quasar_render(quasar, scene_path, a.spp, a.seed + r,
+                                                out_dir / f"tte-{name}-{r}.exr", extra)
+            q["render_s"].append(secs)
+            q["wall_s"].append(wall)
+            q["relmse"].append(rel_mse(img, ref_img))
+            q["relmse_blocks"].append(rel_mse_blocks(img, ref_img))
+            log(f"{name}: round {r + 1}: quasar {secs:.2f} s, relMSE {q['relmse'][-1]:.4g}")
+            for v, m in mits.items():
+                img, secs, _ = tte_mitsuba_render(m, a.spp, TTE_SEED + r)
+                m["render_s"].append(secs)
+                m["relmse"].append(rel_mse(img, ref_img))
+                m["relmse_blocks"].append(rel_mse_blocks(img, ref_img))
+                log(f"{name}: round {r + 1}: mitsuba {v} {secs:.2f} s, relMSE {m['relmse'][-1]:.4g}")
+        mitsuba().set_variant("scalar_rgb")
+        # Quasar's overhead: process start, scene loading and image writing (wall - render)
+        q["load_s"] = min(w - s for w, s in zip(q["wall_s"], q["render_s"]))
+        q["jit_s"] = None
+        rows = [q] + [{"renderer": f"mitsuba {v}", "load_s": m["load_s"], "jit_s": m["jit_s"],
+                       "first_render_s": m["first_render_s"], "disk_cache_hits": m["disk_cache_hits"],
+                       "render_s": m["render_s"], "relmse": m["relmse"],
+                       "relmse_blocks": m["relmse_blocks"]} for v, m in mits.items()]
+        for x in rows:
+            x["best_render_s"] = min(x["render_s"])
+            x["mean_relmse"] = float(np.mean(x["relmse"]))
+            x["time_x_relmse"] = x["best_render_s"] * x["mean_relmse"]
+            x["mean_relmse_blocks"] = float(np.mean(x["relmse_blocks"]))
+            x["time_x_relmse_blocks"] = x["best_render_s"] * x["mean_relmse_blocks"]
+        for x in rows:
+            x["quasar_over_this"] = q["time_x_relmse"] / x["time_x_relmse"]
+            x["quasar_over_this_blocks"] = q["time_x_relmse_blocks"] / x["time_x_relmse_blocks"]
+        row["renderers"] = rows
+        row["load_after"] = os.getloadavg()
+        results.append(row)
+    return results
+
+
+def tte_table(results):
+    out = []
+    for row in results:
+        la, lb = row["load_before"], row["load_after"]
+        out.append(f"{row['scene']}: {row['spp']} spp, {row['rounds']} interleaved round(s); relMSE "
+                   f"(eps {row['relmse_eps']:g}) against the {row['ref_spp']}-spp Mitsuba reference, "
+                   f"whose own share is {row['ref_floor']:.2g}; load average "
+                   f"{la[0]:.2f} before, {lb[0]:.2f} after")
+        hdr = ["renderer", "load s", "JIT s", "render s (best; rounds)", "relMSE",
+               "time x relMSE", "Quasar / this", f"relMSE {TTE_BLOCK}x{TTE_BLOCK}", "Quasar / this"]
+        lines = []
+        for x in row["renderers"]:
+            rounds = " ".join(f"{s:.2f}" for s in x["render_s"])
+            lines.append([x["renderer"], f"{x['load_s']:.2f}",
+                          "-" if x["jit_s"] is None else f"{x['jit_s']:.2f}"
+                          + (" (disk cache)" if x.get("disk_cache_hits") else ""),
+                          f"{x['best_render_s']:.2f}; {rounds}", f"{x['mean_relmse']:.4g}",
+                          f"{x['time_x_relmse']:.4g}", f"{x['quasar_over_this']:.3f}",
+                          f"{x['mean_relmse_blocks']:.4g}", f"{x['quasar_over_this_blocks']:.3f}"])
+        widths = [max(len(hdr[i]), *(len(l[i]) for l in lines)) for i in range(len(hdr))]
+        fmt = lambda l: "  ".join(c.ljust(w) if i == 0 else c.rjust(w)
+                                  for i, (c, w) in enumerate(zip(l, widths)))
+        out += [fmt(hdr)] + [fmt(l) for l in lines]
+        out.append("(Quasar's load s: process start, scene loading and EXR writing = wall - render; "
+                   "relMSE: mean of the rounds, per pixel and of block means; "
+                   "Quasar / this < 1: Quasar reaches equal error sooner)")
+    return "\n".join(out)
+
+
 # ----------------------------------------------------------------------------- self checks
 
 def unit_test():
@@ -464,6 +656,13 @@ def main():
                     help="check that scenes/cornell-box.xml renders bit-identically to mi.cornell_box()")
     ap.add_argument("--threads", type=int, help="Mitsuba threads (default: all cores)")
     ap.add_argument("--json", action="store_true", help="print JSON instead of the table")
+    ap.add_argument("--time-to-error", action="store_true",
+                    help="time-to-equal-error mode: Quasar and Mitsuba (scalar_rgb, llvm_ad_rgb) at "
+                         "--spp, render time, relMSE against the reference, time x relMSE ratios")
+    ap.add_argument("--tte-rounds", type=int, default=2,
+                    help="--time-to-error: interleaved rounds, default 2")
+    ap.add_argument("--tte-variants", nargs="+", default=list(TTE_VARIANTS),
+                    help="--time-to-error: Mitsuba variants, default " + " ".join(TTE_VARIANTS))
     ap.add_argument("--verbose", action="store_true")
     a = ap.parse_args()
 
@@ -475,6 +674,20 @@ def main():
         dr.set_thread_count(a.threads)
     if a.check_cornell:
         return 0 if check_cornell() else 1
+    if a.time_to_error:
+        if a.spp <= 0 or a.tte_rounds < 1 or a.ref_parts < 2:
+            ap.error("--time-to-error needs a positive --spp, --tte-rounds >= 1, --ref-parts >= 2")
+        if not Path(a.quasar).exists():
+            ap.error(f"no Quasar binary at {a.quasar} (cargo build --release, or --quasar PATH)")
+        with tempfile.TemporaryDirectory() as tmp:
+            out_dir = a.out_dir or Path(tmp)
+            out_dir.mkdir(parents=True, exist_ok=True)
+            res = time_to_error(a, Path(a.quasar), out_dir)
+        for row in res:  # the scene objects are not JSON
+            for x in row["renderers"]:
+                x.pop("scene", None)
+        print(json.dumps(res, indent=2) if a.json else tte_table(res))
+        return 0
     if a.test_exr and len(a.scenes) != 1:
         ap.error("--test-exr needs exactly one scene (--scenes NAME)")
     if a.spp <= 0 or (a.ref_spp is not None and a.ref_spp <= 0) or a.ref_parts < 2:
