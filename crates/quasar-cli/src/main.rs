@@ -1,7 +1,9 @@
 //! The `quasar` command: render scenes, merge sample ranges, compare images.
 
+mod adaptive_cmd;
 mod bench;
 mod compare;
+mod integrator_args;
 mod points;
 mod render_cmd;
 mod study;
