@@ -20,8 +20,6 @@ struct Cli {
 }
 
 #[derive(Subcommand)]
-// Parsed once per process: the size of the largest variant does not matter.
-#[allow(clippy::large_enum_variant)]
 enum Command {
     /// Render a Mitsuba 3 scene (no SCENE: the built-in Cornell box).
     Render(Box<render_cmd::RenderArgs>),
