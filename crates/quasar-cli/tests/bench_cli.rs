@@ -2,22 +2,14 @@
 //! written with `--dump-rays` and read back with `--rays` gives the same
 //! hits, and a malformed batch is a usage error (status 2).
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-fn quasar(args: &[&str], dir: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_quasar"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("run quasar")
-}
+use common::quasar;
+use std::path::PathBuf;
+use std::process::Output;
 
 fn temp_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("quasar-bench-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    common::temp_dir("bench", name)
 }
 
 /// A closed box of 12 triangles.

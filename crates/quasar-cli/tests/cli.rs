@@ -2,22 +2,13 @@
 //! merging of sample ranges, and clear errors (status 2, file and line, no
 //! panic, no output file) for a corpus of malformed scenes.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-fn quasar(args: &[&str], dir: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_quasar"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("run quasar")
-}
+use common::quasar;
+use std::path::PathBuf;
 
 fn temp_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("quasar-cli-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    common::temp_dir("cli", name)
 }
 
 #[test]

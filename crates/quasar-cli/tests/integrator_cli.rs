@@ -3,22 +3,14 @@
 //! contradictory combinations exit with status 2, the AOVs come out as EXR
 //! layers.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-fn quasar(args: &[&str], dir: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_quasar"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("run quasar")
-}
+use common::quasar;
+use std::path::PathBuf;
+use std::process::Output;
 
 fn temp_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("quasar-integ-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    common::temp_dir("integ", name)
 }
 
 fn ok(o: &Output) -> String {

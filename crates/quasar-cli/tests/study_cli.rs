@@ -1,24 +1,16 @@
 //! `quasar compare` and `quasar study` as a user meets them: JSON keys and
 //! values, clear errors with status 2, plots and CSV files written.
 
+mod common;
+
+use common::quasar;
 use quasar::film::image_io::{read_png, write_exr, write_pfm, ChannelData, ChannelImage, RgbImage};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn quasar(args: &[&str], dir: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_quasar"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("run quasar")
-}
+use std::process::Output;
 
 fn temp_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("quasar-study-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    common::temp_dir("study", name)
 }
 
 fn ok(o: &Output) -> Value {
