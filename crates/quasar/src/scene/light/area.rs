@@ -56,10 +56,6 @@ impl Light for AreaLight {
         }
     }
 
-    fn environment(&self, _: Vec3) -> Vec3 {
-        Vec3::ZERO
-    }
-
     fn power(&self, ctx: &LightContext) -> f32 {
         PI * ctx.shapes[self.shape as usize].area() * luminance(self.radiance)
     }

@@ -35,10 +35,6 @@ impl Light for ConstantEnvironment {
         warp::uniform_sphere_pdf()
     }
 
-    fn radiance(&self, _: Vec3, _: Vec3) -> Vec3 {
-        Vec3::ZERO
-    }
-
     fn environment(&self, _: Vec3) -> Vec3 {
         self.radiance
     }

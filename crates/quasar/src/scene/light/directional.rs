@@ -55,18 +55,6 @@ impl Light for DirectionalLight {
         })
     }
 
-    fn pdf_li(&self, _: &LightContext, _: Vec3, _: Vec3, _: Vec3) -> f32 {
-        0.0
-    }
-
-    fn radiance(&self, _: Vec3, _: Vec3) -> Vec3 {
-        Vec3::ZERO
-    }
-
-    fn environment(&self, _: Vec3) -> Vec3 {
-        Vec3::ZERO
-    }
-
     fn power(&self, ctx: &LightContext) -> f32 {
         // Flux through the scene's bounding sphere: E · π R².
         let r = ctx.scene_radius.max(1e-3);

@@ -209,10 +209,6 @@ impl Light for EnvironmentMap {
         self.pdf(p)
     }
 
-    fn radiance(&self, _: Vec3, _: Vec3) -> Vec3 {
-        Vec3::ZERO
-    }
-
     fn environment(&self, d: Vec3) -> Vec3 {
         self.eval(d)
     }

@@ -56,13 +56,24 @@ pub trait Light: Send + Sync + std::fmt::Debug {
     fn sample_li(&self, ctx: &LightContext, r: Vec3, u: Vec2) -> Option<LightSample>;
     /// Density per unit solid angle at `r` of sampling the light point `p`
     /// (normal `n`), or for infinite lights the direction `p` (unit).
-    fn pdf_li(&self, ctx: &LightContext, r: Vec3, p: Vec3, n: Vec3) -> f32;
+    /// Zero by default: delta lights are never hit.
+    fn pdf_li(&self, ctx: &LightContext, r: Vec3, p: Vec3, n: Vec3) -> f32 {
+        let _ = (ctx, r, p, n);
+        0.0
+    }
     /// Radiance leaving a point of an area light towards `w` (world, unit,
     /// away from the surface) whose shading normal is `n`.
-    fn radiance(&self, n: Vec3, w: Vec3) -> Vec3;
+    /// Zero by default (only area lights have a surface).
+    fn radiance(&self, n: Vec3, w: Vec3) -> Vec3 {
+        let _ = (n, w);
+        Vec3::ZERO
+    }
     /// Radiance arriving from infinity along the direction `-d` (a ray with
     /// direction `d` that escaped the scene). Zero for finite lights.
-    fn environment(&self, d: Vec3) -> Vec3;
+    fn environment(&self, d: Vec3) -> Vec3 {
+        let _ = d;
+        Vec3::ZERO
+    }
     /// Emitted power (luminance-weighted watts) for light selection.
     fn power(&self, ctx: &LightContext) -> f32;
     /// True for point-like lights no ray can hit.

@@ -37,18 +37,6 @@ impl Light for PointLight {
         })
     }
 
-    fn pdf_li(&self, _: &LightContext, _: Vec3, _: Vec3, _: Vec3) -> f32 {
-        0.0
-    }
-
-    fn radiance(&self, _: Vec3, _: Vec3) -> Vec3 {
-        Vec3::ZERO
-    }
-
-    fn environment(&self, _: Vec3) -> Vec3 {
-        Vec3::ZERO
-    }
-
     fn power(&self, _: &LightContext) -> f32 {
         4.0 * PI * luminance(self.intensity)
     }

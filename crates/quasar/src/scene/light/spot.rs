@@ -92,18 +92,6 @@ impl Light for SpotLight {
         })
     }
 
-    fn pdf_li(&self, _: &LightContext, _: Vec3, _: Vec3, _: Vec3) -> f32 {
-        0.0
-    }
-
-    fn radiance(&self, _: Vec3, _: Vec3) -> Vec3 {
-        Vec3::ZERO
-    }
-
-    fn environment(&self, _: Vec3) -> Vec3 {
-        Vec3::ZERO
-    }
-
     fn power(&self, _: &LightContext) -> f32 {
         // ∫ falloff dω = 2π [(1 − cos β) + ∫_β^γ (γ − θ)/(γ − β) sin θ dθ],
         // the ramp integral in closed form.
