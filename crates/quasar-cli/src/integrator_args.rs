@@ -5,6 +5,7 @@ use crate::Failure;
 use clap::Args;
 use quasar::film::Filter;
 use quasar::integrator::Integrator;
+use quasar::render::Reconstruction;
 
 /// Integrator switches. The names follow the scene file's properties.
 #[derive(Args, Clone, Debug, Default)]
@@ -57,6 +58,16 @@ pub struct IntegratorArgs {
     /// aliasing).
     #[arg(long, help_heading = "Integrator")]
     pub filter: Option<String>,
+    /// How the pixel filter is applied: splat (each sample weighted into
+    /// every pixel of the filter's support, as Mitsuba 3; default) or
+    /// importance (filter importance sampling, as pbrt-v4: independent
+    /// pixels). Adaptive renders always use importance.
+    #[arg(long, help_heading = "Integrator", value_name = "MODE", value_parser = parse_filter_mode)]
+    pub filter_mode: Option<Reconstruction>,
+}
+
+fn parse_filter_mode(s: &str) -> Result<Reconstruction, String> {
+    Reconstruction::parse(s)
 }
 
 impl IntegratorArgs {

@@ -64,7 +64,7 @@ pub struct RenderArgs {
     /// Write the raw accumulation (for `quasar merge`) to this EXR.
     #[arg(long)]
     raw: Option<PathBuf>,
-    /// Extra EXR layers: variance (of each pixel's mean), spp, albedo,
+    /// Extra EXR layers: variance (of the mean of each pixel's own samples), spp, albedo,
     /// normal, depth (at the camera rays' first hits).
     #[arg(long, value_delimiter = ',')]
     aov: Vec<String>,
@@ -234,6 +234,9 @@ fn apply_overrides(loaded: &mut LoadedScene, args: &RenderArgs) -> Result<(), Fa
     }
     if let Some(filter) = args.integrator_args.apply(&mut loaded.integrator)? {
         loaded.film.filter = filter;
+    }
+    if let Some(mode) = args.integrator_args.filter_mode {
+        loaded.film.reconstruction = mode;
     }
     loaded.integrator.validate().map_err(Failure::usage)?;
     if let Some((w, h)) = args.resolution {

@@ -7,6 +7,7 @@
 //! so the image does not depend on the thread count or on how the sample
 //! range is split.
 
+use crate::film::splat::{self, SplatKernel, SplatTile};
 use crate::film::{Film, Filter, PixelStats};
 use crate::integrator::{Counters, Integrator};
 use crate::sampling::{dims, SampleStream, Sampler};
@@ -31,10 +32,38 @@ pub struct FilmSpec {
     pub crop_size: (u32, u32),
     /// Pixel filter.
     pub filter: Filter,
+    /// How the filter is applied.
+    pub reconstruction: Reconstruction,
+}
+
+/// How samples become pixel values.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Reconstruction {
+    /// Each sample is added to every pixel in the filter's support,
+    /// weighted by the filter ([`crate::film::splat`]; Mitsuba 3, the
+    /// default). Lower per-pixel variance; neighbouring pixels correlate.
+    #[default]
+    Splat,
+    /// Filter importance sampling (Ernst et al. 2006; pbrt-v4): each
+    /// sample's offset is drawn from the filter and belongs to one pixel,
+    /// so pixels are independent (DESIGN.md invariant 4; adaptive
+    /// sampling always renders this way).
+    Importance,
+}
+
+impl Reconstruction {
+    /// Parses `splat` or `importance`.
+    pub fn parse(s: &str) -> Result<Self, String> {
+        match s {
+            "splat" => Ok(Reconstruction::Splat),
+            "importance" => Ok(Reconstruction::Importance),
+            _ => Err(format!("unknown filter mode '{s}' (splat, importance)")),
+        }
+    }
 }
 
 impl FilmSpec {
-    /// A film without crop.
+    /// A film without crop, reconstructed by splatting.
     pub fn new(width: u32, height: u32, filter: Filter) -> Self {
         FilmSpec {
             width,
@@ -42,7 +71,35 @@ impl FilmSpec {
             crop_offset: (0, 0),
             crop_size: (width, height),
             filter,
+            reconstruction: Reconstruction::Splat,
         }
+    }
+
+    /// True when samples are splatted: asked for, and the filter reaches
+    /// beyond the sample's pixel (a box of radius ½ splats into its own
+    /// pixel only, which is exactly filter importance sampling).
+    pub fn splats(&self) -> bool {
+        self.reconstruction == Reconstruction::Splat
+            && !matches!(self.filter, Filter::None)
+            && splat::margin(&self.filter) > 0
+    }
+
+    /// The pixels whose samples are taken: the crop window, grown by the
+    /// splat margin (clipped to the film) so that a crop's pixels equal
+    /// the full image's. Offset and size, full-film coordinates.
+    fn sample_region(&self) -> ((u32, u32), (u32, u32)) {
+        let m = if self.splats() {
+            splat::margin(&self.filter)
+        } else {
+            0
+        };
+        let (ox, oy) = self.crop_offset;
+        let (cw, ch) = self.crop_size;
+        let x0 = ox.saturating_sub(m);
+        let y0 = oy.saturating_sub(m);
+        let x1 = (ox + cw + m).min(self.width.max(ox + cw));
+        let y1 = (oy + ch + m).min(self.height.max(oy + ch));
+        ((x0, y0), (x1 - x0, y1 - y0))
     }
 }
 
@@ -114,33 +171,42 @@ pub fn render(
     cancel: &AtomicBool,
 ) -> (Film, RenderStats) {
     let start = Instant::now();
-    let (cw, ch) = job.film.crop_size;
-    let mut film = Film::new(cw as usize, ch as usize);
+    let spec = job.film;
+    let (cw, ch) = spec.crop_size;
+    let splats = spec.splats();
+    let mut film = if splats {
+        Film::new_splatted(cw as usize, ch as usize)
+    } else {
+        Film::new(cw as usize, ch as usize)
+    };
+    // Tiles in full-film coordinates over the pixels whose samples count.
+    let ((rx, ry), (rw, rh)) = spec.sample_region();
     let ts = options.tile_size.max(1);
     let mut tiles = Vec::new();
-    for y0 in (0..ch).step_by(ts as usize) {
-        for x0 in (0..cw).step_by(ts as usize) {
+    for y0 in (ry..ry + rh).step_by(ts as usize) {
+        for x0 in (rx..rx + rw).step_by(ts as usize) {
             tiles.push(Tile {
                 x0,
                 y0,
-                w: ts.min(cw - x0),
-                h: ts.min(ch - y0),
+                w: ts.min(rx + rw - x0),
+                h: ts.min(ry + rh - y0),
             });
         }
     }
     let (s0, s1) = options.sample_range;
-    let total = (s1.saturating_sub(s0)) as u64 * cw as u64 * ch as u64;
+    let total = (s1.saturating_sub(s0)) as u64 * rw as u64 * rh as u64;
     let done = AtomicU64::new(0);
     let rays = AtomicU64::new(0);
     let dropped = AtomicU64::new(0);
     let stopped = AtomicBool::new(false);
     let lights = job.scene.light_context();
+    let kernel = splats.then(|| SplatKernel::new(&spec.filter));
     // Passes of a few samples keep progress and cancellation responsive.
     let pass = ((s1.saturating_sub(s0)) / 8).clamp(1, 16);
     let mut s = s0;
     while s < s1 {
         let e = (s + pass).min(s1);
-        let results: Vec<(usize, Vec<PixelStats>)> = tiles
+        let results: Vec<(usize, TileResult)> = tiles
             .par_iter()
             .enumerate()
             .filter_map(|(ti, tile)| {
@@ -151,7 +217,15 @@ pub fn render(
                 }
                 let mut counters = Counters::default();
                 let mut bad = 0u64;
-                let stats = render_tile(job, &lights, tile, (s, e), &mut counters, &mut bad);
+                let stats = render_tile(
+                    job,
+                    &lights,
+                    kernel.as_ref(),
+                    tile,
+                    (s, e),
+                    &mut counters,
+                    &mut bad,
+                );
                 rays.fetch_add(counters.rays, Ordering::Relaxed);
                 dropped.fetch_add(bad, Ordering::Relaxed);
                 let n = (e - s) as u64 * tile.w as u64 * tile.h as u64;
@@ -164,12 +238,27 @@ pub fn render(
                 Some((ti, stats))
             })
             .collect();
-        for (ti, stats) in results {
+        let (ox, oy) = (spec.crop_offset.0 as i64, spec.crop_offset.1 as i64);
+        let crop_index = |x: i64, y: i64| {
+            let (x, y) = (x - ox, y - oy);
+            (x >= 0 && y >= 0 && x < cw as i64 && y < ch as i64)
+                .then_some((y * cw as i64 + x) as usize)
+        };
+        // Fixed-point sums: the order of these additions does not matter.
+        for (ti, result) in results {
             let t = &tiles[ti];
             for y in 0..t.h {
                 for x in 0..t.w {
-                    let i = ((t.y0 + y) * cw + t.x0 + x) as usize;
-                    film.pixels[i].merge(&stats[(y * t.w + x) as usize]);
+                    if let Some(i) = crop_index((t.x0 + x) as i64, (t.y0 + y) as i64) {
+                        film.pixels[i].merge(&result.own[(y * t.w + x) as usize]);
+                    }
+                }
+            }
+            if let (Some(buf), Some(dst)) = (&result.splat, &mut film.splat) {
+                for ((x, y), c) in buf.cells() {
+                    if let Some(i) = crop_index(x, y) {
+                        dst[i].merge(c);
+                    }
                 }
             }
         }
@@ -188,32 +277,96 @@ pub fn render(
     (film, stats)
 }
 
+/// A tile's samples: each pixel's own statistics and, when splatting, the
+/// splats of the tile and its margin.
+struct TileResult {
+    own: Vec<PixelStats>,
+    splat: Option<SplatTile>,
+}
+
 fn render_tile(
     job: &RenderJob,
     lights: &crate::scene::light::LightContext,
+    kernel: Option<&SplatKernel>,
     tile: &Tile,
     (s0, s1): (u32, u32),
     counters: &mut Counters,
     dropped: &mut u64,
-) -> Vec<PixelStats> {
+) -> TileResult {
     let spec = job.film;
-    let mut out = vec![PixelStats::default(); (tile.w * tile.h) as usize];
-    for y in 0..tile.h {
-        for x in 0..tile.w {
-            // Pixel coordinates on the full film, so that a crop renders
-            // exactly the pixels of the full image.
-            let px = spec.crop_offset.0 + tile.x0 + x;
-            let py = spec.crop_offset.1 + tile.y0 + y;
-            let stats = &mut out[(y * tile.w + x) as usize];
-            for index in s0..s1 {
-                match sample_pixel(job, lights, (px, py), index, counters) {
-                    PixelSample::Value(l, w) => stats.add(l, w),
-                    PixelSample::Dropped => *dropped += 1,
+    let mut own = vec![PixelStats::default(); (tile.w * tile.h) as usize];
+    let mut splat = kernel.map(|k| {
+        let buf = SplatTile::new(
+            (tile.x0, tile.y0),
+            (tile.w, tile.h),
+            k,
+            (spec.width, spec.height),
+        );
+        (k, buf)
+    });
+    match &mut splat {
+        None => {
+            for y in 0..tile.h {
+                for x in 0..tile.w {
+                    // Pixel coordinates on the full film, so that a crop
+                    // renders exactly the pixels of the full image.
+                    let (px, py) = (tile.x0 + x, tile.y0 + y);
+                    let stats = &mut own[(y * tile.w + x) as usize];
+                    for index in s0..s1 {
+                        match sample_pixel(job, lights, (px, py), index, counters) {
+                            PixelSample::Value(l, w) => stats.add(l, w),
+                            PixelSample::Dropped => *dropped += 1,
+                        }
+                    }
                 }
             }
         }
+        Some((k, buf)) => {
+            // Index by index, so that each flush holds one index's splats.
+            for index in s0..s1 {
+                for y in 0..tile.h {
+                    for x in 0..tile.w {
+                        let (px, py) = (tile.x0 + x, tile.y0 + y);
+                        match sample_splat(job, lights, (px, py), index, counters) {
+                            Some((pos, l)) => {
+                                own[(y * tile.w + x) as usize].add(l, 1.0);
+                                buf.splat(k, pos, l);
+                            }
+                            None => *dropped += 1,
+                        }
+                    }
+                }
+                buf.flush();
+            }
+        }
     }
-    out
+    TileResult {
+        own,
+        splat: splat.map(|(_, b)| b),
+    }
+}
+
+/// Sample `index` of pixel `(px, py)` for splatting: its film position (in
+/// pixels, uniform over the pixel) and radiance, or None for a NaN or
+/// infinite sample. Uses the same sample dimensions as [`sample_pixel`].
+pub fn sample_splat(
+    job: &RenderJob,
+    lights: &crate::scene::light::LightContext,
+    (px, py): (u32, u32),
+    index: u32,
+    counters: &mut Counters,
+) -> Option<(Vec2, glam::Vec3)> {
+    let spec = job.film;
+    let inv = Vec2::new(1.0 / spec.width as f32, 1.0 / spec.height as f32);
+    let mut stream = SampleStream::new(job.sampler, (px, py), index);
+    let pos = Vec2::new(px as f32, py as f32) + stream.next_2d();
+    let lens = stream.next_2d();
+    stream.seek(dims::CAMERA);
+    let ray = job.camera.generate_ray(pos * inv, lens);
+    let l = job
+        .integrator
+        .radiance(job.scene, lights, ray, &mut stream, counters);
+    l.is_finite().then_some((pos, l))
 }
 
 /// One sample of a pixel: its radiance and filter weight, or a dropped

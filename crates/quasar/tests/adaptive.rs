@@ -154,8 +154,10 @@ fn threshold_mode_is_deterministic_and_stops() {
 #[test]
 fn each_pixel_continues_its_own_sequence() {
     // Pixel p of the adaptive render holds exactly samples [0, n_p) of p:
-    // the same statistics as a uniform render of n_p samples.
-    let scene = small_cbox(32, "zsobol");
+    // the same statistics as a uniform render of n_p samples (with the
+    // filter importance sampling adaptive renders use).
+    let mut scene = small_cbox(32, "zsobol");
+    scene.film.reconstruction = quasar::render::Reconstruction::Importance;
     let options = AdaptiveOptions::new(AdaptiveMode::Budget { avg_spp: 8 }, 4, 32);
     let film = run_adaptive(&scene, &options, 2);
     let job = scene.job();

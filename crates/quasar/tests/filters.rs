@@ -272,3 +272,94 @@ fn box_filter_antialiases_an_edge_that_none_jaggies() {
         "box: expected a smooth edge, residual {boxed}"
     );
 }
+
+/// Splatting and filter importance sampling estimate the same filtered
+/// image: on a tilted emitter edge, with the gaussian and the tent, the
+/// 8×8 block means of the two agree within 4.5 standard errors (from each
+/// pixel's own-sample variance, which is what the block mean of either
+/// estimate averages), and a constant emitter gives exactly its radiance
+/// in every splatted pixel (Σ f L / Σ f, also at the truncated border).
+#[test]
+fn splatting_and_filter_importance_sampling_agree() {
+    use quasar::render::Reconstruction;
+    let n = 32;
+    let xml = |filter: &str, offset: f32, seed: u64| {
+        format!(
+            r#"<scene version="3.0.0">
+              <integrator type="path"><integer name="max_depth" value="1"/></integrator>
+              <sensor type="perspective">
+                <float name="fov" value="30"/>
+                <transform name="to_world"><lookat origin="0, 0, 5" target="0, 0, 0" up="0, 1, 0"/></transform>
+                <sampler type="independent"><integer name="sample_count" value="64"/>
+                  <integer name="seed" value="{seed}"/></sampler>
+                <film type="hdrfilm"><integer name="width" value="{n}"/><integer name="height" value="{n}"/>
+                  <rfilter type="{filter}"/></film>
+              </sensor>
+              <shape type="rectangle">
+                <transform name="to_world">
+                  <scale value="10"/><rotate z="1" angle="20"/><translate x="{offset}" y="3.4202"/>
+                </transform>
+                <emitter type="area"><rgb name="radiance" value="2, 1, 0.5"/></emitter>
+              </shape>
+            </scene>"#
+        )
+    };
+    let opts = RenderOptions {
+        sample_range: (0, 64),
+        tile_size: 8,
+        time_limit: None,
+    };
+    let render_mode = |filter: &str, offset: f32, mode: Reconstruction, seed: u64| {
+        let src = xml(filter, offset, seed);
+        let mut s = load_scene_str(&src, "edge.xml".as_ref(), &LoadOptions::default()).unwrap();
+        s.film.reconstruction = mode;
+        let (film, _) = render(&s.job(), &opts, &|_| {}, &AtomicBool::new(false));
+        film
+    };
+    // Constant radiance: the rectangle covers the whole view.
+    let flat = render_mode("gaussian", 0.0, Reconstruction::Splat, 1);
+    assert!(flat.splat.is_some());
+    for y in 0..n {
+        for x in 0..n {
+            let v = flat.pixel_mean(x, y);
+            assert!(
+                (v - glam::Vec3::new(2.0, 1.0, 0.5)).abs().max_element() < 1e-5,
+                "{x},{y}: {v}"
+            );
+        }
+    }
+    for filter in ["gaussian", "tent"] {
+        let a = render_mode(filter, 9.3969, Reconstruction::Splat, 3);
+        let b = render_mode(filter, 9.3969, Reconstruction::Importance, 4);
+        assert!(a.splat.is_some() && b.splat.is_none());
+        let mut worst = 0.0f64;
+        let mut tested = 0;
+        for by in (0..n).step_by(8) {
+            for bx in (0..n).step_by(8) {
+                let (mut da, mut va) = (0.0f64, 0.0f64);
+                for y in by..by + 8 {
+                    for x in bx..bx + 8 {
+                        da += (a.pixel_mean(x, y).x - b.pixel_mean(x, y).x) as f64;
+                        let i = y * n + x;
+                        va += (a.pixels[i].variance_of_mean().x + b.pixels[i].variance_of_mean().x)
+                            as f64;
+                    }
+                }
+                if va > 0.0 {
+                    tested += 1;
+                    worst = worst.max(da.abs() / va.sqrt());
+                }
+            }
+        }
+        assert!(tested >= 4, "{filter}: only {tested} blocks with noise");
+        assert!(worst < 4.5, "{filter}: a block differs by {worst:.2} SE");
+        // And the splatted image is smoother: less pixel-to-pixel noise.
+        let rough = |f: &quasar::film::Film| -> f64 {
+            (0..n)
+                .flat_map(|y| (1..n).map(move |x| (x, y)))
+                .map(|(x, y)| ((f.pixel_mean(x, y).x - f.pixel_mean(x - 1, y).x) as f64).powi(2))
+                .sum()
+        };
+        assert!(rough(&a) < rough(&b), "{filter}: splatting is not smoother");
+    }
+}

@@ -1,6 +1,8 @@
-//! Pixel reconstruction filters, applied by filter importance sampling
-//! (Ernst et al. 2006): each sample's film position is drawn from the
-//! filter, so a pixel owns all its samples (DESIGN.md invariant 4).
+//! Pixel reconstruction filters. They are applied by splatting
+//! ([`super::splat`], the default, as Mitsuba 3) or by filter importance
+//! sampling (Ernst et al. 2006; `--filter-mode importance`): each sample's
+//! film position is then drawn from the filter, so a pixel owns all its
+//! samples (DESIGN.md invariant 4; adaptive renders always work this way).
 //!
 //! | filter | parameters (Mitsuba 3 names) | default |
 //! |---|---|---|
@@ -292,7 +294,9 @@ impl Filter {
         self.eval_1d(p.x) * self.eval_1d(p.y)
     }
 
-    fn eval_1d(&self, x: f32) -> f32 {
+    /// The 1D filter at offset x (the filter is f(x) f(y)).
+    #[inline]
+    pub fn eval_1d(&self, x: f32) -> f32 {
         match self {
             Filter::Box { radius } => (x.abs() <= *radius) as u8 as f32,
             Filter::Tent { radius } => (1.0 - x.abs() / radius).max(0.0),

@@ -23,9 +23,11 @@ pub mod adaptive;
 pub mod filter;
 pub mod filter_table;
 pub mod image_io;
+pub mod splat;
 pub mod spp_map;
 
 pub use filter::Filter;
+pub use splat::SplatStats;
 
 use crate::error::{Error, Location, Result};
 use glam::Vec3;
@@ -34,13 +36,24 @@ use std::path::Path;
 
 const FIX_SCALE: f64 = (1u64 << 40) as f64;
 
+/// `(v · 2^40).round() as i128`, without the library calls for `round`
+/// and the i128 conversion where the value fits an i64 (every sample):
+/// truncate, then step away from zero on a fraction of ½ or more, which
+/// is `round`'s rule. The subtraction is exact, so results are identical.
 #[inline]
-fn to_fixed(v: f64) -> i128 {
-    (v * FIX_SCALE).round() as i128
+pub(crate) fn to_fixed(v: f64) -> i128 {
+    let y = v * FIX_SCALE;
+    if y.abs() < 9.0e18 {
+        let i = y as i64;
+        let f = y - i as f64;
+        (i + (f >= 0.5) as i64 - (f <= -0.5) as i64) as i128
+    } else {
+        y.round() as i128
+    }
 }
 
 #[inline]
-fn from_fixed(v: i128) -> f64 {
+pub(crate) fn from_fixed(v: i128) -> f64 {
     v as f64 / FIX_SCALE
 }
 
@@ -119,8 +132,11 @@ pub struct Film {
     pub width: usize,
     /// Height in pixels.
     pub height: usize,
-    /// Pixel statistics.
+    /// Pixel statistics of each pixel's own samples.
     pub pixels: Vec<PixelStats>,
+    /// Splatted sums, for films reconstructed by splatting
+    /// ([`splat`]); the image is then made of these.
+    pub splat: Option<Vec<SplatStats>>,
 }
 
 impl Film {
@@ -130,6 +146,24 @@ impl Film {
             width,
             height,
             pixels: vec![PixelStats::default(); width * height],
+            splat: None,
+        }
+    }
+
+    /// An empty film reconstructed by splatting.
+    pub fn new_splatted(width: usize, height: usize) -> Film {
+        Film {
+            splat: Some(vec![SplatStats::default(); width * height]),
+            ..Film::new(width, height)
+        }
+    }
+
+    /// The estimate of pixel index `i` (row-major).
+    #[inline]
+    fn mean_at(&self, i: usize) -> Vec3 {
+        match &self.splat {
+            Some(s) => s[i].mean(),
+            None => self.pixels[i].mean(),
         }
     }
 
@@ -141,7 +175,7 @@ impl Film {
 
     /// The estimate of pixel (x, y).
     pub fn pixel_mean(&self, x: usize, y: usize) -> Vec3 {
-        self.pixels[y * self.width + x].mean()
+        self.mean_at(y * self.width + x)
     }
 
     /// Adds another film of the same size (samples of other ranges).
@@ -151,6 +185,15 @@ impl Film {
                 "cannot merge a {}x{} film into a {}x{} one",
                 other.width, other.height, self.width, self.height
             )));
+        }
+        match (&mut self.splat, &other.splat) {
+            (Some(a), Some(b)) => a.iter_mut().zip(b).for_each(|(a, b)| a.merge(b)),
+            (None, None) => {}
+            _ => {
+                return Err(Error::Usage(
+                    "cannot merge a splatted film with a filter-importance-sampled one".into(),
+                ))
+            }
         }
         for (a, b) in self.pixels.iter_mut().zip(&other.pixels) {
             a.merge(b);
@@ -163,7 +206,9 @@ impl Film {
         RgbImage {
             width: self.width,
             height: self.height,
-            pixels: self.pixels.iter().map(|p| p.mean().to_array()).collect(),
+            pixels: (0..self.pixels.len())
+                .map(|i| self.mean_at(i).to_array())
+                .collect(),
         }
     }
 
@@ -233,6 +278,19 @@ impl Film {
         }
         push_wide("weight", &|p| p.weight as u128, 4);
         push_wide("count", &|p| p.count as u128, 2);
+        if let Some(splat) = &self.splat {
+            let mut push_splat = |name: String, get: &dyn Fn(&SplatStats) -> i128| {
+                for w in 0..4 {
+                    let data = splat.iter().map(|p| (get(p) as u128 >> (32 * w)) as u32);
+                    img.channels
+                        .push((format!("{name}.{w}"), ChannelData::U32(data.collect())));
+                }
+            };
+            for (c, ch) in ["R", "G", "B"].iter().enumerate() {
+                push_splat(format!("splat.sum.{ch}"), &|p| p.sum[c]);
+            }
+            push_splat("splat.weight".into(), &|p| p.weight);
+        }
         img
     }
 
@@ -277,6 +335,19 @@ impl Film {
         }
         for (p, v) in film.pixels.iter_mut().zip(wide("count", 2)?) {
             p.count = v as u64;
+        }
+        let splatted = img.channels.iter().any(|(n, _)| n == "splat.weight.0");
+        if splatted {
+            let mut splat = vec![SplatStats::default(); img.width * img.height];
+            for (c, ch) in ["R", "G", "B"].iter().enumerate() {
+                for (p, v) in splat.iter_mut().zip(wide(&format!("splat.sum.{ch}"), 4)?) {
+                    p.sum[c] = v as i128;
+                }
+            }
+            for (p, v) in splat.iter_mut().zip(wide("splat.weight", 4)?) {
+                p.weight = v as i128;
+            }
+            film.splat = Some(splat);
         }
         Ok(film)
     }

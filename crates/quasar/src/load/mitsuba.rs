@@ -488,6 +488,7 @@ fn build_film(b: &mut Builder, n: &Node) -> Result<FilmSpec> {
         crop_offset: (ox, oy),
         crop_size: (cw, ch),
         filter,
+        reconstruction: crate::render::Reconstruction::default(),
     })
 }
 

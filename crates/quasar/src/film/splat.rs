@@ -1,0 +1,245 @@
+//! Splatting reconstruction: each sample is added to every pixel whose
+//! filter support covers it, weighted by the filter, and a pixel's value is
+//! Σ f L / Σ f (Mitsuba 3's `ImageBlock::put`; pbrt-v3's film).
+//!
+//! At equal samples per pixel this has lower per-pixel variance than filter
+//! importance sampling, because every pixel averages the samples of its
+//! whole footprint: on the Cornell box with Mitsuba's default gaussian
+//! (stddev 0.5, radius 2) the per-pixel relative variance at 16 spp is 3.5×
+//! lower (0.0050 against 0.0172), while with a box filter the two are the
+//! same (0.0167 against 0.0166). The price is correlated neighbouring
+//! pixels and a ratio estimator (consistent, biased by O(1/n)). The own
+//! statistics of each pixel (its samples' sum of squares and count) are
+//! still kept for the variance layer and the sample counts.
+//!
+//! ```
+//! use glam::{Vec2, Vec3};
+//! use quasar::film::{splat::{SplatKernel, SplatTile}, Filter};
+//! let k = SplatKernel::new(&Filter::parse("tent").unwrap());
+//! // A 1×1 tile at (4, 4) with its margin of one pixel for the tent.
+//! let mut tile = SplatTile::new((4, 4), (1, 1), &k, (16, 16));
+//! tile.splat(&k, Vec2::new(4.5, 4.5), Vec3::ONE);
+//! tile.flush();
+//! // The pixel's own centre gets weight 1, its neighbours 0.
+//! assert_eq!(tile.at(4, 4).unwrap().mean(), Vec3::ONE);
+//! assert_eq!(tile.at(5, 4).unwrap().weight, 0);
+//! ```
+
+use super::{to_fixed, Filter};
+use glam::{Vec2, Vec3};
+
+/// The splatted sums of one pixel.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct SplatStats {
+    /// Σ f L per channel (fixed point, as [`super::PixelStats`]).
+    pub sum: [i128; 3],
+    /// Σ f (fixed point).
+    pub weight: i128,
+}
+
+impl SplatStats {
+    /// Adds radiance `l` with filter weight `w`.
+    #[inline]
+    pub fn add(&mut self, l: Vec3, w: f32) {
+        for c in 0..3 {
+            self.sum[c] += to_fixed((w * l[c]) as f64);
+        }
+        self.weight += to_fixed(w as f64);
+    }
+
+    /// Adds another pixel's sums.
+    #[inline]
+    pub fn merge(&mut self, o: &SplatStats) {
+        for c in 0..3 {
+            self.sum[c] += o.sum[c];
+        }
+        self.weight += o.weight;
+    }
+
+    /// Σ f L / Σ f (0 where no sample reached the pixel).
+    pub fn mean(&self) -> Vec3 {
+        if self.weight == 0 {
+            return Vec3::ZERO;
+        }
+        let w = super::from_fixed(self.weight);
+        Vec3::new(
+            (super::from_fixed(self.sum[0]) / w) as f32,
+            (super::from_fixed(self.sum[1]) / w) as f32,
+            (super::from_fixed(self.sum[2]) / w) as f32,
+        )
+    }
+}
+
+/// Pixels beyond a sample's own pixel that its splat can reach, on each
+/// side: a sample in [x, x+1) reaches the pixel q when |q + ½ − x| < r.
+pub fn margin(filter: &Filter) -> u32 {
+    (filter.radius() - 0.5).ceil().max(0.0) as u32
+}
+
+/// Knots of [`SplatKernel`]'s table per pixel of radius.
+const KNOTS_PER_PIXEL: f32 = 256.0;
+
+/// The 1D filter tabulated on [0, r] for splatting (linear interpolation
+/// between knots 1/256 pixel apart: for the gaussian the largest
+/// deviation from the exact filter is about 1e-5 of its peak, and no
+/// `exp` is evaluated per sample). The box is evaluated exactly.
+#[derive(Clone, Debug)]
+pub struct SplatKernel {
+    radius: f32,
+    is_box: bool,
+    table: Vec<f32>,
+}
+
+impl SplatKernel {
+    /// Tabulates `filter`.
+    pub fn new(filter: &Filter) -> SplatKernel {
+        let radius = filter.radius();
+        let n = (radius * KNOTS_PER_PIXEL).ceil().max(1.0) as usize;
+        let table = (0..=n + 1)
+            .map(|i| filter.eval_1d((i as f32 / n as f32 * radius).min(radius)))
+            .collect();
+        SplatKernel {
+            radius,
+            is_box: matches!(filter, Filter::Box { .. }),
+            table,
+        }
+    }
+
+    /// The filter's support half width.
+    pub fn radius(&self) -> f32 {
+        self.radius
+    }
+
+    /// The 1D filter at offset x.
+    #[inline]
+    pub fn eval_1d(&self, x: f32) -> f32 {
+        let a = x.abs();
+        if self.is_box {
+            return (a <= self.radius) as u8 as f32;
+        }
+        if a >= self.radius {
+            return 0.0;
+        }
+        let n = self.table.len() - 2;
+        let t = a / self.radius * n as f32;
+        let i = (t as usize).min(n);
+        let f = t - i as f32;
+        self.table[i] + (self.table[i + 1] - self.table[i]) * f
+    }
+}
+
+/// The longest footprint on one axis (radius ≤ 16).
+const MAX_FOOTPRINT: usize = 34;
+
+/// The splats of one tile's samples: the tile and a margin around it, in
+/// full-film pixel coordinates, clipped to the film.
+#[derive(Clone, Debug)]
+pub struct SplatTile {
+    x0: i64,
+    y0: i64,
+    w: usize,
+    h: usize,
+    film: (u32, u32),
+    cells: Vec<SplatStats>,
+    /// This sample index's splats in f64 (R, G, B, weight), added to
+    /// `cells` in fixed point by [`SplatTile::flush`].
+    pending: Vec<[f64; 4]>,
+}
+
+impl SplatTile {
+    /// The buffer for a tile at `origin` of `size` pixels (full-film
+    /// coordinates) on a film of `film` pixels.
+    pub fn new(
+        origin: (u32, u32),
+        size: (u32, u32),
+        kernel: &SplatKernel,
+        film: (u32, u32),
+    ) -> Self {
+        let m = (kernel.radius - 0.5).ceil().max(0.0) as i64;
+        let (w, h) = (
+            size.0 as usize + 2 * m as usize,
+            size.1 as usize + 2 * m as usize,
+        );
+        SplatTile {
+            x0: origin.0 as i64 - m,
+            y0: origin.1 as i64 - m,
+            w,
+            h,
+            film,
+            cells: vec![SplatStats::default(); w * h],
+            pending: vec![[0.0; 4]; w * h],
+        }
+    }
+
+    /// Adds the pending splats to the fixed-point sums. Called after each
+    /// sample index of the tile: the f64 sums then hold one index's
+    /// samples of the tile's pixels in a fixed order, so the result does
+    /// not depend on how the sample range is split (one fixed-point
+    /// conversion per cell and index instead of per splat).
+    pub fn flush(&mut self) {
+        for (c, p) in self.cells.iter_mut().zip(self.pending.iter_mut()) {
+            if p[3] != 0.0 {
+                for k in 0..3 {
+                    c.sum[k] += to_fixed(p[k]);
+                }
+                c.weight += to_fixed(p[3]);
+            }
+            *p = [0.0; 4];
+        }
+    }
+
+    /// Splats radiance `l` at film position `pos` (in pixels) into every
+    /// pixel of the film within the filter's support.
+    #[inline]
+    pub fn splat(&mut self, kernel: &SplatKernel, pos: Vec2, l: Vec3) {
+        let r = kernel.radius;
+        let axis = |p: f32, n: u32, lo_buf: i64, len: usize, w: &mut [f32; MAX_FOOTPRINT]| {
+            // Pixels q with p − r − ½ < q < p + r − ½, on the film and in the buffer.
+            let lo = ((p - r - 0.5).floor() as i64 + 1).max(0).max(lo_buf);
+            let hi = (((p + r - 0.5).ceil() as i64) - 1)
+                .min(n as i64 - 1)
+                .min(lo_buf + len as i64 - 1);
+            let count = (hi - lo + 1).clamp(0, MAX_FOOTPRINT as i64) as usize;
+            for (k, wk) in w.iter_mut().enumerate().take(count) {
+                *wk = kernel.eval_1d((lo + k as i64) as f32 + 0.5 - p);
+            }
+            (lo, count)
+        };
+        let mut wx = [0f32; MAX_FOOTPRINT];
+        let mut wy = [0f32; MAX_FOOTPRINT];
+        let (qx, nx) = axis(pos.x, self.film.0, self.x0, self.w, &mut wx);
+        let (qy, ny) = axis(pos.y, self.film.1, self.y0, self.h, &mut wy);
+        for (j, &fy) in wy.iter().enumerate().take(ny) {
+            if fy == 0.0 {
+                continue;
+            }
+            let row = (qy + j as i64 - self.y0) as usize * self.w;
+            for (i, &fx) in wx.iter().enumerate().take(nx) {
+                let f = fx * fy;
+                let p = &mut self.pending[row + (qx + i as i64 - self.x0) as usize];
+                p[0] += (f * l.x) as f64;
+                p[1] += (f * l.y) as f64;
+                p[2] += (f * l.z) as f64;
+                p[3] += f as f64;
+            }
+        }
+    }
+
+    /// The sums of full-film pixel (x, y), if it lies in the buffer
+    /// (after [`SplatTile::flush`]).
+    pub fn at(&self, x: u32, y: u32) -> Option<&SplatStats> {
+        let (dx, dy) = (x as i64 - self.x0, y as i64 - self.y0);
+        (dx >= 0 && dy >= 0 && (dx as usize) < self.w && (dy as usize) < self.h)
+            .then(|| &self.cells[dy as usize * self.w + dx as usize])
+    }
+
+    /// Every cell with its full-film pixel coordinates.
+    pub fn cells(&self) -> impl Iterator<Item = ((i64, i64), &SplatStats)> {
+        self.cells.iter().enumerate().map(|(i, c)| {
+            (
+                (self.x0 + (i % self.w) as i64, self.y0 + (i / self.w) as i64),
+                c,
+            )
+        })
+    }
+}
