@@ -353,13 +353,28 @@ fn splatting_and_filter_importance_sampling_agree() {
         }
         assert!(tested >= 4, "{filter}: only {tested} blocks with noise");
         assert!(worst < 4.5, "{filter}: a block differs by {worst:.2} SE");
-        // And the splatted image is smoother: less pixel-to-pixel noise.
-        let rough = |f: &quasar::film::Film| -> f64 {
-            (0..n)
-                .flat_map(|y| (1..n).map(move |x| (x, y)))
-                .map(|(x, y)| ((f.pixel_mean(x, y).x - f.pixel_mean(x - 1, y).x) as f64).powi(2))
+        // Splatting averages each pixel over its footprint: the
+        // difference of two independent renders (pure noise) is smaller
+        // (expected 2.25x in variance for the tent, about 3.5x for the
+        // gaussian; asserted with margin for the ~80 noisy edge pixels).
+        let noise = |mode: Reconstruction| -> f64 {
+            let (u, v) = (
+                render_mode(filter, 9.3969, mode, 11),
+                render_mode(filter, 9.3969, mode, 12),
+            );
+            (0..n * n)
+                .map(|i| {
+                    ((u.pixel_mean(i % n, i / n).x - v.pixel_mean(i % n, i / n).x) as f64).powi(2)
+                })
                 .sum()
         };
-        assert!(rough(&a) < rough(&b), "{filter}: splatting is not smoother");
+        let (ns, ni) = (
+            noise(Reconstruction::Splat),
+            noise(Reconstruction::Importance),
+        );
+        assert!(
+            ni > 0.0 && ns < ni / 1.5,
+            "{filter}: splat noise {ns:.3e}, importance {ni:.3e}"
+        );
     }
 }

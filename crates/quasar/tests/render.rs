@@ -189,7 +189,18 @@ fn crop_renders_exactly_the_pixels_of_the_full_image() {
 /// pixel's estimate is renormalized by the weight that remains.
 #[test]
 fn filter_is_truncated_at_the_film_edge() {
-    let scene = load_cornell_box(&LoadOptions::default()).unwrap();
+    let mut scene = load_cornell_box(&LoadOptions::default()).unwrap();
+    // Splatting: the corner pixel's footprint is cut by the film's two
+    // edges half a pixel from its centre; the gaussian (σ = ½) has
+    // Φ(1) = 0.84 of its mass beyond that on each axis, so the corner
+    // gets about 0.84² = 0.71 of the centre's filter weight.
+    let splat = run(&scene, (0, 16), 2).splat.expect("splatted film");
+    let (corner, centre) = (splat[0].weight as f64, splat[128 * 256 + 128].weight as f64);
+    assert!(
+        corner > 0.55 * centre && corner < 0.87 * centre,
+        "{corner} / {centre}"
+    );
+    scene.film.reconstruction = quasar::render::Reconstruction::Importance;
     let film = run(&scene, (0, 16), 2);
     let one = 1i128 << 40;
     let corner = film.pixels[0];
