@@ -178,9 +178,9 @@ impl SplatTile {
     /// conversion per cell and index instead of per splat).
     pub fn flush(&mut self) {
         for (c, p) in self.cells.iter_mut().zip(self.pending.iter_mut()) {
-            if p[3] != 0.0 {
-                for k in 0..3 {
-                    c.sum[k] += to_fixed(p[k]);
+            if p.iter().any(|&v| v != 0.0) {
+                for (sum, &v) in c.sum.iter_mut().zip(p.iter()) {
+                    *sum += to_fixed(v);
                 }
                 c.weight += to_fixed(p[3]);
             }
