@@ -222,6 +222,26 @@ pub trait Sampler: Send + Sync {
     fn sequential_rng(&self, _pixel: (u32, u32), _index: u32) -> Option<Pcg32> {
         None
     }
+    /// What every dimension of sample `index` of `pixel` needs and only
+    /// (pixel, index) determines (the Sobol' sampler's index in its global
+    /// sequence), for [`SampleStream`] to compute once per sample and pass
+    /// to [`Sampler::get_1d_keyed`] and [`Sampler::get_2d_keyed`]; 0 by
+    /// default.
+    fn sample_key(&self, _pixel: (u32, u32), _index: u32) -> u64 {
+        0
+    }
+    /// [`Sampler::get_1d`] given `key = self.sample_key(pixel, index)`:
+    /// the same value bit for bit, maybe faster.
+    fn get_1d_keyed(&self, key: u64, pixel: (u32, u32), index: u32, dim: u32) -> f32 {
+        let _ = key;
+        self.get_1d(pixel, index, dim)
+    }
+    /// [`Sampler::get_2d`] given `key = self.sample_key(pixel, index)`:
+    /// the same value bit for bit, maybe faster.
+    fn get_2d_keyed(&self, key: u64, pixel: (u32, u32), index: u32, dim: u32) -> Vec2 {
+        let _ = key;
+        self.get_2d(pixel, index, dim)
+    }
 }
 
 /// A PCG32 generator kept at a known dimension, for [`SampleStream`].
@@ -257,6 +277,8 @@ pub struct SampleStream<'a> {
     dim: u32,
     /// The sampler's generator, when it has one (see [`Sampler::sequential_rng`]).
     rng: Option<SequentialRng>,
+    /// [`Sampler::sample_key`] of this sample.
+    key: u64,
 }
 
 impl<'a> SampleStream<'a> {
@@ -269,12 +291,18 @@ impl<'a> SampleStream<'a> {
                 start,
                 at: 0,
             });
+        let key = if rng.is_some() {
+            0
+        } else {
+            sampler.sample_key(pixel, index)
+        };
         SampleStream {
             sampler,
             pixel,
             index,
             dim: 0,
             rng,
+            key,
         }
     }
 
@@ -287,7 +315,9 @@ impl<'a> SampleStream<'a> {
                 rng.at = self.dim + 1;
                 v
             }
-            None => self.sampler.get_1d(self.pixel, self.index, self.dim),
+            None => self
+                .sampler
+                .get_1d_keyed(self.key, self.pixel, self.index, self.dim),
         };
         self.dim += 1;
         v
@@ -304,7 +334,9 @@ impl<'a> SampleStream<'a> {
                 rng.at = self.dim + 2;
                 v
             }
-            None => self.sampler.get_2d(self.pixel, self.index, self.dim),
+            None => self
+                .sampler
+                .get_2d_keyed(self.key, self.pixel, self.index, self.dim),
         };
         self.dim += 2;
         v

@@ -44,8 +44,8 @@ use glam::Vec2;
 
 use super::hash::{hash_words, mix_bits};
 use super::scramble::{
-    check_config, fast_owen_scramble, resolve_randomize, u32_to_unit_f32, warn_power_of_two,
-    BinaryRandomizer,
+    check_config, fast_owen_scramble, laine_karras_permutation, resolve_randomize,
+    u32_to_unit_f32, warn_power_of_two, BinaryRandomizer,
 };
 use super::sobol_matrices::{NUM_SOBOL_DIMENSIONS, SOBOL_MATRICES_32, SOBOL_MATRIX_SIZE};
 use super::{Randomize, Sampler, SamplerConfig};
@@ -157,6 +157,54 @@ pub struct SobolSampler {
     inverse: [u64; 64],
     /// `frame_delta[f]`: the target bits that frame bit `f` moves.
     frame_delta: [u64; 64],
+    /// The generator matrices of the first dimensions as nibble tables,
+    /// bit-reversed for Owen scrambling ([`NibbleMatrix`]).
+    matrices: Vec<NibbleMatrix>,
+    /// `dim_key` of the first dimensions.
+    dim_keys: Vec<u32>,
+}
+
+/// Dimensions whose matrices and keys [`SobolSampler`] tabulates: the
+/// camera and 35 bounces (512 bytes of table a dimension); deeper ones are
+/// computed as [`sobol_sample_u32`] does.
+const TABULATED_DIMENSIONS: usize = 5 + 7 * 35;
+
+/// A 32×32 generator matrix over GF(2) as eight tables of 16 entries:
+/// entry `x` of table `k` is the xor of the columns `4k..4k + 4` selected
+/// by the bits of `x`, so a matrix–vector product is eight lookups instead
+/// of 32 masked xors. With `reversed` the columns are bit-reversed, which
+/// gives the bit-reversed product (reversal is linear over xor) that Owen
+/// scrambling starts from ([`fast_owen_scramble`] reverses its input).
+#[derive(Clone, Debug)]
+struct NibbleMatrix([[u32; 16]; SOBOL_MATRIX_SIZE / 4]);
+
+impl NibbleMatrix {
+    fn new(dim: usize, reversed: bool) -> Self {
+        let mut t = [[0u32; 16]; SOBOL_MATRIX_SIZE / 4];
+        for (k, table) in t.iter_mut().enumerate() {
+            for (x, e) in table.iter_mut().enumerate() {
+                for b in 0..4 {
+                    if (x >> b) & 1 == 1 {
+                        let c = SOBOL_MATRICES_32[dim][4 * k + b];
+                        *e ^= if reversed { c.reverse_bits() } else { c };
+                    }
+                }
+            }
+        }
+        NibbleMatrix(t)
+    }
+
+    /// The product with the low [`SOBOL_MATRIX_SIZE`] bits of `index`:
+    /// `sobol_sample_u32(index, dim, None)`, bit-reversed if built so.
+    #[inline]
+    fn product(&self, index: u64) -> u32 {
+        let a = (index & INDEX_MASK) as u32;
+        let mut v = 0u32;
+        for (k, table) in self.0.iter().enumerate() {
+            v ^= table[((a >> (4 * k)) & 15) as usize];
+        }
+        v
+    }
 }
 
 impl SobolSampler {
@@ -238,7 +286,8 @@ impl SobolSampler {
                 *delta = column(n + f);
             }
         }
-        Ok(SobolSampler {
+        let reversed = randomize == Randomize::Owen;
+        let mut sampler = SobolSampler {
             spp: config.spp,
             seed: config.seed,
             randomize,
@@ -246,7 +295,15 @@ impl SobolSampler {
             frame_mask,
             inverse,
             frame_delta,
-        })
+            matrices: (0..TABULATED_DIMENSIONS)
+                .map(|d| NibbleMatrix::new(wrap_dimension(d as u32, 2), reversed))
+                .collect(),
+            dim_keys: Vec::new(),
+        };
+        sampler.dim_keys = (0..TABULATED_DIMENSIONS as u32)
+            .map(|d| sampler.compute_dim_key(d))
+            .collect();
+        Ok(sampler)
     }
 
     /// Samples per pixel this sampler was built for.
@@ -292,12 +349,53 @@ impl SobolSampler {
 
     /// The per-dimension seed.
     #[inline]
-    fn dim_key(&self, dim: u32) -> u32 {
+    fn compute_dim_key(&self, dim: u32) -> u32 {
         mix_bits(self.seed ^ (dim as u64 + 1).wrapping_mul(0x9e37_79b9_7f4a_7c15)) as u32
+    }
+
+    /// [`Self::compute_dim_key`], from the table where it has it.
+    #[inline]
+    fn dim_key(&self, dim: u32) -> u32 {
+        match self.dim_keys.get(dim as usize) {
+            Some(&k) => k,
+            None => self.compute_dim_key(dim),
+        }
     }
 
     #[inline]
     fn sample_dim(&self, g: u64, pixel: (u32, u32), dim: u32) -> f32 {
+        let Some(matrix) = self.matrices.get(dim as usize) else {
+            return self.sample_dim_untabulated(g, pixel, dim);
+        };
+        // The product is bit-reversed exactly when the randomization is
+        // Owen's: fast_owen_scramble(v, s) = reverse(LK(reverse(v), s)).
+        let owen = |rv: u32, seed: u32| laine_karras_permutation(rv, seed).reverse_bits();
+        let v = matrix.product(g);
+        let r = if dim < 2 {
+            // The digits below the pixel: the position inside it.
+            match self.randomize {
+                Randomize::Owen => {
+                    let seed = hash_words(&[self.seed, dim as u64, pixel_word(pixel)]) as u32;
+                    owen(v >> self.log2_scale, seed)
+                }
+                Randomize::Xor => (v << self.log2_scale) ^ self.dim_key(dim),
+                Randomize::CranleyPatterson => {
+                    (v << self.log2_scale).wrapping_add(self.dim_key(dim))
+                }
+                _ => v << self.log2_scale,
+            }
+        } else {
+            match self.randomize {
+                Randomize::Owen => owen(v, self.dim_key(dim)),
+                r => BinaryRandomizer::from_randomize(r, self.dim_key(dim)).apply(v),
+            }
+        };
+        u32_to_unit_f32(r)
+    }
+
+    /// [`Self::sample_dim`] for dimensions past the tables.
+    #[cold]
+    fn sample_dim_untabulated(&self, g: u64, pixel: (u32, u32), dim: u32) -> f32 {
         if dim < 2 {
             let v = sobol_sample_u32(g, dim as usize, BinaryRandomizer::None);
             // The digits below the pixel: the position inside it.
@@ -333,10 +431,21 @@ impl Sampler for SobolSampler {
     }
 
     fn get_2d(&self, pixel: (u32, u32), index: u32, dim: u32) -> Vec2 {
-        let g = self.global_index(pixel, index);
+        self.get_2d_keyed(self.global_index(pixel, index), pixel, index, dim)
+    }
+
+    fn sample_key(&self, pixel: (u32, u32), index: u32) -> u64 {
+        self.global_index(pixel, index)
+    }
+
+    fn get_1d_keyed(&self, key: u64, pixel: (u32, u32), _index: u32, dim: u32) -> f32 {
+        self.sample_dim(key, pixel, dim)
+    }
+
+    fn get_2d_keyed(&self, key: u64, pixel: (u32, u32), _index: u32, dim: u32) -> Vec2 {
         Vec2::new(
-            self.sample_dim(g, pixel, dim),
-            self.sample_dim(g, pixel, dim + 1),
+            self.sample_dim(key, pixel, dim),
+            self.sample_dim(key, pixel, dim + 1),
         )
     }
 }
@@ -626,6 +735,44 @@ mod tests {
             q.sort();
             q == [0, 1, 2, 3]
         }));
+    }
+
+    #[test]
+    fn tables_and_stream_match_the_definition() {
+        // The nibble tables (bit-reversed for Owen) and the per-sample key
+        // of SampleStream must give the values of the plain definition
+        // (`sample_dim_untabulated`) bit for bit, in every dimension.
+        use crate::sampling::SampleStream;
+        for randomize in [
+            Randomize::None,
+            Randomize::Xor,
+            Randomize::Owen,
+            Randomize::CranleyPatterson,
+        ] {
+            for resolution in [(1, 1), (5, 3), (256, 200)] {
+                let config = SamplerConfig {
+                    spp: 64,
+                    seed: 9,
+                    randomize,
+                    resolution,
+                    ..Default::default()
+                };
+                let s = SobolSampler::new(&config, &mut Vec::new()).unwrap();
+                for (pixel, index) in [((0, 0), 0), ((4, 2), 5), ((3, 1), 63), ((200, 150), 37)] {
+                    let g = s.global_index(pixel, index);
+                    let mut st = SampleStream::new(&s, pixel, index);
+                    for dim in (0..TABULATED_DIMENSIONS as u32 + 20).step_by(3) {
+                        let want = s.sample_dim_untabulated(g, pixel, dim);
+                        assert_eq!(s.sample_dim(g, pixel, dim).to_bits(), want.to_bits());
+                        assert_eq!(s.get_1d(pixel, index, dim).to_bits(), want.to_bits());
+                        st.seek(dim);
+                        let p = st.next_2d();
+                        assert_eq!(p, s.get_2d(pixel, index, dim));
+                        assert_eq!(p.x.to_bits(), want.to_bits(), "{randomize:?} {dim}");
+                    }
+                }
+            }
+        }
     }
 
     #[test]
