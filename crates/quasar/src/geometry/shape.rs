@@ -23,6 +23,30 @@ pub struct TriangleMesh {
     pub indices: Vec<[u32; 3]>,
     /// Running sum of triangle areas, for sampling by area.
     area_cdf: Vec<f32>,
+    /// `1 / area()`, the density of area sampling.
+    inv_area: f32,
+    /// Per-triangle constants of [`mesh_surface`].
+    constants: TriangleConstants,
+}
+
+/// Meshes of at most this many triangles keep [`TriangleConstants`]: their
+/// table (24–36 bytes a triangle) stays in cache, where reading it is
+/// cheaper than the square roots and divisions it saves; for larger meshes
+/// a miss would cost more than the arithmetic.
+const MAX_CACHED_TRIANGLES: usize = 1 << 15;
+
+/// What the shading geometry of a triangle needs that only its vertices
+/// (and uvs) determine, computed once by [`TriangleMesh::new`] with the
+/// same operations as at a hit, so hits are bit for bit the same.
+#[derive(Clone, Debug)]
+enum TriangleConstants {
+    /// Not kept (large meshes): computed at every hit.
+    None,
+    /// Without vertex normals the shading frame is the same over the
+    /// triangle: the frame, whose `n` is the geometric normal.
+    Flat(Vec<Frame>),
+    /// With vertex normals: the geometric normal and dp/du.
+    Smooth(Vec<(Vec3, Vec3)>),
 }
 
 impl TriangleMesh {
@@ -47,12 +71,45 @@ impl TriangleMesh {
                 acc as f32
             })
             .collect();
-        TriangleMesh {
+        let mut mesh = TriangleMesh {
             positions,
             normals,
             uvs,
             indices,
             area_cdf,
+            inv_area: 0.0,
+            constants: TriangleConstants::None,
+        };
+        mesh.inv_area = 1.0 / mesh.area();
+        if mesh.indices.len() <= MAX_CACHED_TRIANGLES {
+            let n = mesh.indices.len() as u32;
+            mesh.constants = if mesh.normals.is_some() {
+                TriangleConstants::Smooth((0..n).map(|i| triangle_normal_dpdu(&mesh, i)).collect())
+            } else {
+                TriangleConstants::Flat(
+                    (0..n)
+                        .map(|i| {
+                            let (n, dpdu) = triangle_normal_dpdu(&mesh, i);
+                            Frame::from_normal_tangent(n, dpdu)
+                        })
+                        .collect(),
+                )
+            };
+        }
+        mesh
+    }
+
+    /// The unit geometric normal of triangle `i` (zero if degenerate), as
+    /// the vertices' winding gives it.
+    #[inline]
+    fn face_normal(&self, i: u32) -> Vec3 {
+        match &self.constants {
+            TriangleConstants::Flat(f) => f[i as usize].n,
+            TriangleConstants::Smooth(c) => c[i as usize].0,
+            TriangleConstants::None => {
+                let (p0, p1, p2) = self.vertices(i);
+                (p1 - p0).cross(p2 - p0).normalize_or_zero()
+            }
         }
     }
 
@@ -306,7 +363,7 @@ impl Shape {
             }
         }
         let (p, n) = self.sample_area(u);
-        let pdf = area_to_solid_angle(1.0 / self.area(), r, p, n)?;
+        let pdf = area_to_solid_angle(self.inv_area(), r, p, n)?;
         Some(ShapeSample { p, n, pdf })
     }
 
@@ -320,7 +377,16 @@ impl Shape {
                 return sphere_cone_pdf(r2, d2);
             }
         }
-        area_to_solid_angle(1.0 / self.area(), r, p, n).unwrap_or(0.0)
+        area_to_solid_angle(self.inv_area(), r, p, n).unwrap_or(0.0)
+    }
+
+    /// `1 / area()` (kept by meshes).
+    #[inline]
+    fn inv_area(&self) -> f32 {
+        match &self.geometry {
+            ShapeGeometry::Mesh(m) => m.inv_area,
+            _ => 1.0 / self.area(),
+        }
     }
 }
 
@@ -464,7 +530,7 @@ fn mesh_point(m: &TriangleMesh, i: u32, b: Vec2) -> (Vec3, Vec3) {
     let (p0, p1, p2) = m.vertices(i);
     let b0 = 1.0 - b.x - b.y;
     let p = b0 * p0 + b.x * p1 + b.y * p2;
-    let mut n = (p1 - p0).cross(p2 - p0).normalize_or_zero();
+    let mut n = m.face_normal(i);
     if let Some(ns) = &m.normals {
         let s = (b0 * ns[i0 as usize] + b.x * ns[i1 as usize] + b.y * ns[i2 as usize])
             .normalize_or_zero();
@@ -475,28 +541,53 @@ fn mesh_point(m: &TriangleMesh, i: u32, b: Vec2) -> (Vec3, Vec3) {
     (p, n)
 }
 
+/// The geometric normal and dp/du of triangle `i` ([`mesh_surface`]).
+fn triangle_normal_dpdu(m: &TriangleMesh, i: u32) -> (Vec3, Vec3) {
+    let [i0, i1, i2] = m.indices[i as usize];
+    let (p0, p1, p2) = m.vertices(i);
+    let e1 = p1 - p0;
+    let e2 = p2 - p0;
+    let n = e1.cross(e2).normalize_or_zero();
+    let dpdu = match &m.uvs {
+        Some(uvs) => {
+            let (t0, t1, t2) = (uvs[i0 as usize], uvs[i1 as usize], uvs[i2 as usize]);
+            let (du1, du2) = (t1 - t0, t2 - t0);
+            let det = du1.x * du2.y - du1.y * du2.x;
+            if det.abs() > 1e-12 {
+                (du2.y * e1 - du1.y * e2) / det
+            } else {
+                e1
+            }
+        }
+        None => e1,
+    };
+    (n, dpdu)
+}
+
 fn mesh_surface(m: &TriangleMesh, i: u32, b: Vec2) -> SurfaceHit {
     let [i0, i1, i2] = m.indices[i as usize];
     let (p0, p1, p2) = m.vertices(i);
     let b0 = 1.0 - b.x - b.y;
     let p = b0 * p0 + b.x * p1 + b.y * p2;
-    let e1 = p1 - p0;
-    let e2 = p2 - p0;
-    let mut n = e1.cross(e2).normalize_or_zero();
-    let (uv, dpdu) = match &m.uvs {
+    let uv = match &m.uvs {
         Some(uvs) => {
             let (t0, t1, t2) = (uvs[i0 as usize], uvs[i1 as usize], uvs[i2 as usize]);
-            let uv = b0 * t0 + b.x * t1 + b.y * t2;
-            let (du1, du2) = (t1 - t0, t2 - t0);
-            let det = du1.x * du2.y - du1.y * du2.x;
-            let dpdu = if det.abs() > 1e-12 {
-                (du2.y * e1 - du1.y * e2) / det
-            } else {
-                e1
-            };
-            (uv, dpdu)
+            b0 * t0 + b.x * t1 + b.y * t2
         }
-        None => (b, e1),
+        None => b,
+    };
+    let (mut n, dpdu) = match &m.constants {
+        TriangleConstants::Flat(f) => {
+            let shading = f[i as usize];
+            return SurfaceHit {
+                p,
+                n: shading.n,
+                shading,
+                uv,
+            };
+        }
+        TriangleConstants::Smooth(c) => c[i as usize],
+        TriangleConstants::None => triangle_normal_dpdu(m, i),
     };
     let ns = match &m.normals {
         Some(ns) => {
