@@ -214,6 +214,8 @@ pub struct ShapeSample {
     pub n: Vec3,
     /// Density per unit solid angle as seen from the reference point.
     pub pdf: f32,
+    /// Distance from the reference point, `(p - r).length()`.
+    pub dist: f32,
 }
 
 impl Shape {
@@ -359,12 +361,13 @@ impl Shape {
         if let ShapeGeometry::Sphere(s) = &self.geometry {
             if let Some((p, n, pdf)) = sample_sphere_cone(s, r, u) {
                 let n = if self.flip_normals { -n } else { n };
-                return Some(ShapeSample { p, n, pdf });
+                let dist = (p - r).length();
+                return Some(ShapeSample { p, n, pdf, dist });
             }
         }
         let (p, n) = self.sample_area(u);
-        let pdf = area_to_solid_angle(self.inv_area(), r, p, n)?;
-        Some(ShapeSample { p, n, pdf })
+        let (pdf, dist) = area_to_solid_angle_dist(self.inv_area(), r, p, n)?;
+        Some(ShapeSample { p, n, pdf, dist })
     }
 
     /// The density of [`Shape::sample_from`] for the point `p` (normal `n`)
@@ -394,10 +397,17 @@ impl Shape {
 /// solid angle at `r`: p_ω = p_A d² / |cos θ|.
 #[inline]
 fn area_to_solid_angle(pdf_area: f32, r: Vec3, p: Vec3, n: Vec3) -> Option<f32> {
+    area_to_solid_angle_dist(pdf_area, r, p, n).map(|(pdf, _)| pdf)
+}
+
+/// [`area_to_solid_angle`] and the distance |p − r| it computes on the way.
+#[inline]
+fn area_to_solid_angle_dist(pdf_area: f32, r: Vec3, p: Vec3, n: Vec3) -> Option<(f32, f32)> {
     let d = p - r;
     let d2 = d.length_squared();
-    let cos = (d.dot(n) / d2.sqrt()).abs();
-    (cos > 0.0 && d2 > 0.0).then(|| pdf_area * d2 / cos)
+    let dist = d2.sqrt();
+    let cos = (d.dot(n) / dist).abs();
+    (cos > 0.0 && d2 > 0.0).then(|| (pdf_area * d2 / cos, dist))
 }
 
 /// Cosine of the half-angle of the cone a sphere of squared radius `r2`

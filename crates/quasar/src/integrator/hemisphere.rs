@@ -54,16 +54,16 @@ impl Hemisphere {
     }
 
     #[inline]
-    fn applies(self, bsdf: &dyn Bsdf) -> bool {
+    fn applies<B: Bsdf + ?Sized>(self, bsdf: &B) -> bool {
         self == Hemisphere::Uniform && bsdf.is_diffuse()
     }
 
     /// Samples the direction of the next segment: the BSDF's own routine,
     /// or this strategy's density at a diffuse surface.
     #[inline]
-    pub fn sample(
+    pub fn sample<B: Bsdf + ?Sized>(
         self,
-        bsdf: &dyn Bsdf,
+        bsdf: &B,
         ctx: &BsdfContext,
         wi: Vec3,
         u_lobe: f32,
@@ -92,7 +92,7 @@ impl Hemisphere {
 
     /// The density [`Hemisphere::sample`] has at `wo` (for MIS).
     #[inline]
-    pub fn pdf(self, bsdf: &dyn Bsdf, ctx: &BsdfContext, wi: Vec3, wo: Vec3) -> f32 {
+    pub fn pdf<B: Bsdf + ?Sized>(self, bsdf: &B, ctx: &BsdfContext, wi: Vec3, wo: Vec3) -> f32 {
         if !self.applies(bsdf) {
             return bsdf.pdf(ctx, wi, wo);
         }

@@ -29,8 +29,8 @@ use super::Counters;
 use crate::geometry::ray::{spawn_ray, spawn_ray_to};
 use crate::geometry::Ray;
 use crate::sampling::SampleStream;
-use crate::scene::bsdf::BsdfContext;
-use crate::scene::light::LightContext;
+use crate::scene::bsdf::{Bsdf, BsdfContext};
+use crate::scene::light::{Light, LightContext};
 use crate::scene::Scene;
 use glam::Vec3;
 
@@ -232,8 +232,30 @@ impl Tracer<'_, '_, '_> {
     /// the sampled direction of the next segment and Russian roulette.
     /// `edge` numbers the branch among those leaving vertices of this
     /// depth (it picks the branch's dimensions); `split` is its weight.
+    #[inline]
     fn scatter(
         &mut self,
+        its: &crate::scene::Intersection,
+        wi_world: Vec3,
+        st: &PathState,
+        edge: u32,
+        split: f32,
+        l: &mut Vec3,
+    ) -> Option<(Ray, PathState)> {
+        let shape = &self.scene.shapes[its.shape as usize];
+        let bsdf = self.scene.bsdfs[shape.bsdf as usize].as_ref();
+        // The commonest BSDF without dynamic dispatch (the same operations).
+        match bsdf.as_diffuse() {
+            Some(diffuse) => self.scatter_with(diffuse, its, wi_world, st, edge, split, l),
+            None => self.scatter_with(bsdf, its, wi_world, st, edge, split, l),
+        }
+    }
+
+    /// [`Self::scatter`] at a surface with the BSDF `bsdf`.
+    #[allow(clippy::too_many_arguments)]
+    fn scatter_with<B: Bsdf + ?Sized>(
+        &mut self,
+        bsdf: &B,
         its: &crate::scene::Intersection,
         wi_world: Vec3,
         st: &PathState,
@@ -244,9 +266,7 @@ impl Tracer<'_, '_, '_> {
         let scene = self.scene;
         let it = self.it;
         let dist = &scene.light_distribution;
-        let shape = &scene.shapes[its.shape as usize];
         let hit = &its.hit;
-        let bsdf = scene.bsdfs[shape.bsdf as usize].as_ref();
         let ctx = BsdfContext {
             uv: hit.uv,
             ..Default::default()
@@ -265,7 +285,11 @@ impl Tracer<'_, '_, '_> {
         if it.nee && !bsdf.is_delta() {
             if let Some((li, pmf)) = dist.sample(u_light) {
                 let light = &scene.lights[li];
-                if let Some(ls) = light.sample_li(self.lights, hit.p, u_light_point) {
+                let ls = match light.as_area() {
+                    Some(area) => area.sample_li(self.lights, hit.p, u_light_point),
+                    None => light.sample_li(self.lights, hit.p, u_light_point),
+                };
+                if let Some(ls) = ls {
                     let wo = frame.to_local(ls.wi);
                     let f = bsdf.eval(&ctx, wi, wo);
                     if ls.radiance != Vec3::ZERO && f != Vec3::ZERO && ls.pdf > 0.0 {

@@ -27,6 +27,7 @@ impl Diffuse {
 }
 
 impl Bsdf for Diffuse {
+    #[inline]
     fn eval(&self, ctx: &BsdfContext, wi: Vec3, wo: Vec3) -> Vec3 {
         if wi.z <= 0.0 || wo.z <= 0.0 {
             return Vec3::ZERO;
@@ -34,6 +35,7 @@ impl Bsdf for Diffuse {
         self.reflectance.eval(ctx.uv) * (FRAC_1_PI * wo.z)
     }
 
+    #[inline]
     fn pdf(&self, _: &BsdfContext, wi: Vec3, wo: Vec3) -> f32 {
         if wi.z <= 0.0 || wo.z <= 0.0 {
             return 0.0;
@@ -41,6 +43,7 @@ impl Bsdf for Diffuse {
         warp::cosine_hemisphere_pdf(wo)
     }
 
+    #[inline]
     fn sample(&self, ctx: &BsdfContext, wi: Vec3, _: f32, u: Vec2) -> Option<BsdfSample> {
         if wi.z <= 0.0 {
             return None;
@@ -66,5 +69,9 @@ impl Bsdf for Diffuse {
 
     fn is_diffuse(&self) -> bool {
         true
+    }
+
+    fn as_diffuse(&self) -> Option<&Diffuse> {
+        Some(self)
     }
 }

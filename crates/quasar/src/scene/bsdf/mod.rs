@@ -94,6 +94,12 @@ pub trait Bsdf: Send + Sync + std::fmt::Debug {
     fn is_diffuse(&self) -> bool {
         false
     }
+    /// The BSDF as a [`Diffuse`], if it is one: integrators call the
+    /// concrete type's methods, which inline, for the commonest material
+    /// instead of dispatching through the trait object at every bounce.
+    fn as_diffuse(&self) -> Option<&Diffuse> {
+        None
+    }
 }
 
 /// Mirror reflection about +z.

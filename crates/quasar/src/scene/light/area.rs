@@ -19,11 +19,12 @@ pub struct AreaLight {
 }
 
 impl Light for AreaLight {
+    #[inline]
     fn sample_li(&self, ctx: &LightContext, r: Vec3, u: Vec2) -> Option<LightSample> {
         let shape = &ctx.shapes[self.shape as usize];
         let s = shape.sample_from(r, u)?;
         let d = s.p - r;
-        let dist = d.length();
+        let dist = s.dist;
         if dist <= 0.0 || !(s.pdf > 0.0) || !s.pdf.is_finite() {
             return None;
         }
@@ -66,5 +67,9 @@ impl Light for AreaLight {
 
     fn is_infinite(&self) -> bool {
         false
+    }
+
+    fn as_area(&self) -> Option<&AreaLight> {
+        Some(self)
     }
 }

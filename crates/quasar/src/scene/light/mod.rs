@@ -80,6 +80,11 @@ pub trait Light: Send + Sync + std::fmt::Debug {
     fn is_delta(&self) -> bool;
     /// True for lights at infinity (environment, directional).
     fn is_infinite(&self) -> bool;
+    /// The light as an [`AreaLight`], if it is one: integrators call the
+    /// concrete type's methods, which inline, for the commonest emitter.
+    fn as_area(&self) -> Option<&AreaLight> {
+        None
+    }
 }
 
 /// Luminance of linear sRGB.
@@ -128,8 +133,11 @@ impl LightDistribution {
     /// Chooses a light with `u` in [0, 1): its index and probability.
     #[inline]
     pub fn sample(&self, u: f32) -> Option<(usize, f32)> {
-        if self.pmf.is_empty() {
-            return None;
+        match self.pmf.len() {
+            0 => return None,
+            // What the search below gives for one light, without it.
+            1 => return Some((0, self.pmf[0])),
+            _ => {}
         }
         let total = *self.cdf.last().unwrap();
         let i = self
