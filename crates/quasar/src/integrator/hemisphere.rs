@@ -90,6 +90,22 @@ impl Hemisphere {
         })
     }
 
+    /// `(bsdf.eval(..), self.pdf(bsdf, ..))` in one call, so that BSDFs
+    /// share the work of the two ([`Bsdf::eval_pdf`]).
+    #[inline]
+    pub fn eval_pdf<B: Bsdf + ?Sized>(
+        self,
+        bsdf: &B,
+        ctx: &BsdfContext,
+        wi: Vec3,
+        wo: Vec3,
+    ) -> (Vec3, f32) {
+        if !self.applies(bsdf) {
+            return bsdf.eval_pdf(ctx, wi, wo);
+        }
+        (bsdf.eval(ctx, wi, wo), self.pdf(bsdf, ctx, wi, wo))
+    }
+
     /// The density [`Hemisphere::sample`] has at `wo` (for MIS).
     #[inline]
     pub fn pdf<B: Bsdf + ?Sized>(self, bsdf: &B, ctx: &BsdfContext, wi: Vec3, wo: Vec3) -> f32 {

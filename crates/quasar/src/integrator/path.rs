@@ -291,7 +291,7 @@ impl Tracer<'_, '_, '_> {
                 };
                 if let Some(ls) = ls {
                     let wo = frame.to_local(ls.wi);
-                    let f = bsdf.eval(&ctx, wi, wo);
+                    let (f, bsdf_pdf) = it.hemisphere.eval_pdf(bsdf, &ctx, wi, wo);
                     if ls.radiance != Vec3::ZERO && f != Vec3::ZERO && ls.pdf > 0.0 {
                         let shadow = if ls.infinite {
                             let mut r = spawn_ray(hit.p, hit.n, ls.wi);
@@ -306,8 +306,7 @@ impl Tracer<'_, '_, '_> {
                             let w = if ls.delta {
                                 1.0
                             } else {
-                                it.mis
-                                    .light_weight(light_pdf, it.hemisphere.pdf(bsdf, &ctx, wi, wo))
+                                it.mis.light_weight(light_pdf, bsdf_pdf)
                             };
                             *l += beta * f * ls.radiance * (w * split / light_pdf);
                         }

@@ -27,7 +27,7 @@
 //! ```
 
 use crate::sampling::warp;
-use glam::{DVec2, Vec2, Vec3};
+use glam::{Vec2, Vec3};
 use std::f32::consts::PI;
 use std::f64::consts::PI as PI64;
 
@@ -159,6 +159,17 @@ impl MicrofacetDistribution {
         }
     }
 
+    /// [`Self::pdf`] given `d = self.eval(m)` and `g1_wi =
+    /// self.smith_g1(wi, m)` (which callers evaluating the BSDF have).
+    #[inline]
+    pub fn pdf_given(&self, d: f32, g1_wi: f32, wi: Vec3, m: Vec3) -> f32 {
+        if self.sample_visible {
+            d * g1_wi * wi.dot(m).abs() / wi.z
+        } else {
+            d * m.z
+        }
+    }
+
     /// Samples a microfacet normal (seen from `wi`, which must lie above
     /// the surface, for visible normals). Returns `(m, pdf)`.
     pub fn sample(&self, wi: Vec3, u: Vec2) -> (Vec3, f32) {
@@ -201,6 +212,18 @@ impl MicrofacetDistribution {
     /// the slopes there with `wi` in the xz-plane, rotate back and
     /// unstretch (Heitz & d'Eon 2014, §4).
     fn sample_visible_normal(&self, wi: Vec3, u: Vec2) -> Vec3 {
+        let (stretched, sin_phi, cos_phi) = self.stretch(wi);
+        let slope = match self.kind {
+            MicrofacetType::Beckmann => beckmann_visible_slope(stretched.z as f64, u),
+            MicrofacetType::Ggx => ggx_visible_slope(stretched.z, u),
+        };
+        self.unstretch(slope, sin_phi, cos_phi)
+    }
+
+    /// `wi` in the α = 1 configuration, with the sine and cosine of its
+    /// azimuth ([`Self::sample_visible_normal`]).
+    #[inline]
+    fn stretch(&self, wi: Vec3) -> (Vec3, f32, f32) {
         let stretched = Vec3::new(self.alpha_u * wi.x, self.alpha_v * wi.y, wi.z).normalize();
         let sin_theta2 = stretched.x * stretched.x + stretched.y * stretched.y;
         let (sin_phi, cos_phi) = if sin_theta2 > 0.0 {
@@ -209,10 +232,13 @@ impl MicrofacetDistribution {
         } else {
             (0.0, 1.0)
         };
-        let slope = match self.kind {
-            MicrofacetType::Beckmann => beckmann_visible_slope(stretched.z as f64, u),
-            MicrofacetType::Ggx => ggx_visible_slope(stretched.z, u),
-        };
+        (stretched, sin_phi, cos_phi)
+    }
+
+    /// The normal of the α = 1 slope rotated by the azimuth of `wi` and
+    /// unstretched ([`Self::sample_visible_normal`]).
+    #[inline]
+    fn unstretch(&self, slope: Vec2, sin_phi: f32, cos_phi: f32) -> Vec3 {
         let sx = (cos_phi * slope.x - sin_phi * slope.y) * self.alpha_u;
         let sy = (sin_phi * slope.x + cos_phi * slope.y) * self.alpha_v;
         Vec3::new(-sx, -sy, 1.0).normalize()
@@ -246,22 +272,45 @@ fn ggx_visible_slope(cos_theta: f32, u: Vec2) -> Vec2 {
 /// of cosine `cos_theta` in the xz-plane (Jakob 2014): x-slope by a
 /// Newton inversion of its CDF in the erf domain, y-slope Gaussian.
 fn beckmann_visible_slope(cos_theta: f64, u: Vec2) -> Vec2 {
+    Vec2::new(
+        beckmann_visible_slope_x(cos_theta, u.x),
+        beckmann_visible_slope_y(u.y),
+    )
+}
+
+/// The sample coordinate as [`beckmann_visible_slope`] clamps it.
+#[inline]
+fn beckmann_clamp_u(u: f32) -> f64 {
+    // max then min, as glam's component-wise clamp.
+    (u as f64).max(1e-6).min(1.0 - 1e-6)
+}
+
+/// The y-slope of [`beckmann_visible_slope`]: it depends on `u.y` only.
+fn beckmann_visible_slope_y(u_y: f32) -> f32 {
+    // Giles' approximation is accurate to a few f32 ulps: enough for slopes
+    // returned in single precision.
+    erfinv_approx(2.0 * beckmann_clamp_u(u_y) - 1.0) as f32
+}
+
+/// The x-slope of [`beckmann_visible_slope`]: it depends on `u.x` and the
+/// direction only, so a tensor quadrature computes it once per node.
+fn beckmann_visible_slope_x(cos_theta: f64, u_x: f32) -> f32 {
     let cos_theta = cos_theta.clamp(1e-7, 1.0);
     let tan_theta = (1.0 - cos_theta * cos_theta).max(0.0).sqrt() / cos_theta;
-    let u = DVec2::new(u.x as f64, u.y as f64).clamp(DVec2::splat(1e-6), DVec2::splat(1.0 - 1e-6));
+    let ux = beckmann_clamp_u(u_x);
     let inv_sqrt_pi = 1.0 / PI64.sqrt();
     let slope_x = if tan_theta < 1e-6 {
         // Normal incidence: the slope distribution is the Gaussian itself.
-        erfinv_approx(2.0 * u.x - 1.0)
+        erfinv_approx(2.0 * ux - 1.0)
     } else {
         let cot_theta = 1.0 / tan_theta;
         // The CDF, as a function of x = erf(slope) ∈ (-1, erf(cot θ)), is
         // proportional to 1 + x + tan θ exp(-slope²) / √π.
         let maxval = libm::erf(cot_theta);
         let target =
-            u.x * (1.0 + maxval + inv_sqrt_pi * tan_theta * (-cot_theta * cot_theta).exp());
+            ux * (1.0 + maxval + inv_sqrt_pi * tan_theta * (-cot_theta * cot_theta).exp());
         // Initial guess: the exact inverse at θ = 90°.
-        let mut x = maxval - (maxval + 1.0) * libm::erf((-u.x.ln()).sqrt());
+        let mut x = maxval - (maxval + 1.0) * libm::erf((-ux.ln()).sqrt());
         for _ in 0..6 {
             let slope = erfinv_approx(x);
             let value = 1.0 + x + inv_sqrt_pi * tan_theta * (-slope * slope).exp() - target;
@@ -274,10 +323,7 @@ fn beckmann_visible_slope(cos_theta: f64, u: Vec2) -> Vec2 {
         }
         erfinv_approx(x)
     };
-    // Giles' approximation is accurate to a few f32 ulps: enough for slopes
-    // returned in single precision.
-    let slope_y = erfinv_approx(2.0 * u.y - 1.0);
-    Vec2::new(slope_x as f32, slope_y as f32)
+    slope_x as f32
 }
 
 /// The inverse error function: [`erfinv_approx`] refined by two Newton
@@ -410,11 +456,29 @@ fn quadrature_over_visible_normals(
         sample_visible: true,
         ..*distr
     };
+    let us: Vec<f32> = nodes.iter().map(|x| (0.5 * x + 0.5) as f32).collect();
+    // Beckmann's slopes are separable in (u.x, u.y): each coordinate's
+    // Newton inversion once per node instead of once per pair (the normals
+    // are those of `sample_visible_normal`, bit for bit).
+    let (stretched, sin_phi, cos_phi) = visible.stretch(wi);
+    let beckmann = visible.kind == MicrofacetType::Beckmann;
+    let (slopes_x, slopes_y): (Vec<f32>, Vec<f32>) = if beckmann {
+        let z = stretched.z as f64;
+        us.iter()
+            .map(|&u| (beckmann_visible_slope_x(z, u), beckmann_visible_slope_y(u)))
+            .unzip()
+    } else {
+        (Vec::new(), Vec::new())
+    };
     let mut sum = 0.0f64;
-    for (xa, wa) in nodes.iter().zip(&weights) {
-        for (xb, wb) in nodes.iter().zip(&weights) {
-            let u = Vec2::new((0.5 * xa + 0.5) as f32, (0.5 * xb + 0.5) as f32);
-            let m = visible.sample_visible_normal(wi, u);
+    for (a, wa) in weights.iter().enumerate() {
+        for (b, wb) in weights.iter().enumerate() {
+            let m = if beckmann {
+                let slope = Vec2::new(slopes_x[a], slopes_y[b]);
+                visible.unstretch(slope, sin_phi, cos_phi)
+            } else {
+                visible.sample_visible_normal(wi, Vec2::new(us[a], us[b]))
+            };
             sum += integrand(m) as f64 * wa * wb * 0.25;
         }
     }
@@ -438,6 +502,32 @@ pub fn reflect_about(wi: Vec3, m: Vec3) -> Vec3 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn separable_quadrature_matches_the_plain_one() {
+        // The tables of roughplastic must not change: the quadrature with
+        // Beckmann slopes per node equals the plain double loop over
+        // sample_visible_normal, bit for bit.
+        for kind in [MicrofacetType::Beckmann, MicrofacetType::Ggx] {
+            let distr = MicrofacetDistribution::new(kind, 0.07, 0.07, true);
+            for (mu, eta) in [(0.05f32, 1.5f32), (0.6, 1.0 / 1.5), (1.0, 1.5)] {
+                let wi = Vec3::new((1.0 - mu * mu).sqrt(), 0.0, mu);
+                let integrand = |m: Vec3| m.z * m.z + 0.25 * m.x;
+                let n = if eta > 1.0 { 32 } else { 128 };
+                let (nodes, weights) = gauss_legendre(n);
+                let mut plain = 0.0f64;
+                for (xa, wa) in nodes.iter().zip(&weights) {
+                    for (xb, wb) in nodes.iter().zip(&weights) {
+                        let u = Vec2::new((0.5 * xa + 0.5) as f32, (0.5 * xb + 0.5) as f32);
+                        let m = distr.sample_visible_normal(wi, u);
+                        plain += integrand(m) as f64 * wa * wb * 0.25;
+                    }
+                }
+                let fast = quadrature_over_visible_normals(&distr, wi, eta, integrand);
+                assert_eq!(fast.to_bits(), (plain as f32).to_bits(), "{kind:?} {mu} {eta}");
+            }
+        }
+    }
 
     #[test]
     fn erfinv_inverts_erf() {

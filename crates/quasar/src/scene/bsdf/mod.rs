@@ -82,6 +82,11 @@ pub trait Bsdf: Send + Sync + std::fmt::Debug {
     fn eval(&self, ctx: &BsdfContext, wi: Vec3, wo: Vec3) -> Vec3;
     /// Density of [`Bsdf::sample`] choosing `wo`, for the non-delta lobes.
     fn pdf(&self, ctx: &BsdfContext, wi: Vec3, wo: Vec3) -> f32;
+    /// [`Bsdf::eval`] and [`Bsdf::pdf`] together, the same values bit for
+    /// bit; BSDFs whose two share work (half vector, D, G1) override it.
+    fn eval_pdf(&self, ctx: &BsdfContext, wi: Vec3, wo: Vec3) -> (Vec3, f32) {
+        (self.eval(ctx, wi, wo), self.pdf(ctx, wi, wo))
+    }
     /// Samples `wo` given `wi`; `u_lobe` picks a lobe, `u_dir` the direction.
     fn sample(&self, ctx: &BsdfContext, wi: Vec3, u_lobe: f32, u_dir: Vec2) -> Option<BsdfSample>;
     /// True when every lobe is a Dirac delta (light sampling is useless).

@@ -183,6 +183,38 @@ impl Bsdf for RoughPlastic {
         specular + diffuse
     }
 
+    fn eval_pdf(&self, ctx: &BsdfContext, wi: Vec3, wo: Vec3) -> (Vec3, f32) {
+        // `eval` and `pdf` with the half vector, D, G1(wi) and T(wi.z)
+        // computed once (the same operations in the same order).
+        if wi.z <= 0.0 || wo.z <= 0.0 {
+            return (Vec3::ZERO, 0.0);
+        }
+        let h = (wi + wo).normalize();
+        let d = self.distr.eval(h);
+        let g1_wi = self.distr.smith_g1(wi, h);
+        let (f, ..) = fresnel_dielectric(wi.dot(h), self.eta);
+        let g = g1_wi * self.distr.smith_g1(wo, h);
+        let specular = self.specular_reflectance.eval(ctx.uv) * (f * d * g / (4.0 * wi.z));
+        let rho = self.diffuse_reflectance.eval(ctx.uv);
+        let inner = if self.nonlinear {
+            rho * self.internal_reflectance
+        } else {
+            Vec3::splat(self.internal_reflectance)
+        };
+        let t_i = self.external_transmittance(wi.z);
+        let t_o = self.external_transmittance(wo.z);
+        let diffuse =
+            rho / (Vec3::ONE - inner) * (FRAC_1_PI / (self.eta * self.eta) * wo.z * t_i * t_o);
+        let p_spec = self.prob_specular(t_i);
+        let specular_pdf = if h.is_finite() && wo.dot(h) > 0.0 {
+            self.distr.pdf_given(d, g1_wi, wi, h) / (4.0 * wo.dot(h))
+        } else {
+            0.0
+        };
+        let pdf = p_spec * specular_pdf + (1.0 - p_spec) * warp::cosine_hemisphere_pdf(wo);
+        (specular + diffuse, pdf)
+    }
+
     fn pdf(&self, _: &BsdfContext, wi: Vec3, wo: Vec3) -> f32 {
         if wi.z <= 0.0 || wo.z <= 0.0 {
             return 0.0;
@@ -208,13 +240,13 @@ impl Bsdf for RoughPlastic {
         } else {
             warp::square_to_cosine_hemisphere(u)
         };
-        let pdf = self.pdf(ctx, wi, wo);
+        let (value, pdf) = self.eval_pdf(ctx, wi, wo);
         if !(pdf > 0.0 && pdf.is_finite()) {
             return None;
         }
         Some(BsdfSample {
             wo,
-            weight: self.eval(ctx, wi, wo) / pdf,
+            weight: value / pdf,
             pdf,
             delta: false,
             eta: 1.0,
@@ -227,5 +259,27 @@ impl Bsdf for RoughPlastic {
 
     fn albedo(&self, ctx: &BsdfContext) -> Vec3 {
         self.diffuse_reflectance.eval(ctx.uv)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sampling::warp;
+
+    #[test]
+    fn eval_pdf_is_eval_and_pdf_bit_for_bit() {
+        let ctx = BsdfContext::default();
+        for kind in [MicrofacetType::Beckmann, MicrofacetType::Ggx] {
+            let b = RoughPlastic::new(kind, 0.2, Vec3::new(0.5, 0.3, 0.2), 1.5, 1.0);
+            for i in 0..200u32 {
+                let u = |k: u32| ((i * 7 + k * 13) % 101) as f32 / 101.0 + 0.003;
+                let wi = warp::square_to_uniform_sphere(Vec2::new(u(1), u(2)));
+                let wo = warp::square_to_uniform_sphere(Vec2::new(u(3), u(5)));
+                let (f, pdf) = b.eval_pdf(&ctx, wi, wo);
+                assert_eq!(f, b.eval(&ctx, wi, wo));
+                assert_eq!(pdf.to_bits(), b.pdf(&ctx, wi, wo).to_bits());
+            }
+        }
     }
 }

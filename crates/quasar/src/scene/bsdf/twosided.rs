@@ -36,6 +36,14 @@ impl Bsdf for TwoSided {
         }
     }
 
+    fn eval_pdf(&self, ctx: &BsdfContext, wi: Vec3, wo: Vec3) -> (Vec3, f32) {
+        if wi.z > 0.0 {
+            self.front.eval_pdf(ctx, wi, wo)
+        } else {
+            self.back.eval_pdf(ctx, flip(wi), flip(wo))
+        }
+    }
+
     fn sample(&self, ctx: &BsdfContext, wi: Vec3, u_lobe: f32, u: Vec2) -> Option<BsdfSample> {
         if wi.z > 0.0 {
             self.front.sample(ctx, wi, u_lobe, u)
