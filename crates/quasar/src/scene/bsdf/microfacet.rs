@@ -28,6 +28,7 @@
 
 use crate::sampling::warp;
 use glam::{Vec2, Vec3};
+use std::sync::OnceLock;
 use std::f32::consts::PI;
 use std::f64::consts::PI as PI64;
 
@@ -450,8 +451,11 @@ fn quadrature_over_visible_normals(
     eta: f32,
     integrand: impl Fn(Vec3) -> f32,
 ) -> f32 {
-    let n = if eta > 1.0 { 32 } else { 128 };
-    let (nodes, weights) = gauss_legendre(n);
+    // The two rules, computed once per process (every table entry of
+    // every rough BSDF uses one of them).
+    static RULES: [OnceLock<(Vec<f64>, Vec<f64>)>; 2] = [OnceLock::new(), OnceLock::new()];
+    let (rule, n) = if eta > 1.0 { (&RULES[0], 32) } else { (&RULES[1], 128) };
+    let (nodes, weights) = rule.get_or_init(|| gauss_legendre(n));
     let visible = MicrofacetDistribution {
         sample_visible: true,
         ..*distr
