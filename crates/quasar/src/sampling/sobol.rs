@@ -44,8 +44,8 @@ use glam::Vec2;
 
 use super::hash::{hash_words, mix_bits};
 use super::scramble::{
-    check_config, fast_owen_scramble, laine_karras_permutation, resolve_randomize,
-    u32_to_unit_f32, warn_power_of_two, BinaryRandomizer,
+    check_config, fast_owen_scramble, laine_karras_permutation, resolve_randomize, u32_to_unit_f32,
+    warn_power_of_two, BinaryRandomizer,
 };
 use super::sobol_matrices::{NUM_SOBOL_DIMENSIONS, SOBOL_MATRICES_32, SOBOL_MATRIX_SIZE};
 use super::{Randomize, Sampler, SamplerConfig};

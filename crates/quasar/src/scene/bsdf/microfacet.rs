@@ -28,9 +28,9 @@
 
 use crate::sampling::warp;
 use glam::{Vec2, Vec3};
-use std::sync::OnceLock;
 use std::f32::consts::PI;
 use std::f64::consts::PI as PI64;
+use std::sync::OnceLock;
 
 /// The shape of the microfacet normal distribution.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -308,8 +308,7 @@ fn beckmann_visible_slope_x(cos_theta: f64, u_x: f32) -> f32 {
         // The CDF, as a function of x = erf(slope) ∈ (-1, erf(cot θ)), is
         // proportional to 1 + x + tan θ exp(-slope²) / √π.
         let maxval = libm::erf(cot_theta);
-        let target =
-            ux * (1.0 + maxval + inv_sqrt_pi * tan_theta * (-cot_theta * cot_theta).exp());
+        let target = ux * (1.0 + maxval + inv_sqrt_pi * tan_theta * (-cot_theta * cot_theta).exp());
         // Initial guess: the exact inverse at θ = 90°.
         let mut x = maxval - (maxval + 1.0) * libm::erf((-ux.ln()).sqrt());
         for _ in 0..6 {
@@ -454,7 +453,11 @@ fn quadrature_over_visible_normals(
     // The two rules, computed once per process (every table entry of
     // every rough BSDF uses one of them).
     static RULES: [OnceLock<(Vec<f64>, Vec<f64>)>; 2] = [OnceLock::new(), OnceLock::new()];
-    let (rule, n) = if eta > 1.0 { (&RULES[0], 32) } else { (&RULES[1], 128) };
+    let (rule, n) = if eta > 1.0 {
+        (&RULES[0], 32)
+    } else {
+        (&RULES[1], 128)
+    };
     let (nodes, weights) = rule.get_or_init(|| gauss_legendre(n));
     let visible = MicrofacetDistribution {
         sample_visible: true,
@@ -528,7 +531,11 @@ mod tests {
                     }
                 }
                 let fast = quadrature_over_visible_normals(&distr, wi, eta, integrand);
-                assert_eq!(fast.to_bits(), (plain as f32).to_bits(), "{kind:?} {mu} {eta}");
+                assert_eq!(
+                    fast.to_bits(),
+                    (plain as f32).to_bits(),
+                    "{kind:?} {mu} {eta}"
+                );
             }
         }
     }
