@@ -281,8 +281,10 @@ fn beckmann_visible_slope(cos_theta: f64, u: Vec2) -> Vec2 {
 
 /// The sample coordinate as [`beckmann_visible_slope`] clamps it.
 #[inline]
+#[allow(clippy::manual_clamp)]
 fn beckmann_clamp_u(u: f32) -> f64 {
-    // max then min, as glam's component-wise clamp.
+    // max then min, as glam's component-wise clamp (which maps NaN to the
+    // lower bound, where f64::clamp keeps it).
     (u as f64).max(1e-6).min(1.0 - 1e-6)
 }
 
