@@ -623,3 +623,65 @@ fn mesh_surface(m: &TriangleMesh, i: u32, b: Vec2) -> SurfaceHit {
         uv,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cached_triangle_constants_give_the_same_hits() {
+        // A bent strip with and without vertex normals and uvs: the hits and
+        // area samples from the cached constants equal those computed from
+        // the vertices, bit for bit.
+        let positions = vec![
+            Vec3::new(0.0, 0.0, 0.0),
+            Vec3::new(1.0, 0.1, 0.0),
+            Vec3::new(0.2, 1.0, 0.3),
+            Vec3::new(1.3, 1.2, 0.9),
+        ];
+        let normals = vec![
+            Vec3::new(0.0, 0.0, 1.0),
+            Vec3::new(0.3, 0.0, 1.0).normalize(),
+            Vec3::new(0.0, -0.4, 1.0).normalize(),
+            Vec3::new(0.2, 0.2, -1.0).normalize(),
+        ];
+        let uvs = vec![
+            Vec2::new(0.0, 0.0),
+            Vec2::new(1.0, 0.2),
+            Vec2::new(0.1, 1.0),
+            Vec2::new(0.9, 0.8),
+        ];
+        let indices = vec![[0, 1, 2], [2, 1, 3]];
+        for (n, t) in [
+            (None, None),
+            (None, Some(uvs.clone())),
+            (Some(normals.clone()), None),
+            (Some(normals), Some(uvs)),
+        ] {
+            let cached = TriangleMesh::new(positions.clone(), n, t, indices.clone());
+            assert!(!matches!(cached.constants, TriangleConstants::None));
+            let mut plain = cached.clone();
+            plain.constants = TriangleConstants::None;
+            let ray = Ray::new(Vec3::ZERO, Vec3::Z);
+            for i in 0..2 {
+                for k in 0..25 {
+                    let b = Vec2::new((k % 5) as f32 / 5.0, (k / 5) as f32 / 6.0);
+                    let shape = |m: &TriangleMesh| Shape {
+                        geometry: ShapeGeometry::Mesh(m.clone()),
+                        flip_normals: k % 2 == 0,
+                        bsdf: 0,
+                        light: None,
+                        name: String::new(),
+                    };
+                    let (a, p) = (shape(&cached), shape(&plain));
+                    let (ha, hp) = (a.surface(i, &ray, 1.0, b), p.surface(i, &ray, 1.0, b));
+                    assert_eq!(
+                        format!("{:?}", (ha.p, ha.n, ha.shading, ha.uv)),
+                        format!("{:?}", (hp.p, hp.n, hp.shading, hp.uv))
+                    );
+                    assert_eq!(a.sample_area(b), p.sample_area(b));
+                }
+            }
+        }
+    }
+}
