@@ -1,7 +1,10 @@
 //! The BVH finds exactly the hits a brute-force loop over all primitives
-//! finds, on random rays over a real mesh (the Stanford bunny).
+//! finds, on random rays over a real mesh (the Stanford bunny), with every
+//! node layout this CPU runs; and the 4-wide and 8-wide layouts find the
+//! very same hits.
 
 use glam::{Vec2, Vec3};
+use quasar::geometry::bvh_wide::BvhWidth;
 use quasar::geometry::shape::TriangleMesh;
 use quasar::geometry::{Ray, Shape, ShapeGeometry};
 use quasar::load::mesh::load_obj;
@@ -10,7 +13,7 @@ use quasar::sampling::warp::square_to_uniform_sphere;
 use quasar::scene::Scene;
 use std::path::Path;
 
-fn bunny_scene() -> Option<Scene> {
+fn bunny_scene(width: BvhWidth) -> Option<Scene> {
     let path = Path::new(concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/../../../shared/meshes/stanford-bunny.obj"
@@ -40,33 +43,48 @@ fn bunny_scene() -> Option<Scene> {
         light: None,
         name: "sphere".into(),
     });
-    Some(Scene::new(shapes, vec![], vec![]))
+    Some(Scene::with_bvh_width(shapes, vec![], vec![], width))
 }
 
-#[test]
-fn bvh_matches_brute_force_on_the_bunny() {
-    let Some(scene) = bunny_scene() else { return };
-    assert!(scene.primitive_count() > 60_000);
+/// Rays from around the mesh's box: half aimed at a point of the box (so
+/// that most hit), half uniform on the sphere; a third with a short t_max.
+fn bunny_rays(scene: &Scene, n: usize) -> Vec<Ray> {
     let b = scene.bounds();
     let mut rng = Pcg32::new(1, 2);
-    let (mut hits, mut occluded_checked) = (0, 0);
-    let n = 3000;
-    for i in 0..n {
-        let u = Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32());
-        let o = b.min - 0.2 * b.extent() + u * 1.4 * b.extent();
-        // Half the rays aim at a point of the mesh's box so that most hit.
-        let d = if i % 2 == 0 {
-            let t = b.min + Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32()) * b.extent();
-            (t - o).normalize()
-        } else {
-            square_to_uniform_sphere(Vec2::new(rng.next_f32(), rng.next_f32()))
-        };
-        let mut ray = Ray::new(o, d);
-        if i % 3 == 0 {
-            ray.t_max = 0.5 * b.extent().length() * rng.next_f32();
-        }
-        let fast = scene.intersect(&ray);
-        let slow = scene.intersect_brute_force(&ray);
+    (0..n)
+        .map(|i| {
+            let u = Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32());
+            let o = b.min - 0.2 * b.extent() + u * 1.4 * b.extent();
+            let d = if i % 2 == 0 {
+                let t =
+                    b.min + Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32()) * b.extent();
+                (t - o).normalize()
+            } else {
+                square_to_uniform_sphere(Vec2::new(rng.next_f32(), rng.next_f32()))
+            };
+            let mut ray = Ray::new(o, d);
+            if i % 3 == 0 {
+                ray.t_max = 0.5 * b.extent().length() * rng.next_f32();
+            }
+            ray
+        })
+        .collect()
+}
+
+fn matches_brute_force(width: BvhWidth, n: usize) {
+    if !width.is_available() {
+        eprintln!("skipping: this CPU does not run {width:?}");
+        return;
+    }
+    let Some(scene) = bunny_scene(width) else {
+        return;
+    };
+    assert_eq!(scene.bvh_width(), width);
+    assert!(scene.primitive_count() > 60_000);
+    let mut hits = 0;
+    for (i, ray) in bunny_rays(&scene, n).iter().enumerate() {
+        let fast = scene.intersect(ray);
+        let slow = scene.intersect_brute_force(ray);
         match (fast, slow) {
             (None, None) => {}
             (Some(f), Some((s, _, t))) => {
@@ -76,9 +94,50 @@ fn bvh_matches_brute_force_on_the_bunny() {
             }
             (f, s) => panic!("ray {i}: bvh {:?} vs brute force {:?}", f.map(|h| h.t), s),
         }
-        assert_eq!(scene.occluded(&ray), slow.is_some(), "ray {i}: occlusion");
-        occluded_checked += 1;
+        assert_eq!(scene.occluded(ray), slow.is_some(), "ray {i}: occlusion");
     }
     assert!(hits > n / 4, "only {hits} hits");
-    assert_eq!(occluded_checked, n);
+}
+
+#[test]
+fn bvh_matches_brute_force_on_the_bunny() {
+    matches_brute_force(BvhWidth::Four, 3000);
+}
+
+#[test]
+fn bvh8_matches_brute_force_on_the_bunny() {
+    // Fewer rays: `four_and_eight_wide_find_identical_hits` covers more.
+    matches_brute_force(BvhWidth::Eight, 1000);
+}
+
+/// Same distance, shape, primitive and barycentrics, bit for bit.
+#[test]
+fn four_and_eight_wide_find_identical_hits() {
+    if !BvhWidth::Eight.is_available() {
+        eprintln!("skipping: this CPU does not run the 8-wide BVH");
+        return;
+    }
+    let (Some(four), Some(eight)) = (bunny_scene(BvhWidth::Four), bunny_scene(BvhWidth::Eight))
+    else {
+        return;
+    };
+    let key = |h: Option<quasar::scene::RawHit>| {
+        h.map(|h| {
+            (
+                h.t.to_bits(),
+                h.shape,
+                h.prim,
+                h.coords.x.to_bits(),
+                h.coords.y.to_bits(),
+            )
+        })
+    };
+    let mut hits = 0;
+    for (i, ray) in bunny_rays(&four, 20_000).iter().enumerate() {
+        let (a, b) = (key(four.closest_hit(ray)), key(eight.closest_hit(ray)));
+        assert_eq!(a, b, "ray {i}");
+        assert_eq!(four.occluded(ray), eight.occluded(ray), "ray {i}");
+        hits += a.is_some() as u32;
+    }
+    assert!(hits > 5000, "only {hits} hits");
 }

@@ -1,50 +1,82 @@
-//! A 4-wide BVH collapsed from the binary binned-SAH tree, traversed with
-//! SIMD box tests (four children at once, [`super::simd::F4`]).
+//! Wide BVHs collapsed from the binary binned-SAH tree, traversed with
+//! SIMD box tests, and the triangle packets of their leaves.
+//!
+//! Two node layouts, chosen once when the hierarchy is built
+//! ([`BvhWidth`]): 4-wide nodes tested with [`super::simd::F4`] (SSE2, the
+//! x86-64 baseline; plain arrays on other targets), and on x86-64 CPUs with
+//! AVX2 the 8-wide nodes of [`super::bvh8`]. Both are built from the same
+//! binary tree and give the same hits.
 //!
 //! Collapse: starting from a binary node's two children, the child with
 //! the largest surface area is replaced by its own two children until a
 //! node has four (Wald et al. 2008, "Getting rid of packets"; the BVH4 of
 //! Embree). Leaves own a run of *slots*, padded to whole packets of
-//! [`BLOCK`] primitives, which the caller fills with its primitive data in
-//! slot order (see [`WideBvh::slots`]).
+//! [`BLOCK`] primitives ([`WideBvh::slots`]); the triangles of the slots
+//! are stored as [`TrianglePacket`]s in slot order.
 //!
-//! Nodes are 112 bytes: the six box planes of the four children as SoA
-//! lanes, and four 32-bit child references (an interior node's index, or a
-//! leaf's first packet, packet count and a flag for non-triangle
+//! 4-wide nodes are 112 bytes: the six box planes of the four children as
+//! SoA lanes, and four 32-bit child references (an interior node's index,
+//! or a leaf's first packet, packet count and a flag for non-triangle
 //! primitives). Closest-hit traversal visits the hit children nearest
 //! first, keeps their entry distances on the stack and skips entries that
 //! a closer hit has made unreachable; the any-hit query (`occluded`) needs
 //! no ordering and stops at the first blocker. Nothing is allocated and no
-//! call is dynamic on the per-ray path: the leaf test is a generic closure.
+//! call is dynamic on the per-ray path; only leaves holding analytic
+//! shapes call back into the caller.
+//!
+//! ```
+//! use glam::Vec3;
+//! use quasar::geometry::bvh_wide::{BvhWidth, WideBvh};
+//! use quasar::geometry::triangle::RayShear;
+//! use quasar::geometry::{Aabb, Bvh, Ray};
+//!
+//! let tris = [[Vec3::new(-1.0, -1.0, 0.0), Vec3::new(1.0, -1.0, 0.0), Vec3::new(0.0, 1.0, 0.0)]];
+//! let boxes: Vec<Aabb> = tris.iter().map(|t| t.iter().fold(Aabb::EMPTY, |b, &p| b.grow(p))).collect();
+//! let binary = Bvh::build(&boxes);
+//! for width in [BvhWidth::Four, BvhWidth::fastest()] {
+//!     let bvh = WideBvh::build(&binary, width, |p| Some(tris[p as usize]));
+//!     let ray = Ray::new(Vec3::new(0.0, 0.0, 5.0), Vec3::new(0.0, 0.0, -1.0));
+//!     let shear = RayShear::new(ray.o, ray.d);
+//!     let (slot, t, _) = bvh.closest_hit(&ray, &shear, |_, _| None).unwrap();
+//!     assert_eq!((bvh.slots()[slot], t), (0, 5.0));
+//!     assert!(bvh.occluded(&ray, &shear, |_, _| false));
+//! }
+//! ```
 
 use super::aabb::Aabb;
 use super::bvh::{Bvh, BLOCK, MAX_LEAF, SAH_DEPTH};
+#[cfg(target_arch = "x86_64")]
+use super::bvh8::Bvh8;
 use super::ray::Ray;
 use super::simd::F4;
+use super::triangle::RayShear;
+use super::triangle_packet::{PacketRay, TrianglePacket, LANES};
+use glam::{Vec2, Vec3};
 use std::mem::MaybeUninit;
 use std::ops::Range;
 
-/// Children per node.
+/// Children per 4-wide node.
 pub const WIDTH: usize = 4;
-const LEAF: u32 = 1 << 31;
+pub(crate) const LEAF: u32 = 1 << 31;
 const ANALYTIC: u32 = 1 << 30;
 const COUNT_SHIFT: u32 = 26;
 const START_MASK: u32 = (1 << COUNT_SHIFT) - 1;
 /// A leaf without packets (unused child lanes).
-const EMPTY: u32 = LEAF;
+pub(crate) const EMPTY: u32 = LEAF;
 /// The far end of a box slab is scaled up by 1 + 2 gamma(3) so that
 /// rounding never misses a box a watertight triangle test would hit
 /// (pbrt-v4 §6.8.2), as in [`Aabb::hit`].
-const SLAB_SCALE: f32 = 1.0 + 2.0 * 3.0 * f32::EPSILON;
+pub(crate) const SLAB_SCALE: f32 = 1.0 + 2.0 * 3.0 * f32::EPSILON;
 /// Stack entries: at most `WIDTH - 1` per level plus one, and the tree is
 /// at most `SAH_DEPTH + 32` levels deep (see [`super::bvh`]).
 const STACK: usize = 256;
 const _: () = assert!((WIDTH - 1) * (SAH_DEPTH + 33) < STACK);
 const _: () = assert!(MAX_LEAF.div_ceil(BLOCK) < 1 << (30 - COUNT_SHIFT));
+const _: () = assert!(BLOCK == LANES);
 
 #[derive(Clone, Copy, Debug)]
 #[repr(C, align(16))]
-struct Node4 {
+pub(crate) struct Node4 {
     /// min x, max x, min y, max y, min z, max z of the four children.
     planes: [[f32; 4]; 6],
     child: [u32; 4],
@@ -52,7 +84,7 @@ struct Node4 {
 
 /// A leaf as the traversal hands it to the caller's test.
 #[derive(Clone, Copy, Debug)]
-pub struct Leaf(u32);
+pub struct Leaf(pub(crate) u32);
 
 impl Leaf {
     /// The leaf's packets (slot `4 p + lane` is lane `lane` of packet `p`).
@@ -63,29 +95,74 @@ impl Leaf {
         start..start + count
     }
 
-    /// True when some of the leaf's primitives are not triangles (as told
-    /// to [`WideBvh::build`]).
+    /// True when some of the leaf's primitives are not triangles.
     #[inline(always)]
     pub fn has_analytic(self) -> bool {
         self.0 & ANALYTIC != 0
     }
 }
 
-/// The 4-wide BVH.
+/// The node layout of a [`WideBvh`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BvhWidth {
+    /// 4-wide nodes, SSE2 (portable code off x86-64).
+    Four,
+    /// 8-wide nodes, AVX2 (x86-64 CPUs that have AVX2 and FMA; elsewhere
+    /// a request for it builds [`BvhWidth::Four`]).
+    Eight,
+}
+
+impl BvhWidth {
+    /// The fastest layout this CPU runs.
+    pub fn fastest() -> BvhWidth {
+        if Self::Eight.is_available() {
+            BvhWidth::Eight
+        } else {
+            BvhWidth::Four
+        }
+    }
+
+    /// True when this CPU runs the layout.
+    pub fn is_available(self) -> bool {
+        match self {
+            BvhWidth::Four => true,
+            #[cfg(target_arch = "x86_64")]
+            BvhWidth::Eight => super::simd8::available(),
+            #[cfg(not(target_arch = "x86_64"))]
+            BvhWidth::Eight => false,
+        }
+    }
+}
+
+#[derive(Clone, Debug)]
+enum Nodes {
+    Four {
+        nodes: Vec<Node4>,
+        root: u32,
+    },
+    /// Only built where AVX2 and FMA were detected.
+    #[cfg(target_arch = "x86_64")]
+    Eight(Bvh8),
+}
+
+/// A wide BVH with the triangles of its leaves.
 #[derive(Clone, Debug)]
 pub struct WideBvh {
-    nodes: Vec<Node4>,
-    root: u32,
+    nodes: Nodes,
     slots: Vec<u32>,
+    packets: Vec<TrianglePacket>,
     bounds: Aabb,
 }
 
 impl Default for WideBvh {
     fn default() -> Self {
         WideBvh {
-            nodes: Vec::new(),
-            root: EMPTY,
+            nodes: Nodes::Four {
+                nodes: Vec::new(),
+                root: EMPTY,
+            },
             slots: Vec::new(),
+            packets: Vec::new(),
             bounds: Aabb::EMPTY,
         }
     }
@@ -137,86 +214,146 @@ impl RayBoxes {
     }
 }
 
+/// Appends the slots of binary leaf `index` (padded to whole packets) and
+/// returns its leaf reference.
+pub(crate) fn make_leaf(
+    bvh: &Bvh,
+    index: usize,
+    slots: &mut Vec<u32>,
+    analytic: &impl Fn(u32) -> bool,
+) -> u32 {
+    let node = &bvh.nodes[index];
+    let start = slots.len();
+    let prims = &bvh.order[node.offset as usize..node.offset as usize + node.count as usize];
+    let has_analytic = prims.iter().any(|&p| analytic(p));
+    slots.extend_from_slice(prims);
+    let packets = prims.len().div_ceil(BLOCK);
+    slots.resize(start + packets * BLOCK, u32::MAX);
+    LEAF | if has_analytic { ANALYTIC } else { 0 }
+        | (packets as u32) << COUNT_SHIFT
+        | (start / BLOCK) as u32
+}
+
+/// The up to `W` binary nodes that become the children of interior binary
+/// node `index`: the interior child with the largest surface area is
+/// opened until there are `W`.
+pub(crate) fn collapse_children<const W: usize>(bvh: &Bvh, index: usize) -> ([usize; W], usize) {
+    let mut kids = [0usize; W];
+    kids[0] = index + 1;
+    kids[1] = bvh.nodes[index].offset as usize;
+    let mut k = 2;
+    while k < W {
+        let best = (0..k)
+            .filter(|&i| bvh.nodes[kids[i]].count == 0)
+            .max_by(|&a, &b| {
+                let (sa, sb) = (
+                    bvh.nodes[kids[a]].bounds.surface_area(),
+                    bvh.nodes[kids[b]].bounds.surface_area(),
+                );
+                sa.total_cmp(&sb)
+            });
+        let Some(i) = best else { break };
+        let c = kids[i];
+        kids[i] = c + 1;
+        kids[k] = bvh.nodes[c].offset as usize;
+        k += 1;
+    }
+    (kids, k)
+}
+
+fn collapse4(
+    nodes: &mut Vec<Node4>,
+    bvh: &Bvh,
+    index: usize,
+    slots: &mut Vec<u32>,
+    analytic: &impl Fn(u32) -> bool,
+) -> u32 {
+    if bvh.nodes[index].count > 0 {
+        return make_leaf(bvh, index, slots, analytic);
+    }
+    let (kids, k) = collapse_children::<WIDTH>(bvh, index);
+    let me = nodes.len();
+    nodes.push(Node4 {
+        planes: [
+            [f32::INFINITY; 4],
+            [f32::NEG_INFINITY; 4],
+            [f32::INFINITY; 4],
+            [f32::NEG_INFINITY; 4],
+            [f32::INFINITY; 4],
+            [f32::NEG_INFINITY; 4],
+        ],
+        child: [EMPTY; 4],
+    });
+    for (lane, &kid) in kids[..k].iter().enumerate() {
+        let b = bvh.nodes[kid].bounds;
+        let r = collapse4(nodes, bvh, kid, slots, analytic);
+        let n = &mut nodes[me];
+        for a in 0..3 {
+            n.planes[2 * a][lane] = b.min[a];
+            n.planes[2 * a + 1][lane] = b.max[a];
+        }
+        n.child[lane] = r;
+    }
+    me as u32
+}
+
 impl WideBvh {
-    /// Collapses a binary BVH; `analytic(i)` tells whether build primitive
-    /// `i` is something other than a triangle, so that its leaf is flagged.
+    /// Collapses a binary BVH to `width` (or to [`BvhWidth::Four`] where
+    /// this CPU does not run `width`); `triangle(i)` gives the vertices of
+    /// build primitive `i`, `None` for a primitive that is not a triangle
+    /// (its leaf is flagged for the caller's test).
     ///
     /// # Panics
     /// With more than 2^28 primitives (the leaf references' range).
-    pub fn build(bvh: &Bvh, analytic: impl Fn(u32) -> bool) -> WideBvh {
-        let mut w = WideBvh {
-            nodes: Vec::with_capacity(bvh.nodes.len() / 3 + 1),
-            root: EMPTY,
-            slots: Vec::with_capacity(bvh.order.len() + bvh.order.len() / 4),
-            bounds: bvh.bounds(),
-        };
+    pub fn build(
+        bvh: &Bvh,
+        width: BvhWidth,
+        triangle: impl Fn(u32) -> Option<[Vec3; 3]>,
+    ) -> WideBvh {
         assert!(
             bvh.order.len() < (1 << 28),
             "WideBvh: at most 2^28 primitives"
         );
-        if !bvh.nodes.is_empty() {
-            w.root = w.collapse(bvh, 0, &analytic);
+        let analytic = |p: u32| triangle(p).is_none();
+        let mut slots = Vec::with_capacity(bvh.order.len() + bvh.order.len() / 4);
+        let nodes = match width {
+            #[cfg(target_arch = "x86_64")]
+            BvhWidth::Eight if width.is_available() => {
+                Nodes::Eight(Bvh8::build(bvh, &mut slots, &analytic))
+            }
+            _ => {
+                let mut nodes = Vec::with_capacity(bvh.nodes.len() / 3 + 1);
+                let root = if bvh.nodes.is_empty() {
+                    EMPTY
+                } else {
+                    collapse4(&mut nodes, bvh, 0, &mut slots, &analytic)
+                };
+                Nodes::Four { nodes, root }
+            }
+        };
+        let packets = slots
+            .chunks(LANES)
+            .map(|c| {
+                TrianglePacket::new(std::array::from_fn(|l| {
+                    (c[l] != u32::MAX).then(|| triangle(c[l])).flatten()
+                }))
+            })
+            .collect();
+        WideBvh {
+            nodes,
+            slots,
+            packets,
+            bounds: bvh.bounds(),
         }
-        w
     }
 
-    fn collapse(&mut self, bvh: &Bvh, index: usize, analytic: &impl Fn(u32) -> bool) -> u32 {
-        let node = &bvh.nodes[index];
-        if node.count > 0 {
-            let start = self.slots.len();
-            let prims =
-                &bvh.order[node.offset as usize..node.offset as usize + node.count as usize];
-            let has_analytic = prims.iter().any(|&p| analytic(p));
-            self.slots.extend_from_slice(prims);
-            let packets = prims.len().div_ceil(BLOCK);
-            self.slots.resize(start + packets * BLOCK, u32::MAX);
-            return LEAF
-                | if has_analytic { ANALYTIC } else { 0 }
-                | (packets as u32) << COUNT_SHIFT
-                | (start / BLOCK) as u32;
+    /// The node layout in use.
+    pub fn width(&self) -> BvhWidth {
+        match self.nodes {
+            Nodes::Four { .. } => BvhWidth::Four,
+            #[cfg(target_arch = "x86_64")]
+            Nodes::Eight(_) => BvhWidth::Eight,
         }
-        let mut kids = [index + 1, node.offset as usize, 0, 0];
-        let mut k = 2;
-        while k < WIDTH {
-            // Open the interior child with the largest surface area.
-            let best = (0..k)
-                .filter(|&i| bvh.nodes[kids[i]].count == 0)
-                .max_by(|&a, &b| {
-                    let (sa, sb) = (
-                        bvh.nodes[kids[a]].bounds.surface_area(),
-                        bvh.nodes[kids[b]].bounds.surface_area(),
-                    );
-                    sa.total_cmp(&sb)
-                });
-            let Some(i) = best else { break };
-            let c = kids[i];
-            kids[i] = c + 1;
-            kids[k] = bvh.nodes[c].offset as usize;
-            k += 1;
-        }
-        let me = self.nodes.len();
-        self.nodes.push(Node4 {
-            planes: [
-                [f32::INFINITY; 4],
-                [f32::NEG_INFINITY; 4],
-                [f32::INFINITY; 4],
-                [f32::NEG_INFINITY; 4],
-                [f32::INFINITY; 4],
-                [f32::NEG_INFINITY; 4],
-            ],
-            child: [EMPTY; 4],
-        });
-        for (lane, &kid) in kids[..k].iter().enumerate() {
-            let b = bvh.nodes[kid].bounds;
-            let r = self.collapse(bvh, kid, analytic);
-            let n = &mut self.nodes[me];
-            for a in 0..3 {
-                n.planes[2 * a][lane] = b.min[a];
-                n.planes[2 * a + 1][lane] = b.max[a];
-            }
-            n.child[lane] = r;
-        }
-        me as u32
     }
 
     /// Build primitive of each slot, leaf by leaf; `u32::MAX` pads a leaf to
@@ -225,14 +362,33 @@ impl WideBvh {
         &self.slots
     }
 
+    /// The triangle packets, four slots each (NaN lanes for padding and
+    /// primitives that are not triangles).
+    pub fn packets(&self) -> &[TrianglePacket] {
+        &self.packets
+    }
+
     /// Number of nodes.
     pub fn node_count(&self) -> usize {
-        self.nodes.len()
+        match &self.nodes {
+            Nodes::Four { nodes, .. } => nodes.len(),
+            #[cfg(target_arch = "x86_64")]
+            Nodes::Eight(b) => b.node_count(),
+        }
     }
 
     /// Bytes held by the nodes.
     pub fn memory_bytes(&self) -> usize {
-        self.nodes.len() * std::mem::size_of::<Node4>()
+        match &self.nodes {
+            Nodes::Four { nodes, .. } => nodes.len() * std::mem::size_of::<Node4>(),
+            #[cfg(target_arch = "x86_64")]
+            Nodes::Eight(b) => b.memory_bytes(),
+        }
+    }
+
+    /// Bytes held by the triangle packets.
+    pub fn packet_bytes(&self) -> usize {
+        self.packets.len() * std::mem::size_of::<TrianglePacket>()
     }
 
     /// The bounds of everything in the hierarchy.
@@ -240,25 +396,119 @@ impl WideBvh {
         self.bounds
     }
 
+    /// The closest hit `(slot, t, barycentrics)` within the ray's `t_max`
+    /// among the triangles and what `analytic(leaf, t_max)` reports (the
+    /// closest of a leaf's non-triangle primitives within `t_max`, by
+    /// slot) for the leaves that hold some. `shear` is the ray's.
+    #[inline]
+    pub fn closest_hit<F>(
+        &self,
+        ray: &Ray,
+        shear: &RayShear,
+        analytic: F,
+    ) -> Option<(usize, f32, Vec2)>
+    where
+        F: FnMut(Leaf, f32) -> Option<(usize, f32, Vec2)>,
+    {
+        match &self.nodes {
+            Nodes::Four { nodes, root } => self.closest4(nodes, *root, ray, shear, analytic),
+            // SAFETY: `Nodes::Eight` is only built where AVX2 and FMA were
+            // detected.
+            #[cfg(target_arch = "x86_64")]
+            Nodes::Eight(b) => unsafe { b.closest_hit(ray, shear, &self.packets, analytic) },
+        }
+    }
+
+    /// True when a triangle or (`analytic(leaf, t_max)`) a non-triangle
+    /// primitive blocks the ray on (0, t_max).
+    #[inline]
+    pub fn occluded<F>(&self, ray: &Ray, shear: &RayShear, analytic: F) -> bool
+    where
+        F: FnMut(Leaf, f32) -> bool,
+    {
+        match &self.nodes {
+            Nodes::Four { nodes, root } => self.occluded4(nodes, *root, ray, shear, analytic),
+            // SAFETY: as in `closest_hit`.
+            #[cfg(target_arch = "x86_64")]
+            Nodes::Eight(b) => unsafe { b.occluded(ray, shear, &self.packets, analytic) },
+        }
+    }
+
+    #[inline(always)]
+    fn closest4<F>(
+        &self,
+        nodes: &[Node4],
+        root: u32,
+        ray: &Ray,
+        shear: &RayShear,
+        mut analytic: F,
+    ) -> Option<(usize, f32, Vec2)>
+    where
+        F: FnMut(Leaf, f32) -> Option<(usize, f32, Vec2)>,
+    {
+        let pray = PacketRay::new(shear);
+        let mut best = None;
+        self.traverse_closest(nodes, root, ray, |leaf, t_max| {
+            let mut t_max = t_max;
+            let mut found = false;
+            for p in leaf.packets() {
+                if let Some((lane, t, c)) = self.packets[p].closest_hit(&pray, shear, t_max) {
+                    t_max = t;
+                    best = Some((p * LANES + lane, t, c));
+                    found = true;
+                }
+            }
+            if leaf.has_analytic() {
+                if let Some(h) = analytic(leaf, t_max) {
+                    t_max = h.1;
+                    best = Some(h);
+                    found = true;
+                }
+            }
+            found.then_some(t_max)
+        });
+        best
+    }
+
+    #[inline(always)]
+    fn occluded4<F>(
+        &self,
+        nodes: &[Node4],
+        root: u32,
+        ray: &Ray,
+        shear: &RayShear,
+        mut analytic: F,
+    ) -> bool
+    where
+        F: FnMut(Leaf, f32) -> bool,
+    {
+        let pray = PacketRay::new(shear);
+        self.traverse_any(nodes, root, ray, |leaf, t_max| {
+            leaf.packets()
+                .any(|p| self.packets[p].any_hit(&pray, shear, t_max))
+                || (leaf.has_analytic() && analytic(leaf, t_max))
+        })
+    }
+
     /// Closest-hit traversal: `leaf(l, t_max)` tests the leaf's primitives
     /// against the ray limited to `t_max` and returns the new, shorter
     /// `t_max` when it found a closer hit (the caller keeps the hit).
-    #[inline]
-    pub fn intersect<F>(&self, ray: &Ray, mut leaf: F)
+    #[inline(always)]
+    fn traverse_closest<F>(&self, nodes: &[Node4], root: u32, ray: &Ray, mut leaf: F)
     where
         F: FnMut(Leaf, f32) -> Option<f32>,
     {
-        if self.root == EMPTY {
+        if root == EMPTY {
             return;
         }
         let r = RayBoxes::new(ray);
         let mut t_max = ray.t_max;
         let mut stack = [const { MaybeUninit::<(u32, f32)>::uninit() }; STACK];
         let mut sp = 0usize;
-        let mut cur = self.root;
+        let mut cur = root;
         loop {
             if cur & LEAF == 0 {
-                let node = &self.nodes[cur as usize];
+                let node = &nodes[cur as usize];
                 let (t0, mut m) = r.hit(node, t_max);
                 if m != 0 {
                     let d = t0.to_array();
@@ -325,21 +575,21 @@ impl WideBvh {
 
     /// Any-hit traversal: true as soon as `leaf(l, t_max)` reports a
     /// blocker among a leaf's primitives.
-    #[inline]
-    pub fn occluded<F>(&self, ray: &Ray, mut leaf: F) -> bool
+    #[inline(always)]
+    fn traverse_any<F>(&self, nodes: &[Node4], root: u32, ray: &Ray, mut leaf: F) -> bool
     where
         F: FnMut(Leaf, f32) -> bool,
     {
-        if self.root == EMPTY {
+        if root == EMPTY {
             return false;
         }
         let r = RayBoxes::new(ray);
         let mut stack = [const { MaybeUninit::<u32>::uninit() }; STACK];
         let mut sp = 0usize;
-        let mut cur = self.root;
+        let mut cur = root;
         loop {
             if cur & LEAF == 0 {
-                let node = &self.nodes[cur as usize];
+                let node = &nodes[cur as usize];
                 let (_, mut m) = r.hit(node, ray.t_max);
                 if m != 0 {
                     let first = m.trailing_zeros() as usize;

@@ -2,11 +2,15 @@
 
 pub mod aabb;
 pub mod bvh;
+#[cfg(target_arch = "x86_64")]
+pub mod bvh8;
 pub mod bvh_wide;
 pub mod frame;
 pub mod ray;
 pub mod shape;
 pub mod simd;
+#[cfg(target_arch = "x86_64")]
+pub mod simd8;
 pub mod triangle;
 pub mod triangle_packet;
 

@@ -307,6 +307,126 @@ impl BitOr for M4 {
     }
 }
 
+/// What the lane-wise triangle test needs of a vector of `f32` lanes, so
+/// that one generic test serves [`F4`] and the AVX2 `F8` of
+/// [`super::simd8`] and both compute the same lanes bit for bit.
+///
+/// # Safety
+/// [`Lanes::splat`] and [`Lanes::load_rows`] may only be called where the
+/// type's instructions exist (always for [`F4`]; AVX2 for `F8`).
+pub unsafe trait Lanes:
+    Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> + Div<Output = Self>
+{
+    /// The matching mask type.
+    type Mask: Copy + BitAnd<Output = Self::Mask> + BitOr<Output = Self::Mask> + LaneMask;
+    /// Number of lanes.
+    const N: usize;
+    /// All lanes `x`.
+    ///
+    /// # Safety
+    /// The type's instructions must be available.
+    unsafe fn splat(x: f32) -> Self;
+    /// Row `k` of four-lane rows, lanes `4 i .. 4 i + 4` from `rows[i][k]`.
+    ///
+    /// # Safety
+    /// The type's instructions must be available.
+    unsafe fn load_rows(rows: &[&[[f32; 4]; 9]], k: usize) -> Self;
+    /// Stores the lanes in the first `N` entries of `out`.
+    fn store(self, out: &mut [f32; 8]);
+    /// Lane-wise `if self < o { self } else { o }`.
+    fn min(self, o: Self) -> Self;
+    /// Lane-wise `if self > o { self } else { o }`.
+    fn max(self, o: Self) -> Self;
+    /// Lane-wise absolute value.
+    fn abs(self) -> Self;
+    /// Lane-wise `self < o`.
+    fn lt(self, o: Self) -> Self::Mask;
+    /// Lane-wise `self <= o`.
+    fn le(self, o: Self) -> Self::Mask;
+    /// Lane-wise `self > o`.
+    fn gt(self, o: Self) -> Self::Mask;
+    /// Lane-wise `self >= o`.
+    fn ge(self, o: Self) -> Self::Mask;
+    /// Lane-wise `self == o`.
+    fn eq(self, o: Self) -> Self::Mask;
+    /// Lane-wise "is NaN".
+    fn is_nan(self) -> Self::Mask;
+}
+
+/// What the triangle test needs of a lane mask.
+pub trait LaneMask {
+    /// Bit `i` set where lane `i` is true.
+    fn bits(self) -> u32;
+    /// Lane-wise `self && !o`.
+    fn and_not(self, o: Self) -> Self;
+}
+
+// SAFETY: F4's instructions exist on every target (SSE2 is in the x86-64
+// baseline; elsewhere they are plain arrays).
+unsafe impl Lanes for F4 {
+    type Mask = M4;
+    const N: usize = 4;
+    #[inline(always)]
+    unsafe fn splat(x: f32) -> F4 {
+        F4::splat(x)
+    }
+    #[inline(always)]
+    unsafe fn load_rows(rows: &[&[[f32; 4]; 9]], k: usize) -> F4 {
+        F4::load(&rows[0][k])
+    }
+    #[inline(always)]
+    fn store(self, out: &mut [f32; 8]) {
+        out[..4].copy_from_slice(&self.to_array());
+    }
+    #[inline(always)]
+    fn min(self, o: F4) -> F4 {
+        F4::min(self, o)
+    }
+    #[inline(always)]
+    fn max(self, o: F4) -> F4 {
+        F4::max(self, o)
+    }
+    #[inline(always)]
+    fn abs(self) -> F4 {
+        F4::abs(self)
+    }
+    #[inline(always)]
+    fn lt(self, o: F4) -> M4 {
+        F4::lt(self, o)
+    }
+    #[inline(always)]
+    fn le(self, o: F4) -> M4 {
+        F4::le(self, o)
+    }
+    #[inline(always)]
+    fn gt(self, o: F4) -> M4 {
+        F4::gt(self, o)
+    }
+    #[inline(always)]
+    fn ge(self, o: F4) -> M4 {
+        F4::ge(self, o)
+    }
+    #[inline(always)]
+    fn eq(self, o: F4) -> M4 {
+        F4::eq(self, o)
+    }
+    #[inline(always)]
+    fn is_nan(self) -> M4 {
+        F4::is_nan(self)
+    }
+}
+
+impl LaneMask for M4 {
+    #[inline(always)]
+    fn bits(self) -> u32 {
+        M4::bits(self)
+    }
+    #[inline(always)]
+    fn and_not(self, o: M4) -> M4 {
+        M4::and_not(self, o)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

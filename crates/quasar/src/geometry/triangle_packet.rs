@@ -20,7 +20,9 @@
 //! assert!(!packet.any_hit(&ray, &shear, 4.0));
 //! ```
 
-use super::simd::F4;
+use super::simd::{LaneMask, Lanes, F4};
+#[cfg(target_arch = "x86_64")]
+use super::simd8::F8;
 use super::triangle::{self, RayShear};
 use glam::{Vec2, Vec3};
 
@@ -35,38 +37,51 @@ pub struct TrianglePacket {
 }
 
 /// The per-ray constants of the packet test (the shear of
-/// [`RayShear`], broadcast to all lanes).
+/// [`RayShear`], broadcast to all lanes of `V`: [`F4`] for one packet, the
+/// AVX2 `F8` for two packets at once).
 #[derive(Clone, Copy, Debug)]
-pub struct PacketRay {
+pub struct PacketRay<V: Lanes = F4> {
     k: [usize; 3],
-    o: [F4; 3],
-    s: [F4; 3],
+    o: [V; 3],
+    s: [V; 3],
 }
 
-impl PacketRay {
+impl PacketRay<F4> {
     /// Broadcasts a ray's shear.
     #[inline(always)]
     pub fn new(shear: &RayShear) -> Self {
+        // SAFETY: F4's instructions exist everywhere.
+        unsafe { Self::broadcast(shear) }
+    }
+}
+
+impl<V: Lanes> PacketRay<V> {
+    /// Broadcasts a ray's shear to `V`'s lanes.
+    ///
+    /// # Safety
+    /// `V`'s instructions must exist (see [`Lanes`]).
+    #[inline(always)]
+    pub(crate) unsafe fn broadcast(shear: &RayShear) -> Self {
         let (o, k, s) = (shear.origin(), shear.permutation(), shear.shear());
         PacketRay {
             k,
-            o: [F4::splat(o[k[0]]), F4::splat(o[k[1]]), F4::splat(o[k[2]])],
-            s: [F4::splat(s.x), F4::splat(s.y), F4::splat(s.z)],
+            o: [V::splat(o[k[0]]), V::splat(o[k[1]]), V::splat(o[k[2]])],
+            s: [V::splat(s.x), V::splat(s.y), V::splat(s.z)],
         }
     }
 }
 
 /// What the lane-wise test found, before the lanes are ranked.
-struct Lanes {
+struct LaneHits<V: Lanes> {
     /// Lanes hitting within the `t_max` the test was given.
     valid: u32,
     /// Lanes the scalar test must decide.
     fallback: u32,
-    t: F4,
-    t_scaled: F4,
-    det: F4,
-    b1: F4,
-    b2: F4,
+    t: V,
+    t_scaled: V,
+    det: V,
+    b1: V,
+    b2: V,
 }
 
 #[inline(always)]
@@ -75,7 +90,197 @@ fn gamma(n: i32) -> f32 {
     (n as f32 * e) / (1.0 - n as f32 * e)
 }
 
+/// The watertight test of [`triangle::intersect`] on `V::N` lanes, lanes
+/// `4 i ..` from packet `rows[i]`.
+///
+/// # Safety
+/// `V`'s instructions must exist.
+#[inline(always)]
+unsafe fn test<V: Lanes>(rows: &[&[[f32; 4]; 9]], r: &PacketRay<V>, t_max: f32) -> LaneHits<V> {
+    let [kx, ky, kz] = r.k;
+    let ld = |j: usize, k: usize, a: usize| V::load_rows(rows, 3 * j + k) - r.o[a];
+    let (mut ax, mut ay, mut az) = (ld(0, kx, 0), ld(0, ky, 1), ld(0, kz, 2));
+    let (mut bx, mut by, mut bz) = (ld(1, kx, 0), ld(1, ky, 1), ld(1, kz, 2));
+    let (mut cx, mut cy, mut cz) = (ld(2, kx, 0), ld(2, ky, 1), ld(2, kz, 2));
+    let [sx, sy, sz] = r.s;
+    ax = ax + sx * az;
+    ay = ay + sy * az;
+    bx = bx + sx * bz;
+    by = by + sy * bz;
+    cx = cx + sx * cz;
+    cy = cy + sy * cz;
+
+    let e0 = bx * cy - by * cx;
+    let e1 = cx * ay - cy * ax;
+    let e2 = ax * by - ay * bx;
+    let zero = V::splat(0.0);
+    let unused = V::load_rows(rows, 0).is_nan();
+    let fallback = (e0.eq(zero) | e1.eq(zero) | e2.eq(zero)).and_not(unused);
+    let mut reject = unused | fallback;
+    let neg = e0.lt(zero) | e1.lt(zero) | e2.lt(zero);
+    let pos = e0.gt(zero) | e1.gt(zero) | e2.gt(zero);
+    reject = reject | (neg & pos);
+    let det = e0 + e1 + e2;
+    reject = reject | det.eq(zero);
+    az = az * sz;
+    bz = bz * sz;
+    cz = cz * sz;
+    let t_scaled = e0 * az + e1 * bz + e2 * cz;
+    let tmd = V::splat(t_max) * det;
+    reject = reject | (det.lt(zero) & (t_scaled.ge(zero) | t_scaled.lt(tmd)));
+    reject = reject | (det.gt(zero) & (t_scaled.le(zero) | t_scaled.gt(tmd)));
+    let all = (1u32 << V::N) - 1;
+    // Cheap exit: most packets a ray reaches it misses entirely.
+    let fallback = fallback.bits();
+    if reject.bits() == all && fallback == 0 {
+        return LaneHits {
+            valid: 0,
+            fallback: 0,
+            t: zero,
+            t_scaled,
+            det,
+            b1: zero,
+            b2: zero,
+        };
+    }
+    let inv_det = V::splat(1.0) / det;
+    let t = t_scaled * inv_det;
+
+    // Conservative lower bound on t, as in `triangle::intersect`.
+    let max_zt = az.abs().max(bz.abs()).max(cz.abs());
+    let delta_z = V::splat(gamma(3)) * max_zt;
+    let max_xt = ax.abs().max(bx.abs()).max(cx.abs());
+    let max_yt = ay.abs().max(by.abs()).max(cy.abs());
+    let g5 = V::splat(gamma(5));
+    let delta_x = g5 * (max_xt + max_zt);
+    let delta_y = g5 * (max_yt + max_zt);
+    let delta_e = V::splat(2.0)
+        * (V::splat(gamma(2)) * max_xt * max_yt + delta_y * max_xt + delta_x * max_yt);
+    let max_e = e0.abs().max(e1.abs()).max(e2.abs());
+    let delta_t = V::splat(3.0)
+        * (V::splat(gamma(3)) * max_e * max_zt + delta_e * max_zt + delta_z * max_e)
+        * inv_det.abs();
+    reject = reject | t.le(delta_t);
+    LaneHits {
+        valid: !reject.bits() & all,
+        fallback,
+        t,
+        t_scaled,
+        det,
+        b1: e1 * inv_det,
+        b2: e2 * inv_det,
+    }
+}
+
+/// The scalar test of lane `lane` of `rows` (lanes whose edge function
+/// rounds to zero).
+#[inline(never)]
+#[cold]
+fn scalar_lane(
+    rows: &[&[[f32; 4]; 9]],
+    lane: usize,
+    shear: &RayShear,
+    t_max: f32,
+) -> Option<(f32, f32, f32)> {
+    let [a, b, c] = vertices_of(rows[lane / LANES], lane % LANES)?;
+    triangle::intersect(shear, t_max, a, b, c)
+}
+
+fn vertices_of(p: &[[f32; 4]; 9], lane: usize) -> Option<[Vec3; 3]> {
+    let v = |j: usize| Vec3::new(p[3 * j][lane], p[3 * j + 1][lane], p[3 * j + 2][lane]);
+    (!p[0][lane].is_nan()).then(|| [v(0), v(1), v(2)])
+}
+
+/// The closest hit of `V::N` lanes within `t_max`: `(lane, t,
+/// barycentrics)`, lanes taken in order as a loop calling
+/// [`triangle::intersect`] with a shrinking `t_max` takes them.
+///
+/// # Safety
+/// `V`'s instructions must exist.
+#[inline(always)]
+unsafe fn closest<V: Lanes>(
+    rows: &[&[[f32; 4]; 9]],
+    r: &PacketRay<V>,
+    shear: &RayShear,
+    t_max: f32,
+) -> Option<(usize, f32, Vec2)> {
+    let l = test(rows, r, t_max);
+    let mut m = l.valid | l.fallback;
+    if m == 0 {
+        return None;
+    }
+    let mut t = [0.0f32; 8];
+    let mut ts = [0.0f32; 8];
+    let mut det = [0.0f32; 8];
+    let mut b1 = [0.0f32; 8];
+    let mut b2 = [0.0f32; 8];
+    l.t.store(&mut t);
+    l.t_scaled.store(&mut ts);
+    l.det.store(&mut det);
+    l.b1.store(&mut b1);
+    l.b2.store(&mut b2);
+    let mut best = None;
+    let mut t_max = t_max;
+    while m != 0 {
+        let i = m.trailing_zeros() as usize;
+        m &= m - 1;
+        if l.fallback & (1 << i) != 0 {
+            if let Some((t, b1, b2)) = scalar_lane(rows, i, shear, t_max) {
+                if t < t_max {
+                    t_max = t;
+                    best = Some((i, t, Vec2::new(b1, b2)));
+                }
+            }
+            continue;
+        }
+        // Recheck the t_max test of `triangle::intersect` against the
+        // t_max earlier lanes have lowered.
+        let tmd = t_max * det[i];
+        let beyond = if det[i] < 0.0 {
+            ts[i] < tmd
+        } else {
+            ts[i] > tmd
+        };
+        if !beyond && t[i] < t_max {
+            t_max = t[i];
+            best = Some((i, t[i], Vec2::new(b1[i], b2[i])));
+        }
+    }
+    best
+}
+
+/// True when some lane's triangle meets the ray within `t_max`.
+///
+/// # Safety
+/// `V`'s instructions must exist.
+#[inline(always)]
+unsafe fn any<V: Lanes>(
+    rows: &[&[[f32; 4]; 9]],
+    r: &PacketRay<V>,
+    shear: &RayShear,
+    t_max: f32,
+) -> bool {
+    let l = test(rows, r, t_max);
+    if l.valid != 0 {
+        return true;
+    }
+    let mut m = l.fallback;
+    while m != 0 {
+        let i = m.trailing_zeros() as usize;
+        m &= m - 1;
+        if scalar_lane(rows, i, shear, t_max).is_some() {
+            return true;
+        }
+    }
+    false
+}
+
 impl TrianglePacket {
+    /// A packet whose four lanes are unused.
+    pub const EMPTY: TrianglePacket = TrianglePacket {
+        p: [[f32::NAN; 4]; 9],
+    };
+
     /// A packet of up to four triangles (`None`: an unused lane).
     pub fn new(tris: [Option<[Vec3; 3]>; 4]) -> Self {
         let mut p = [[f32::NAN; 4]; 9];
@@ -94,98 +299,7 @@ impl TrianglePacket {
     /// The vertices of lane `lane`, `None` if it is unused.
     #[inline]
     pub fn vertices(&self, lane: usize) -> Option<[Vec3; 3]> {
-        let v = |j: usize| {
-            Vec3::new(
-                self.p[3 * j][lane],
-                self.p[3 * j + 1][lane],
-                self.p[3 * j + 2][lane],
-            )
-        };
-        (!self.p[0][lane].is_nan()).then(|| [v(0), v(1), v(2)])
-    }
-
-    #[inline(always)]
-    fn test(&self, r: &PacketRay, t_max: f32) -> Lanes {
-        let [kx, ky, kz] = r.k;
-        let p = &self.p;
-        let ld = |j: usize, k: usize, a: usize| F4::load(&p[3 * j + k]) - r.o[a];
-        let (mut ax, mut ay, mut az) = (ld(0, kx, 0), ld(0, ky, 1), ld(0, kz, 2));
-        let (mut bx, mut by, mut bz) = (ld(1, kx, 0), ld(1, ky, 1), ld(1, kz, 2));
-        let (mut cx, mut cy, mut cz) = (ld(2, kx, 0), ld(2, ky, 1), ld(2, kz, 2));
-        let [sx, sy, sz] = r.s;
-        ax = ax + sx * az;
-        ay = ay + sy * az;
-        bx = bx + sx * bz;
-        by = by + sy * bz;
-        cx = cx + sx * cz;
-        cy = cy + sy * cz;
-
-        let e0 = bx * cy - by * cx;
-        let e1 = cx * ay - cy * ax;
-        let e2 = ax * by - ay * bx;
-        let zero = F4::splat(0.0);
-        let unused = F4::load(&p[0]).is_nan();
-        let fallback = (e0.eq(zero) | e1.eq(zero) | e2.eq(zero)).and_not(unused);
-        let mut reject = unused | fallback;
-        let neg = e0.lt(zero) | e1.lt(zero) | e2.lt(zero);
-        let pos = e0.gt(zero) | e1.gt(zero) | e2.gt(zero);
-        reject = reject | (neg & pos);
-        let det = e0 + e1 + e2;
-        reject = reject | det.eq(zero);
-        az = az * sz;
-        bz = bz * sz;
-        cz = cz * sz;
-        let t_scaled = e0 * az + e1 * bz + e2 * cz;
-        let tmd = F4::splat(t_max) * det;
-        reject = reject | (det.lt(zero) & (t_scaled.ge(zero) | t_scaled.lt(tmd)));
-        reject = reject | (det.gt(zero) & (t_scaled.le(zero) | t_scaled.gt(tmd)));
-        // Cheap exit: most packets a ray reaches it misses entirely.
-        let fallback = fallback.bits();
-        if reject.bits() == 0b1111 && fallback == 0 {
-            return Lanes {
-                valid: 0,
-                fallback: 0,
-                t: zero,
-                t_scaled,
-                det,
-                b1: zero,
-                b2: zero,
-            };
-        }
-        let inv_det = F4::splat(1.0) / det;
-        let t = t_scaled * inv_det;
-
-        // Conservative lower bound on t, as in `triangle::intersect`.
-        let max_zt = az.abs().max(bz.abs()).max(cz.abs());
-        let delta_z = F4::splat(gamma(3)) * max_zt;
-        let max_xt = ax.abs().max(bx.abs()).max(cx.abs());
-        let max_yt = ay.abs().max(by.abs()).max(cy.abs());
-        let g5 = F4::splat(gamma(5));
-        let delta_x = g5 * (max_xt + max_zt);
-        let delta_y = g5 * (max_yt + max_zt);
-        let delta_e = F4::splat(2.0)
-            * (F4::splat(gamma(2)) * max_xt * max_yt + delta_y * max_xt + delta_x * max_yt);
-        let max_e = e0.abs().max(e1.abs()).max(e2.abs());
-        let delta_t = F4::splat(3.0)
-            * (F4::splat(gamma(3)) * max_e * max_zt + delta_e * max_zt + delta_z * max_e)
-            * inv_det.abs();
-        reject = reject | t.le(delta_t);
-        Lanes {
-            valid: !reject.bits() & 0b1111,
-            fallback,
-            t,
-            t_scaled,
-            det,
-            b1: e1 * inv_det,
-            b2: e2 * inv_det,
-        }
-    }
-
-    #[inline(never)]
-    #[cold]
-    fn scalar_lane(&self, lane: usize, shear: &RayShear, t_max: f32) -> Option<(f32, f32, f32)> {
-        let [a, b, c] = self.vertices(lane)?;
-        triangle::intersect(shear, t_max, a, b, c)
+        vertices_of(&self.p, lane)
     }
 
     /// The closest hit within `t_max`: `(lane, t, barycentrics)`. Lanes are
@@ -198,59 +312,47 @@ impl TrianglePacket {
         shear: &RayShear,
         t_max: f32,
     ) -> Option<(usize, f32, Vec2)> {
-        let l = self.test(r, t_max);
-        let mut m = l.valid | l.fallback;
-        if m == 0 {
-            return None;
-        }
-        let (t, ts, det) = (l.t.to_array(), l.t_scaled.to_array(), l.det.to_array());
-        let (b1, b2) = (l.b1.to_array(), l.b2.to_array());
-        let mut best = None;
-        let mut t_max = t_max;
-        while m != 0 {
-            let i = m.trailing_zeros() as usize;
-            m &= m - 1;
-            if l.fallback & (1 << i) != 0 {
-                if let Some((t, b1, b2)) = self.scalar_lane(i, shear, t_max) {
-                    if t < t_max {
-                        t_max = t;
-                        best = Some((i, t, Vec2::new(b1, b2)));
-                    }
-                }
-                continue;
-            }
-            // Recheck the t_max test of `triangle::intersect` against the
-            // t_max earlier lanes have lowered.
-            let tmd = t_max * det[i];
-            let beyond = if det[i] < 0.0 {
-                ts[i] < tmd
-            } else {
-                ts[i] > tmd
-            };
-            if !beyond && t[i] < t_max {
-                t_max = t[i];
-                best = Some((i, t[i], Vec2::new(b1[i], b2[i])));
-            }
-        }
-        best
+        // SAFETY: F4's instructions exist everywhere.
+        unsafe { closest(&[&self.p], r, shear, t_max) }
     }
 
     /// True when some lane's triangle meets the ray within `t_max`.
     #[inline(always)]
     pub fn any_hit(&self, r: &PacketRay, shear: &RayShear, t_max: f32) -> bool {
-        let l = self.test(r, t_max);
-        if l.valid != 0 {
-            return true;
-        }
-        let mut m = l.fallback;
-        while m != 0 {
-            let i = m.trailing_zeros() as usize;
-            m &= m - 1;
-            if self.scalar_lane(i, shear, t_max).is_some() {
-                return true;
-            }
-        }
-        false
+        // SAFETY: F4's instructions exist everywhere.
+        unsafe { any(&[&self.p], r, shear, t_max) }
+    }
+
+    /// [`TrianglePacket::closest_hit`] of two packets at once, on eight
+    /// AVX2 lanes (lanes 4..8 are `pair[1]`'s): the same answer as testing
+    /// `pair[0]` and then `pair[1]` with the lowered `t_max`.
+    ///
+    /// # Safety
+    /// The CPU must have AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    pub unsafe fn closest_hit_pair(
+        pair: [&TrianglePacket; 2],
+        r: &PacketRay<F8>,
+        shear: &RayShear,
+        t_max: f32,
+    ) -> Option<(usize, f32, Vec2)> {
+        closest(&[&pair[0].p, &pair[1].p], r, shear, t_max)
+    }
+
+    /// [`TrianglePacket::any_hit`] of two packets at once (AVX2).
+    ///
+    /// # Safety
+    /// The CPU must have AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    pub unsafe fn any_hit_pair(
+        pair: [&TrianglePacket; 2],
+        r: &PacketRay<F8>,
+        shear: &RayShear,
+        t_max: f32,
+    ) -> bool {
+        any(&[&pair[0].p, &pair[1].p], r, shear, t_max)
     }
 }
 
@@ -292,6 +394,54 @@ mod tests {
                 .iter()
                 .any(|[a, b, c]| triangle::intersect(&shear, t_max, *a, *b, *c).is_some());
             assert_eq!(packet.any_hit(&r, &shear, t_max), any);
+            hits += expect.is_some() as u32;
+        }
+        assert!(hits > 2000, "{hits}");
+    }
+
+    /// Two packets on eight AVX2 lanes answer what the two packets answer
+    /// one after the other.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn pairs_match_two_packets() {
+        use crate::geometry::simd8::{self, F8};
+        if !simd8::available() {
+            return;
+        }
+        let mut rng = Pcg32::new(9, 4);
+        let mut v = || Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32()) * 2.0 - 1.0;
+        let mut hits = 0;
+        for i in 0..20_000 {
+            let tris: [Option<[Vec3; 3]>; 8] =
+                std::array::from_fn(|l| (l < 5 || i % 2 == 0).then(|| [v(), v(), v()]));
+            let a = TrianglePacket::new(std::array::from_fn(|l| tris[l]));
+            let b = TrianglePacket::new(std::array::from_fn(|l| tris[4 + l]));
+            let o = v() * 3.0;
+            let d = (v() - o).normalize();
+            let t_max = if v().x > 0.0 { f32::INFINITY } else { 2.0 };
+            let shear = RayShear::new(o, d);
+            let r4 = PacketRay::new(&shear);
+            let mut expect = a.closest_hit(&r4, &shear, t_max);
+            let t1 = expect.map_or(t_max, |h| h.1);
+            if let Some((lane, t, c)) = b.closest_hit(&r4, &shear, t1) {
+                expect = Some((lane + 4, t, c));
+            }
+            // SAFETY: AVX2 was detected.
+            let (got, any) = unsafe {
+                let r8 = PacketRay::<F8>::broadcast(&shear);
+                (
+                    TrianglePacket::closest_hit_pair([&a, &b], &r8, &shear, t_max),
+                    TrianglePacket::any_hit_pair([&a, &b], &r8, &shear, t_max),
+                )
+            };
+            let bits = |h: Option<(usize, f32, Vec2)>| {
+                h.map(|h| (h.0, h.1.to_bits(), h.2.x.to_bits(), h.2.y.to_bits()))
+            };
+            assert_eq!(bits(got), bits(expect));
+            assert_eq!(
+                any,
+                a.any_hit(&r4, &shear, t_max) || b.any_hit(&r4, &shear, t_max)
+            );
             hits += expect.is_some() as u32;
         }
         assert!(hits > 2000, "{hits}");

@@ -8,9 +8,10 @@ pub mod light;
 pub mod spectrum;
 pub mod texture;
 
+use crate::geometry::bvh_wide::BvhWidth;
 use crate::geometry::bvh_wide::Leaf;
 use crate::geometry::triangle::RayShear;
-use crate::geometry::triangle_packet::{PacketRay, TrianglePacket, LANES};
+use crate::geometry::triangle_packet::LANES;
 use crate::geometry::{Aabb, Bvh, Ray, Shape, ShapeGeometry, SurfaceHit, WideBvh};
 use bsdf::Bsdf;
 use glam::{Vec2, Vec3};
@@ -44,10 +45,9 @@ pub struct Scene {
     /// (shape, primitive) per BVH slot; `NO_PRIM` pads a leaf to whole
     /// packets.
     prims: Vec<(u32, u32)>,
-    /// Triangle vertices per BVH slot, four slots a packet (NaN lanes for
-    /// analytic shapes and padding), so that a leaf's triangles are read
-    /// without indirection.
-    packets: Vec<TrianglePacket>,
+    /// The BVH, with the triangle vertices of its slots in SIMD packets
+    /// (NaN lanes for analytic shapes and padding), so that a leaf's
+    /// triangles are read without indirection.
     bvh: WideBvh,
     prim_count: usize,
     bounds: Aabb,
@@ -88,11 +88,23 @@ pub struct RawHit {
 }
 
 impl Scene {
-    /// Builds the BVH and the light distribution.
+    /// Builds the BVH (the fastest layout this CPU runs) and the light
+    /// distribution.
     pub fn new(
         shapes: Vec<Shape>,
         bsdfs: Vec<Arc<dyn Bsdf>>,
         lights: Vec<Box<dyn Light>>,
+    ) -> Scene {
+        Self::with_bvh_width(shapes, bsdfs, lights, BvhWidth::fastest())
+    }
+
+    /// [`Scene::new`] with a chosen BVH layout (for tests and benchmarks;
+    /// every layout gives the same hits).
+    pub fn with_bvh_width(
+        shapes: Vec<Shape>,
+        bsdfs: Vec<Arc<dyn Bsdf>>,
+        lights: Vec<Box<dyn Light>>,
+        width: BvhWidth,
     ) -> Scene {
         let mut prims = Vec::new();
         let mut boxes = Vec::new();
@@ -106,18 +118,8 @@ impl Scene {
             }
         }
         let binary = Bvh::build(&boxes);
-        let is_mesh = |p: u32| {
-            matches!(
-                shapes[prims[p as usize].0 as usize].geometry,
-                ShapeGeometry::Mesh(_)
-            )
-        };
-        let bvh = WideBvh::build(&binary, |p| !is_mesh(p));
-        drop(binary);
-        let slots = bvh.slots();
-        let prim_count = prims.len();
-        let triangle_of = |slot: u32| -> Option<[Vec3; 3]> {
-            let (s, i) = *prims.get(slot as usize)?;
+        let triangle_of = |p: u32| -> Option<[Vec3; 3]> {
+            let (s, i) = prims[p as usize];
             match &shapes[s as usize].geometry {
                 ShapeGeometry::Mesh(m) => {
                     let [a, b, c] = m.indices[i as usize];
@@ -130,10 +132,10 @@ impl Scene {
                 _ => None,
             }
         };
-        let packets = slots
-            .chunks(LANES)
-            .map(|c| TrianglePacket::new(std::array::from_fn(|l| triangle_of(c[l]))))
-            .collect();
+        let bvh = WideBvh::build(&binary, width, triangle_of);
+        drop(binary);
+        let slots = bvh.slots();
+        let prim_count = prims.len();
         let prims = slots
             .iter()
             .map(|&p| prims.get(p as usize).copied().unwrap_or(NO_PRIM))
@@ -149,7 +151,6 @@ impl Scene {
             light_distribution: LightDistribution::default(),
             infinite_lights,
             prims,
-            packets,
             bvh,
             prim_count,
             bounds,
@@ -174,7 +175,7 @@ impl Scene {
     pub fn accel_memory(&self) -> AccelMemory {
         AccelMemory {
             nodes: self.bvh.memory_bytes(),
-            triangles: self.packets.len() * std::mem::size_of::<TrianglePacket>(),
+            triangles: self.bvh.packet_bytes(),
             indices: self.prims.len() * std::mem::size_of::<(u32, u32)>(),
         }
     }
@@ -210,35 +211,12 @@ impl Scene {
     #[inline]
     pub fn closest_hit(&self, ray: &Ray) -> Option<RawHit> {
         let shear = RayShear::new(ray.o, ray.d);
-        let pray = PacketRay::new(&shear);
-        let mut best: Option<(usize, Vec2)> = None;
-        let mut best_t = ray.t_max;
-        self.bvh.intersect(ray, |leaf, t_max| {
-            let mut t_max = t_max;
-            let mut found = false;
-            for p in leaf.packets() {
-                if let Some((lane, t, c)) = self.packets[p].closest_hit(&pray, &shear, t_max) {
-                    t_max = t;
-                    best = Some((p * LANES + lane, c));
-                    found = true;
-                }
-            }
-            if leaf.has_analytic() {
-                if let Some((slot, t, c)) = self.analytic_closest(leaf, ray, &shear, t_max) {
-                    t_max = t;
-                    best = Some((slot, c));
-                    found = true;
-                }
-            }
-            found.then(|| {
-                best_t = t_max;
-                t_max
-            })
-        });
-        let (slot, coords) = best?;
+        let (slot, t, coords) = self.bvh.closest_hit(ray, &shear, |leaf, t_max| {
+            self.analytic_closest(leaf, ray, &shear, t_max)
+        })?;
         let (shape, prim) = self.prims[slot];
         Some(RawHit {
-            t: best_t,
+            t,
             shape,
             prim,
             coords,
@@ -249,13 +227,14 @@ impl Scene {
     #[inline]
     pub fn occluded(&self, ray: &Ray) -> bool {
         let shear = RayShear::new(ray.o, ray.d);
-        let pray = PacketRay::new(&shear);
-        self.bvh.occluded(ray, |leaf, t_max| {
-            leaf.packets()
-                .any(|p| self.packets[p].any_hit(&pray, &shear, t_max))
-                || (leaf.has_analytic()
-                    && self.analytic_closest(leaf, ray, &shear, t_max).is_some())
+        self.bvh.occluded(ray, &shear, |leaf, t_max| {
+            self.analytic_closest(leaf, ray, &shear, t_max).is_some()
         })
+    }
+
+    /// The BVH layout in use.
+    pub fn bvh_width(&self) -> BvhWidth {
+        self.bvh.width()
     }
 
     /// The closest of a leaf's analytic primitives within `t_max`.
@@ -273,7 +252,7 @@ impl Scene {
             for lane in 0..LANES {
                 let slot = p * LANES + lane;
                 let (s, i) = self.prims[slot];
-                if (s, i) == NO_PRIM || self.packets[p].vertices(lane).is_some() {
+                if (s, i) == NO_PRIM || self.bvh.packets()[p].vertices(lane).is_some() {
                     continue;
                 }
                 if let Some((t, c)) = self.shapes[s as usize].intersect(i, ray, shear, t_max) {

@@ -1,0 +1,358 @@
+//! An 8-wide BVH traversed with AVX2 (x86-64 CPUs that have it; the
+//! 4-wide SSE2 hierarchy of [`super::bvh_wide`] is the fallback).
+//!
+//! Collapse as in the 4-wide BVH: the interior child with the largest
+//! surface area is opened until a node has eight children (the BVH8 of
+//! Embree). Nodes are 224 bytes: the six box planes of the eight children
+//! as one AVX register each and eight 32-bit child references (the leaf
+//! references of [`super::bvh_wide::Leaf`]).
+//!
+//! The traversal functions are `#[target_feature(enable = "avx2,fma")]`
+//! with the leaf test inlined: a leaf's triangle packets are tested two at
+//! a time on eight lanes ([`TrianglePacket::closest_hit_pair`]), the same
+//! lane-wise watertight test as the 4-wide path, so hits are bit-identical
+//! to the scalar test. Closest-hit traversal sorts the hit children by
+//! entry distance (distance bits and child index in one `u64`, which
+//! orders as the distance since distances are non-negative), pushes all
+//! but the nearest and skips stack entries a closer hit has put out of
+//! reach. Nothing is allocated and nothing is called dynamically per ray;
+//! only the rare leaves holding analytic shapes call back into the caller.
+
+use super::aabb::Aabb;
+use super::bvh::{Bvh, SAH_DEPTH};
+use super::bvh_wide::{collapse_children, make_leaf, Leaf, EMPTY, LEAF, SLAB_SCALE};
+use super::ray::Ray;
+use super::simd::Lanes;
+use super::simd8::F8;
+use super::triangle::RayShear;
+use super::triangle_packet::{PacketRay, TrianglePacket, LANES};
+use glam::Vec2;
+use std::mem::MaybeUninit;
+
+/// Children per node.
+pub const WIDTH: usize = 8;
+/// Stack entries: at most `WIDTH - 1` per level plus one; a collapsed
+/// level consumes at least one binary level, and the binary tree is at
+/// most `SAH_DEPTH + 32` levels deep.
+const STACK: usize = (WIDTH - 1) * (SAH_DEPTH + 33) + 1;
+
+#[derive(Clone, Copy, Debug)]
+#[repr(C, align(32))]
+struct Node8 {
+    /// min x, max x, min y, max y, min z, max z of the eight children.
+    planes: [[f32; 8]; 6],
+    child: [u32; 8],
+}
+
+/// The 8-wide node hierarchy (the leaves' slots live in the caller's
+/// [`super::WideBvh`]).
+#[derive(Clone, Debug)]
+pub(crate) struct Bvh8 {
+    nodes: Vec<Node8>,
+    root: u32,
+}
+
+/// The per-ray constants of the slab test.
+struct RayBoxes {
+    o: [F8; 3],
+    inv_d: [F8; 3],
+    near: [usize; 3],
+    far: [usize; 3],
+}
+
+impl RayBoxes {
+    /// # Safety
+    /// The CPU must have AVX2.
+    #[inline(always)]
+    unsafe fn new(ray: &Ray) -> Self {
+        let inv = ray.d.recip();
+        // By the sign of 1/d, so that d = -0 (1/d = -inf) picks max as near.
+        let neg = [inv.x < 0.0, inv.y < 0.0, inv.z < 0.0];
+        RayBoxes {
+            o: [F8::splat(ray.o.x), F8::splat(ray.o.y), F8::splat(ray.o.z)],
+            inv_d: [F8::splat(inv.x), F8::splat(inv.y), F8::splat(inv.z)],
+            near: std::array::from_fn(|a| 2 * a + neg[a] as usize),
+            far: std::array::from_fn(|a| 2 * a + 1 - neg[a] as usize),
+        }
+    }
+
+    /// Entry distances and the mask of children the ray meets in
+    /// [0, t_max]: the computation of the 4-wide `RayBoxes::hit`, so the
+    /// same boxes are hit.
+    #[inline(always)]
+    fn hit(&self, node: &Node8, t_max: f32) -> (F8, u32) {
+        let p = &node.planes;
+        // SAFETY: `self` holds `F8`s, so the CPU has AVX2.
+        let ld = |i: usize| unsafe { F8::load(&p[i]) };
+        let splat = |x: f32| unsafe { F8::splat(x) };
+        let slab = |i: usize, a: usize| (ld(i) - self.o[a]) * self.inv_d[a];
+        let (nx, ny, nz) = (
+            slab(self.near[0], 0),
+            slab(self.near[1], 1),
+            slab(self.near[2], 2),
+        );
+        let (fx, fy, fz) = (
+            slab(self.far[0], 0),
+            slab(self.far[1], 1),
+            slab(self.far[2], 2),
+        );
+        let t0 = nx.max(ny.max(nz.max(splat(0.0))));
+        let t1 = fx.min(fy.min(fz.min(splat(t_max)))) * splat(SLAB_SCALE);
+        (t0, t0.le(t1).bits())
+    }
+}
+
+/// A stack entry: the entry distance's bits above the child reference.
+#[inline(always)]
+fn entry(d: f32, child: u32) -> u64 {
+    (d.to_bits() as u64) << 32 | child as u64
+}
+
+#[inline(always)]
+fn entry_distance(e: u64) -> f32 {
+    f32::from_bits((e >> 32) as u32)
+}
+
+impl Bvh8 {
+    /// Collapses a binary BVH, appending the leaves' slots to `slots`.
+    pub(crate) fn build(bvh: &Bvh, slots: &mut Vec<u32>, analytic: &impl Fn(u32) -> bool) -> Bvh8 {
+        let mut w = Bvh8 {
+            nodes: Vec::with_capacity(bvh.nodes.len() / 7 + 1),
+            root: EMPTY,
+        };
+        if !bvh.nodes.is_empty() {
+            w.root = w.collapse(bvh, 0, slots, analytic);
+        }
+        w
+    }
+
+    fn collapse(
+        &mut self,
+        bvh: &Bvh,
+        index: usize,
+        slots: &mut Vec<u32>,
+        analytic: &impl Fn(u32) -> bool,
+    ) -> u32 {
+        if bvh.nodes[index].count > 0 {
+            return make_leaf(bvh, index, slots, analytic);
+        }
+        let (kids, k) = collapse_children::<WIDTH>(bvh, index);
+        let me = self.nodes.len();
+        self.nodes.push(Node8 {
+            planes: [
+                [f32::INFINITY; 8],
+                [f32::NEG_INFINITY; 8],
+                [f32::INFINITY; 8],
+                [f32::NEG_INFINITY; 8],
+                [f32::INFINITY; 8],
+                [f32::NEG_INFINITY; 8],
+            ],
+            child: [EMPTY; 8],
+        });
+        for (lane, &kid) in kids[..k].iter().enumerate() {
+            let b: Aabb = bvh.nodes[kid].bounds;
+            let r = self.collapse(bvh, kid, slots, analytic);
+            let n = &mut self.nodes[me];
+            for a in 0..3 {
+                n.planes[2 * a][lane] = b.min[a];
+                n.planes[2 * a + 1][lane] = b.max[a];
+            }
+            n.child[lane] = r;
+        }
+        me as u32
+    }
+
+    /// Number of nodes.
+    pub(crate) fn node_count(&self) -> usize {
+        self.nodes.len()
+    }
+
+    /// Bytes held by the nodes.
+    pub(crate) fn memory_bytes(&self) -> usize {
+        self.nodes.len() * std::mem::size_of::<Node8>()
+    }
+
+    /// The closest hit `(slot, t, barycentrics)` among the triangles of
+    /// `packets` and what `analytic(leaf, t_max)` finds in leaves holding
+    /// analytic shapes.
+    ///
+    /// # Safety
+    /// The CPU must have AVX2 and FMA.
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) unsafe fn closest_hit<F>(
+        &self,
+        ray: &Ray,
+        shear: &RayShear,
+        packets: &[TrianglePacket],
+        mut analytic: F,
+    ) -> Option<(usize, f32, Vec2)>
+    where
+        F: FnMut(Leaf, f32) -> Option<(usize, f32, Vec2)>,
+    {
+        if self.root == EMPTY {
+            return None;
+        }
+        let r = RayBoxes::new(ray);
+        let pray = PacketRay::<F8>::broadcast(shear);
+        let mut t_max = ray.t_max;
+        let mut best = None;
+        let mut stack = [const { MaybeUninit::<u64>::uninit() }; STACK];
+        let mut sp = 0usize;
+        let mut cur = self.root;
+        loop {
+            if cur & LEAF == 0 {
+                let node = &self.nodes[cur as usize];
+                let (t0, mut m) = r.hit(node, t_max);
+                if m != 0 {
+                    let d = t0.to_array();
+                    let i0 = m.trailing_zeros() as usize;
+                    m &= m - 1;
+                    if m == 0 {
+                        cur = node.child[i0];
+                        continue;
+                    }
+                    let i1 = m.trailing_zeros() as usize;
+                    m &= m - 1;
+                    let mut a = entry(d[i0], node.child[i0]);
+                    let mut b = entry(d[i1], node.child[i1]);
+                    if b < a {
+                        std::mem::swap(&mut a, &mut b);
+                    }
+                    stack[sp].write(b);
+                    sp += 1;
+                    if m == 0 {
+                        cur = a as u32;
+                        continue;
+                    }
+                    // Three or more: insertion-sort them onto the stack,
+                    // far to near, and take the nearest off the top.
+                    let base = sp - 1;
+                    stack[sp].write(a);
+                    sp += 1;
+                    while m != 0 {
+                        let i = m.trailing_zeros() as usize;
+                        m &= m - 1;
+                        let c = entry(d[i], node.child[i]);
+                        let mut j = sp;
+                        // SAFETY: entries base..sp were written above.
+                        while j > base && stack[j - 1].assume_init() < c {
+                            stack[j] = stack[j - 1];
+                            j -= 1;
+                        }
+                        stack[j].write(c);
+                        sp += 1;
+                    }
+                    sp -= 1;
+                    cur = stack[sp].assume_init() as u32;
+                    continue;
+                }
+            } else {
+                let leaf = Leaf(cur);
+                let range = leaf.packets();
+                let mut p = range.start;
+                while p < range.end {
+                    let second = if p + 1 < range.end {
+                        &packets[p + 1]
+                    } else {
+                        &TrianglePacket::EMPTY
+                    };
+                    let pair = [&packets[p], second];
+                    if let Some((lane, t, c)) =
+                        TrianglePacket::closest_hit_pair(pair, &pray, shear, t_max)
+                    {
+                        t_max = t;
+                        best = Some((p * LANES + lane, t, c));
+                    }
+                    p += 2;
+                }
+                if leaf.has_analytic() {
+                    if let Some(h) = analytic(leaf, t_max) {
+                        t_max = h.1;
+                        best = Some(h);
+                    }
+                }
+            }
+            // Pop the next entry a closer hit has not ruled out.
+            loop {
+                if sp == 0 {
+                    return best;
+                }
+                sp -= 1;
+                // SAFETY: entries below `sp` were written before.
+                let e = stack[sp].assume_init();
+                if entry_distance(e) <= t_max * SLAB_SCALE {
+                    cur = e as u32;
+                    break;
+                }
+            }
+        }
+    }
+
+    /// True as soon as a triangle of `packets`, or `analytic(leaf, t_max)`
+    /// in a leaf holding analytic shapes, blocks the ray.
+    ///
+    /// # Safety
+    /// The CPU must have AVX2 and FMA.
+    #[target_feature(enable = "avx2,fma")]
+    pub(crate) unsafe fn occluded<F>(
+        &self,
+        ray: &Ray,
+        shear: &RayShear,
+        packets: &[TrianglePacket],
+        mut analytic: F,
+    ) -> bool
+    where
+        F: FnMut(Leaf, f32) -> bool,
+    {
+        if self.root == EMPTY {
+            return false;
+        }
+        let r = RayBoxes::new(ray);
+        let pray = PacketRay::<F8>::broadcast(shear);
+        let t_max = ray.t_max;
+        let mut stack = [const { MaybeUninit::<u32>::uninit() }; STACK];
+        let mut sp = 0usize;
+        let mut cur = self.root;
+        loop {
+            if cur & LEAF == 0 {
+                let node = &self.nodes[cur as usize];
+                let (_, mut m) = r.hit(node, t_max);
+                if m != 0 {
+                    let first = m.trailing_zeros() as usize;
+                    m &= m - 1;
+                    while m != 0 {
+                        stack[sp].write(node.child[m.trailing_zeros() as usize]);
+                        sp += 1;
+                        m &= m - 1;
+                    }
+                    cur = node.child[first];
+                    continue;
+                }
+            } else {
+                let leaf = Leaf(cur);
+                let range = leaf.packets();
+                let mut p = range.start;
+                while p < range.end {
+                    let second = if p + 1 < range.end {
+                        &packets[p + 1]
+                    } else {
+                        &TrianglePacket::EMPTY
+                    };
+                    if TrianglePacket::any_hit_pair([&packets[p], second], &pray, shear, t_max) {
+                        return true;
+                    }
+                    p += 2;
+                }
+                if leaf.has_analytic() && analytic(leaf, t_max) {
+                    return true;
+                }
+            }
+            if sp == 0 {
+                return false;
+            }
+            sp -= 1;
+            // SAFETY: entries below `sp` were written before.
+            cur = stack[sp].assume_init();
+        }
+    }
+}
