@@ -178,7 +178,7 @@ mod tests {
             assert_eq!(&mn[4..], &[1.0, 2.0, -5.0, 0.25]);
             assert_eq!(a.is_nan().bits(), 0b0000_0001);
             assert_eq!(a.lt(b).bits(), 0b0110_0000);
-            assert_eq!(a.le(b).bits(), 0b0111_0000);
+            assert_eq!(a.le(b).bits(), 0b0111_1000);
             assert_eq!(a.eq(b).bits(), 0b0001_1000);
             assert_eq!((a * b - a).to_array()[4], 0.0);
             assert_eq!(a.abs().to_array()[6], 5.0);
