@@ -22,6 +22,7 @@
 use crate::Failure;
 use clap::{Args, Subcommand};
 use glam::{Vec2, Vec3};
+use quasar::geometry::bvh_wide::BvhWidth;
 use quasar::geometry::shape::TriangleMesh;
 use quasar::geometry::{Ray, Shape, ShapeGeometry};
 use quasar::load::mesh::{load_obj, load_ply, MeshData};
@@ -83,6 +84,10 @@ struct RaysArgs {
     /// Write the triangles (9 float32 a triangle, in the mesh's order).
     #[arg(long, value_name = "FILE")]
     dump_triangles: Option<PathBuf>,
+    /// BVH node layout: 4 (SSE2), 8 (AVX2, where the CPU has it) or auto
+    /// (the fastest this CPU runs, as scenes use).
+    #[arg(long, default_value = "auto", value_parser = ["auto", "4", "8"])]
+    bvh_width: String,
     /// Print JSON.
     #[arg(long)]
     json: bool,
@@ -149,7 +154,7 @@ fn subdivide(positions: &[Vec3], indices: &[[u32; 3]]) -> (Vec<Vec3>, Vec<[u32; 
     (p, ix)
 }
 
-fn mesh_scene(mesh: TriangleMesh) -> Scene {
+fn mesh_scene(mesh: TriangleMesh, width: BvhWidth) -> Scene {
     let shape = Shape {
         geometry: ShapeGeometry::Mesh(mesh),
         flip_normals: false,
@@ -157,7 +162,7 @@ fn mesh_scene(mesh: TriangleMesh) -> Scene {
         light: None,
         name: "mesh".into(),
     };
-    Scene::new(vec![shape], vec![], vec![])
+    Scene::with_bvh_width(vec![shape], vec![], vec![], width)
 }
 
 /// Coherent rays from a pinhole looking at the bounds' centre, in 8×8
@@ -303,6 +308,16 @@ fn time_batch(
 }
 
 fn bench_rays(args: RaysArgs) -> Result<(), Failure> {
+    let width = match args.bvh_width.as_str() {
+        "4" => BvhWidth::Four,
+        "8" => BvhWidth::Eight,
+        _ => BvhWidth::fastest(),
+    };
+    if !width.is_available() {
+        return Err(Failure::usage(
+            "--bvh-width 8 needs a CPU with AVX2 and FMA",
+        ));
+    }
     let data = load_mesh(&args.mesh)?;
     let (mut positions, mut indices) = (data.positions, data.indices);
     for _ in 0..args.subdivide {
@@ -327,7 +342,7 @@ fn bench_rays(args: RaysArgs) -> Result<(), Failure> {
     for _ in 0..3 {
         let m = mesh.clone();
         let start = Instant::now();
-        let s = mesh_scene(m);
+        let s = mesh_scene(m, width);
         build_ms = build_ms.min(start.elapsed().as_secs_f64() * 1e3);
         scene = Some(s);
     }
@@ -402,6 +417,7 @@ fn bench_rays(args: RaysArgs) -> Result<(), Failure> {
             "triangles": triangles,
             "build_ms": build_ms,
             "threads": threads,
+            "bvh_width": if scene.bvh_width() == BvhWidth::Eight { 8 } else { 4 },
             "mrays_per_s": mrays,
             "hits": hits,
             "memory": {
@@ -414,8 +430,9 @@ fn bench_rays(args: RaysArgs) -> Result<(), Failure> {
         println!("{}", serde_json::to_string_pretty(&out).expect("json"));
     } else {
         println!(
-            "{}: {triangles} triangles, BVH build {build_ms:.1} ms, {per_tri:.1} bytes/triangle",
-            args.mesh.display()
+            "{}: {triangles} triangles, {}-wide BVH build {build_ms:.1} ms, {per_tri:.1} bytes/triangle",
+            args.mesh.display(),
+            if scene.bvh_width() == BvhWidth::Eight { 8 } else { 4 }
         );
         println!("batch        rays     hit%   Mrays/s 1 thread   Mrays/s {threads} threads");
         for &(name, many, one, h, n) in &figures {
