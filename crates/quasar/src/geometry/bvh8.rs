@@ -113,6 +113,59 @@ fn entry_distance(e: u64) -> f32 {
     f32::from_bits((e >> 32) as u32)
 }
 
+/// The nearest of the hit children `m` (entry distances `t0`), the others
+/// pushed far to near.
+///
+/// # Safety
+/// `stack` must have room for `WIDTH - 1` more entries above `sp`.
+#[inline(always)]
+unsafe fn descend(
+    node: &Node8,
+    t0: F8,
+    mut m: u32,
+    stack: &mut [MaybeUninit<u64>; STACK],
+    sp: &mut usize,
+) -> u32 {
+    let i0 = m.trailing_zeros() as usize;
+    m &= m - 1;
+    if m == 0 {
+        return node.child[i0];
+    }
+    let d = t0.to_array();
+    let i1 = m.trailing_zeros() as usize;
+    m &= m - 1;
+    let mut a = entry(d[i0], node.child[i0]);
+    let mut b = entry(d[i1], node.child[i1]);
+    if b < a {
+        std::mem::swap(&mut a, &mut b);
+    }
+    stack.get_unchecked_mut(*sp).write(b);
+    *sp += 1;
+    if m == 0 {
+        return a as u32;
+    }
+    // Three or more: insertion-sort them onto the stack, far to near, and
+    // take the nearest off the top.
+    let base = *sp - 1;
+    stack.get_unchecked_mut(*sp).write(a);
+    *sp += 1;
+    while m != 0 {
+        let i = m.trailing_zeros() as usize;
+        m &= m - 1;
+        let c = entry(d[i], node.child[i]);
+        let mut j = *sp;
+        // SAFETY: entries base..sp were written above.
+        while j > base && stack.get_unchecked(j - 1).assume_init() < c {
+            *stack.get_unchecked_mut(j) = *stack.get_unchecked(j - 1);
+            j -= 1;
+        }
+        stack.get_unchecked_mut(j).write(c);
+        *sp += 1;
+    }
+    *sp -= 1;
+    stack.get_unchecked(*sp).assume_init() as u32
+}
+
 impl Bvh8 {
     /// Collapses a binary BVH, appending the leaves' slots to `slots`.
     pub(crate) fn build(bvh: &Bvh, slots: &mut Vec<u32>, analytic: &impl Fn(u32) -> bool) -> Bvh8 {
@@ -202,48 +255,9 @@ impl Bvh8 {
         loop {
             if cur & LEAF == 0 {
                 let node = &self.nodes[cur as usize];
-                let (t0, mut m) = r.hit(node, t_max);
+                let (t0, m) = r.hit(node, t_max);
                 if m != 0 {
-                    let d = t0.to_array();
-                    let i0 = m.trailing_zeros() as usize;
-                    m &= m - 1;
-                    if m == 0 {
-                        cur = node.child[i0];
-                        continue;
-                    }
-                    let i1 = m.trailing_zeros() as usize;
-                    m &= m - 1;
-                    let mut a = entry(d[i0], node.child[i0]);
-                    let mut b = entry(d[i1], node.child[i1]);
-                    if b < a {
-                        std::mem::swap(&mut a, &mut b);
-                    }
-                    stack[sp].write(b);
-                    sp += 1;
-                    if m == 0 {
-                        cur = a as u32;
-                        continue;
-                    }
-                    // Three or more: insertion-sort them onto the stack,
-                    // far to near, and take the nearest off the top.
-                    let base = sp - 1;
-                    stack[sp].write(a);
-                    sp += 1;
-                    while m != 0 {
-                        let i = m.trailing_zeros() as usize;
-                        m &= m - 1;
-                        let c = entry(d[i], node.child[i]);
-                        let mut j = sp;
-                        // SAFETY: entries base..sp were written above.
-                        while j > base && stack[j - 1].assume_init() < c {
-                            stack[j] = stack[j - 1];
-                            j -= 1;
-                        }
-                        stack[j].write(c);
-                        sp += 1;
-                    }
-                    sp -= 1;
-                    cur = stack[sp].assume_init() as u32;
+                    cur = descend(node, t0, m, &mut stack, &mut sp);
                     continue;
                 }
             } else {
@@ -310,22 +324,15 @@ impl Bvh8 {
         let r = RayBoxes::new(ray);
         let pray = PacketRay::<F8>::broadcast(shear);
         let t_max = ray.t_max;
-        let mut stack = [const { MaybeUninit::<u32>::uninit() }; STACK];
+        let mut stack = [const { MaybeUninit::<u64>::uninit() }; STACK];
         let mut sp = 0usize;
         let mut cur = self.root;
         loop {
             if cur & LEAF == 0 {
                 let node = &self.nodes[cur as usize];
-                let (_, mut m) = r.hit(node, t_max);
+                let (t0, m) = r.hit(node, t_max);
                 if m != 0 {
-                    let first = m.trailing_zeros() as usize;
-                    m &= m - 1;
-                    while m != 0 {
-                        stack[sp].write(node.child[m.trailing_zeros() as usize]);
-                        sp += 1;
-                        m &= m - 1;
-                    }
-                    cur = node.child[first];
+                    cur = descend(node, t0, m, &mut stack, &mut sp);
                     continue;
                 }
             } else {
@@ -352,7 +359,7 @@ impl Bvh8 {
             }
             sp -= 1;
             // SAFETY: entries below `sp` were written before.
-            cur = stack[sp].assume_init();
+            cur = stack[sp].assume_init() as u32;
         }
     }
 }
