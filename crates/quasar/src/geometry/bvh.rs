@@ -16,6 +16,7 @@
 use super::aabb::Aabb;
 use super::ray::Ray;
 use glam::Vec3A;
+use std::mem::MaybeUninit;
 
 const BINS: usize = 32;
 /// Largest leaf, in primitives.
@@ -405,13 +406,23 @@ fn best_split(prims: &[BuildPrim], binning: &Binning, parent_area: f32) -> Optio
         return None;
     }
     let nb = binning.bins;
+    // Only the `nb` bins in use are initialized: filling all 3 x 32 boxes
+    // for every node was a fifth of the build's instructions.
     let mut counts = [[0u32; BINS]; 3];
-    let mut boxes = [[Box3A::EMPTY; BINS]; 3];
+    let mut boxes = [[MaybeUninit::<Box3A>::uninit(); BINS]; 3];
+    for axis_boxes in &mut boxes {
+        for b in &mut axis_boxes[..nb] {
+            b.write(Box3A::EMPTY);
+        }
+    }
     for p in prims {
         let b = binning.bins(p.centroid());
         for axis in 0..3 {
+            // `Binning::bins` clamps to `nb - 1`.
             counts[axis][b[axis]] += 1;
-            boxes[axis][b[axis]] = boxes[axis][b[axis]].union(p.bounds);
+            let slot = &mut boxes[axis][b[axis]];
+            // SAFETY: bins below `nb` were initialized above.
+            slot.write(unsafe { slot.assume_init() }.union(p.bounds));
         }
     }
     let mut best: Option<Split> = None;
@@ -419,20 +430,22 @@ fn best_split(prims: &[BuildPrim], binning: &Binning, parent_area: f32) -> Optio
         if binning.scale[axis] == 0.0 {
             continue;
         }
-        let (counts, boxes) = (&counts[axis], &boxes[axis]);
+        let counts = &counts[axis];
+        // SAFETY: the sweeps read bins below `nb`, initialized above.
+        let bin_box = |i: usize| unsafe { boxes[axis][i].assume_init() };
         // Sweep from the right to get suffix costs.
         let mut right_cost = [0.0f32; BINS];
         let mut right_count = [0u32; BINS];
         let (mut acc, mut cnt) = (Box3A::EMPTY, 0u32);
         for i in (1..nb).rev() {
-            acc = acc.union(boxes[i]);
+            acc = acc.union(bin_box(i));
             cnt += counts[i];
             right_cost[i] = acc.half_area() * blocks(cnt);
             right_count[i] = cnt;
         }
         let (mut acc, mut cnt) = (Box3A::EMPTY, 0u32);
         for i in 1..nb {
-            acc = acc.union(boxes[i - 1]);
+            acc = acc.union(bin_box(i - 1));
             cnt += counts[i - 1];
             if cnt == 0 || right_count[i] == 0 {
                 continue;

@@ -52,6 +52,7 @@ use super::simd::F4;
 use super::triangle::RayShear;
 use super::triangle_packet::{PacketRay, TrianglePacket, LANES};
 use glam::{Vec2, Vec3};
+use rayon::prelude::*;
 use std::mem::MaybeUninit;
 use std::ops::Range;
 
@@ -238,24 +239,32 @@ pub(crate) fn make_leaf(
 /// node `index`: the interior child with the largest surface area is
 /// opened until there are `W`.
 pub(crate) fn collapse_children<const W: usize>(bvh: &Bvh, index: usize) -> ([usize; W], usize) {
+    // Surface area of each kid that can be opened, -1 for leaves.
+    let area = |n: usize| {
+        let node = &bvh.nodes[n];
+        if node.count == 0 {
+            node.bounds.surface_area()
+        } else {
+            -1.0
+        }
+    };
     let mut kids = [0usize; W];
-    kids[0] = index + 1;
-    kids[1] = bvh.nodes[index].offset as usize;
+    let mut areas = [-1.0f32; W];
+    (kids[0], kids[1]) = (index + 1, bvh.nodes[index].offset as usize);
+    (areas[0], areas[1]) = (area(kids[0]), area(kids[1]));
     let mut k = 2;
     while k < W {
-        let best = (0..k)
-            .filter(|&i| bvh.nodes[kids[i]].count == 0)
-            .max_by(|&a, &b| {
-                let (sa, sb) = (
-                    bvh.nodes[kids[a]].bounds.surface_area(),
-                    bvh.nodes[kids[b]].bounds.surface_area(),
-                );
-                sa.total_cmp(&sb)
-            });
+        // The last of the largest, as `Iterator::max_by` picks.
+        let mut best = None;
+        for i in (0..k).rev() {
+            if areas[i] >= 0.0 && best.is_none_or(|b: usize| areas[i] > areas[b]) {
+                best = Some(i);
+            }
+        }
         let Some(i) = best else { break };
         let c = kids[i];
-        kids[i] = c + 1;
-        kids[k] = bvh.nodes[c].offset as usize;
+        (kids[i], kids[k]) = (c + 1, bvh.nodes[c].offset as usize);
+        (areas[i], areas[k]) = (area(kids[i]), area(kids[k]));
         k += 1;
     }
     (kids, k)
@@ -308,7 +317,7 @@ impl WideBvh {
     pub fn build(
         bvh: &Bvh,
         width: BvhWidth,
-        triangle: impl Fn(u32) -> Option<[Vec3; 3]>,
+        triangle: impl Fn(u32) -> Option<[Vec3; 3]> + Sync,
     ) -> WideBvh {
         assert!(
             bvh.order.len() < (1 << 28),
@@ -331,8 +340,9 @@ impl WideBvh {
                 Nodes::Four { nodes, root }
             }
         };
+        // In parallel: on the bunny this gather is a tenth of the build.
         let packets = slots
-            .chunks(LANES)
+            .par_chunks(LANES)
             .map(|c| {
                 TrianglePacket::new(std::array::from_fn(|l| {
                     (c[l] != u32::MAX).then(|| triangle(c[l])).flatten()
