@@ -12,7 +12,10 @@ two alternate for `--rounds` rounds (Quasar, Embree, Quasar, ...), and the
 median of each figure over the rounds is reported with the ratio
 Quasar / Embree (above 1: Quasar is faster; for build times below 1 is
 faster). The load average is printed with every round: on a shared machine
-only ratios measured side by side mean much. `--json FILE` keeps everything.
+only ratios measured side by side mean much. `--baseline QUASAR` times a
+second Quasar binary (an older build, say) on the same rays in the same
+rounds (Quasar, baseline, Embree, ...), so a change is measured against both
+in one run. `--json FILE` keeps everything.
 
 Not part of CI: it needs libembree-dev (`apt-get install libembree-dev`)
 and a release build (`cargo build --release`).
@@ -77,11 +80,13 @@ def main():
     ap.add_argument(
         "--quasar", default=os.path.join(ROOT, "target", "release", "quasar")
     )
+    ap.add_argument("--baseline", help="a second quasar binary, timed in the same rounds")
     ap.add_argument("--json", help="write all figures here")
     args = ap.parse_args()
     meshes = args.mesh or DEFAULT_MESHES
-    if not os.path.exists(args.quasar):
-        sys.exit(f"{args.quasar} is missing: run cargo build --release first")
+    for exe in [args.quasar] + ([args.baseline] if args.baseline else []):
+        if not os.path.exists(exe):
+            sys.exit(f"{exe} is missing: run cargo build --release first")
 
     results = []
     with tempfile.TemporaryDirectory(prefix="quasar-vs-embree-") as tmp:
@@ -92,9 +97,10 @@ def main():
                 path, sub = spec, "0"
             rays = os.path.join(tmp, "rays.bin")
             tris = os.path.join(tmp, "tris.bin")
-            base = [args.quasar, "bench", "rays", "--mesh", path, "--subdivide", sub,
+            opts = ["bench", "rays", "--mesh", path, "--subdivide", sub,
                     "--json", "--threads", str(args.threads), "--repeat", str(args.repeat)]
-            ours, theirs, loads = [], [], []
+            base = [args.quasar] + opts
+            ours, theirs, olds, loads = [], [], [], []
             for k in range(args.rounds):
                 l0 = load()
                 if k == 0:
@@ -102,6 +108,8 @@ def main():
                                          "--dump-triangles", tris])
                 else:
                     q = run_json(base + ["--rays", rays])
+                if args.baseline:
+                    olds.append(run_json([args.baseline] + opts + ["--rays", rays]))
                 e = run_json([embree, tris, rays, str(args.threads), str(args.repeat)])
                 ours.append(q)
                 theirs.append(e)
@@ -113,11 +121,14 @@ def main():
                     key = b + suffix
                     q = median([r["mrays_per_s"][key] for r in ours])
                     e = median([r["mrays_per_s"][key] for r in theirs])
-                    rows.append((f"{b} Mrays/s, {label}", q, e, q / e))
+                    o = median([r["mrays_per_s"][key] for r in olds])
+                    rows.append((f"{b} Mrays/s, {label}", q, e, q / e, o, o / e))
             qb = median([r["build_ms"] for r in ours])
             eb1 = median([r["build_ms_1t"] for r in theirs])
             eb = median([r["build_ms"] for r in theirs])
-            rows.append((f"build ms ({args.threads} threads; Embree 1 thread: {eb1:.1f})", qb, eb, qb / eb))
+            ob = median([r["build_ms"] for r in olds])
+            rows.append((f"build ms ({args.threads} threads; Embree 1 thread: {eb1:.1f})",
+                         qb, eb, qb / eb, ob, ob / eb))
             hits = {
                 b: (ours[0]["hits"][b]["hits"], theirs[0]["hits"][b]["hits"])
                 for b in BATCHES
@@ -128,13 +139,15 @@ def main():
             print(f"\n{name}: {ours[0]['triangles']} triangles, Embree {theirs[0]['version']}, "
                   f"Quasar BVH + triangles {mem:.1f} bytes/triangle, "
                   f"load {min(l for l, _ in loads):.2f}..{max(l for _, l in loads):.2f}")
-            print(f"{'':44} {'Quasar':>10} {'Embree':>10} {'ratio':>7}")
-            for label, q, e, r in rows:
-                print(f"{label:44} {q:10.2f} {e:10.2f} {r:7.2f}")
+            extra = f" {'baseline':>10} {'ratio':>7}" if olds else ""
+            print(f"{'':44} {'Quasar':>10} {'Embree':>10} {'ratio':>7}" + extra)
+            for label, q, e, r, o, ro in rows:
+                extra = f" {o:10.2f} {ro:7.2f}" if olds else ""
+                print(f"{label:44} {q:10.2f} {e:10.2f} {r:7.2f}" + extra)
             print("hits (Quasar / Embree): " + ", ".join(
                 f"{b} {q}/{e}" for b, (q, e) in hits.items()))
-            results.append({"mesh": name, "quasar": ours, "embree": theirs, "loads": loads,
-                            "table": rows})
+            results.append({"mesh": name, "quasar": ours, "embree": theirs, "baseline": olds,
+                            "loads": loads, "table": rows})
     if args.json:
         with open(args.json, "w") as f:
             json.dump(results, f, indent=1)
