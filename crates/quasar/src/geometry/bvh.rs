@@ -407,7 +407,7 @@ fn best_split(prims: &[BuildPrim], binning: &Binning, parent_area: f32) -> Optio
     }
     let nb = binning.bins;
     // Only the `nb` bins in use are initialized: filling all 3 x 32 boxes
-    // for every node was a fifth of the build's instructions.
+    // for every node was about 5% of the build's instructions.
     let mut counts = [[0u32; BINS]; 3];
     let mut boxes = [[MaybeUninit::<Box3A>::uninit(); BINS]; 3];
     for axis_boxes in &mut boxes {
