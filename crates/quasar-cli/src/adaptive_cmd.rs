@@ -50,16 +50,18 @@ pub struct AdaptiveArgs {
     #[arg(long, value_name = "AVG_SPP")]
     pub budget: Option<u32>,
     /// Error estimate: cycles (half buffer), variance (sum of squares),
-    /// hybrid (variance over the neighbourhood, pixel left out).
+    /// hybrid (variance over the neighbourhood, pixel left out; default).
     #[arg(long, value_name = "NAME")]
     pub adaptive_estimate: Option<String>,
-    /// Neighbourhood radius of the hybrid estimate.
+    /// Neighbourhood radius of the hybrid estimate (default 3: a 7×7 box).
     #[arg(long, value_name = "R")]
     pub adaptive_radius: Option<u32>,
     /// Radius of the max-filter dilation of the error estimate.
     #[arg(long, value_name = "R")]
     pub adaptive_dilate: Option<u32>,
-    /// Weight in [0, 1] of a pixel's own variance in the hybrid estimate.
+    /// Weight in [0, 1] of a pixel's own variance in the hybrid estimate
+    /// (default 0: no pixel decides its own sample count; more trades bias
+    /// for relMSE, see docs/adaptive.md).
     #[arg(long, value_name = "W")]
     pub adaptive_self_weight: Option<f64>,
     /// Factor by which the samples spent grow each round (> 1).

@@ -188,6 +188,11 @@ pub struct RoundInfo {
     pub elapsed: Duration,
 }
 
+/// A sample source for [`sample_adaptively`]: sample `index` of pixel
+/// `(x, y)` (film coordinates from the top left of the rendered region), a
+/// pure function of its arguments; rays cast go into the counters.
+pub type SampleFn<'a> = dyn Fn((u32, u32), u32, &mut Counters) -> PixelSample + Sync + 'a;
+
 /// Renders `job` adaptively. `progress` is called from worker threads after
 /// each tile; `on_round` after each round with the film so far; `cancel`
 /// stops at the next tile. Returns the film (all samples), the statistics
@@ -199,10 +204,34 @@ pub fn render_adaptive(
     on_round: &mut dyn FnMut(RoundInfo, &Film),
     cancel: &AtomicBool,
 ) -> Result<(Film, RenderStats, u32)> {
+    let (cw, ch) = job.film.crop_size;
+    let (ox, oy) = job.film.crop_offset;
+    let lights = job.scene.light_context();
+    let sample = |(x, y): (u32, u32), index: u32, counters: &mut Counters| {
+        sample_pixel(job, &lights, (ox + x, oy + y), index, counters)
+    };
+    sample_adaptively(
+        (cw as usize, ch as usize),
+        &sample,
+        options,
+        progress,
+        on_round,
+        cancel,
+    )
+}
+
+/// The adaptive loop of [`render_adaptive`] over any sample source of a
+/// `width × height` film (tests and studies use synthetic integrands).
+pub fn sample_adaptively(
+    (w, h): (usize, usize),
+    sample: &SampleFn,
+    options: &AdaptiveOptions,
+    progress: &(dyn Fn(Progress) + Sync),
+    on_round: &mut dyn FnMut(RoundInfo, &Film),
+    cancel: &AtomicBool,
+) -> Result<(Film, RenderStats, u32)> {
     options.validate()?;
     let start = Instant::now();
-    let (cw, ch) = job.film.crop_size;
-    let (w, h) = (cw as usize, ch as usize);
     let n_pix = (w * h) as u64;
     let mut film = Film::new(w, h);
     let mut half = Film::new(w, h);
@@ -213,7 +242,7 @@ pub fn render_adaptive(
         _ => n_pix * max_spp,
     };
     let ctx = RoundContext {
-        job,
+        sample,
         options,
         start,
         total,
@@ -310,7 +339,7 @@ fn round_up(x: u64, g: u64) -> u64 {
 }
 
 struct RoundContext<'a, 'b> {
-    job: &'a RenderJob<'b>,
+    sample: &'a SampleFn<'b>,
     options: &'a AdaptiveOptions,
     start: Instant,
     total: u64,
@@ -341,8 +370,6 @@ impl RoundContext<'_, '_> {
                 }
             }
         }
-        let lights = self.job.scene.light_context();
-        let spec = self.job.film;
         let results: Vec<(usize, Vec<(PixelStats, PixelStats)>)> = tiles
             .par_iter()
             .enumerate()
@@ -362,10 +389,9 @@ impl RoundContext<'_, '_> {
                     for x in x0..x0 + tw {
                         let i = (y * w + x) as usize;
                         let (mut all, mut a) = (PixelStats::default(), PixelStats::default());
-                        let pixel = (spec.crop_offset.0 + x, spec.crop_offset.1 + y);
                         let (s0, s1) = (counts[i] as u32, (counts[i] + add[i]) as u32);
                         for index in s0..s1 {
-                            match sample_pixel(self.job, &lights, pixel, index, &mut counters) {
+                            match (self.sample)((x, y), index, &mut counters) {
                                 PixelSample::Value(l, wt) => {
                                     all.add(l, wt);
                                     if is_class_a(index) {

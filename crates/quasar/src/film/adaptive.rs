@@ -19,14 +19,20 @@
 //! - `variance`: the standard error of the pixel mean from the film's sum of
 //!   squares, `Σ_c σ_c / D(L)` with `σ_c² = s_c² / n` (the sample variance over
 //!   the sample count, [`PixelStats::variance_of_mean`]).
-//! - `hybrid`: the variance estimate with the per-sample variance and the
-//!   brightness taken over the pixel's `(2r + 1)²` neighbourhood without the
-//!   pixel, blended with the pixel's own at [`AdaptiveParams::self_weight`].
-//!   At weight 0 a pixel's sample count does not depend on its own samples,
-//!   so stopping cannot bias it (a pixel that happened to miss a rare bright
-//!   path would otherwise look converged and stop low; one that caught it
-//!   would get more samples and be pulled down: both bias the image dark);
-//!   a small weight buys back some of the gain of per-pixel decisions.
+//! - `hybrid` (the default): the variance estimate with the per-sample
+//!   variance and the brightness taken over the pixel's `(2r + 1)²`
+//!   neighbourhood without the pixel (`r = 3` by default), optionally
+//!   blended with the pixel's own at [`AdaptiveParams::self_weight`]
+//!   (default 0). At weight 0 a pixel's sample count does not depend on its
+//!   own samples directly, so stopping cannot bias it to first order (a
+//!   pixel that happened to miss a rare bright path would otherwise look
+//!   converged and stop low; one that caught it would get more samples and
+//!   be pulled down: both bias the image dark). What is left is feedback
+//!   through the rounds: a pixel's samples change its neighbours' counts,
+//!   which change the precision of what the pixel's next estimate reads.
+//!   Measured on cbox-spheres (docs/adaptive.md) it is about −0.3 % of the
+//!   image mean with the 5×5 box and within the seeds' noise with 7×7,
+//!   which spreads each pixel's influence over 48 neighbours.
 //!
 //! Neighbours of unconverged pixels stay active, so that a noisy region
 //! cannot stop early because a few of its pixels look converged by chance:
@@ -105,9 +111,9 @@ impl Default for AdaptiveParams {
     fn default() -> Self {
         AdaptiveParams {
             estimate: ErrorEstimate::Hybrid,
-            smooth_radius: 2,
+            smooth_radius: 3,
             dilate_radius: 0,
-            self_weight: 0.005,
+            self_weight: 0.0,
         }
     }
 }
