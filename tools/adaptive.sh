@@ -18,8 +18,7 @@ q=${QUASAR:-target/release/quasar}
 seeds=${SEEDS:-4}
 out=docs/adaptive
 mkdir -p "$out"
-tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"' EXIT
+tmp=$(mktemp -d)  # kept if a step fails, removed at the end
 scenes=(cbox-spheres veach-mis cornell-box)
 for r in "${scenes[@]}"; do
   [ -f "benchmarks/refs/$r.exr" ] || { echo "missing benchmarks/refs/$r.exr (see the usage above)" >&2; exit 1; }
@@ -43,13 +42,16 @@ for scene in "${scenes[@]}"; do
     for ((s = 0; s < seeds; s++)); do
       o="$tmp/$scene.$label.$s"
       # shellcheck disable=SC2086
+      # Seed 0 also writes the pictures: uniform and default as PNG, every adaptive spp map.
+      pic=()
       if [ "$label" = uniform ]; then
-        "$q" render $file "${common[@]}" --seed "$s" $flags -o "$o.exr" --json > "$o.json"
+        [ "$s" = 0 ] && pic=(-o "$out/$scene-uniform.png")
+        "$q" render $file "${common[@]}" --seed "$s" $flags -o "$o.exr" "${pic[@]}" --json > "$o.json"
       else
-        map=()
-        [ "$s" = 0 ] && map=(--spp-map "$out/$scene-spp-$label.png")
+        [ "$s" = 0 ] && pic=(--spp-map "$out/$scene-spp-$label.png")
+        [ "$s" = 0 ] && [ "$label" = hybrid ] && pic+=(-o "$out/$scene-adaptive.png")
         "$q" render $file "${common[@]}" --seed "$s" --adaptive --budget 64 $flags \
-          -o "$o.exr" --aov spp "${map[@]}" --json > "$o.json"
+          -o "$o.exr" "${pic[@]}" --aov spp --json > "$o.json"
       fi
       "$q" compare "$o.exr" "benchmarks/refs/$scene.exr" --json > "$o.cmp.json"
     done
@@ -66,11 +68,8 @@ import mitsuba as mi
 mi.set_variant("scalar_rgb")
 def png(src, dst):
     mi.Bitmap(src).convert(mi.Bitmap.PixelFormat.RGB, mi.Struct.Type.UInt8, True).write(dst)
-# Pictures: seed 0 of uniform and of the default, and the reference.
 for scene in ["cbox-spheres", "veach-mis"]:
     png(f"benchmarks/refs/{scene}.exr", os.path.join(out, f"{scene}-reference.png"))
-    png(os.path.join(tmp, f"{scene}.uniform.0.exr"), os.path.join(out, f"{scene}-uniform.png"))
-    png(os.path.join(tmp, f"{scene}.hybrid.0.exr"), os.path.join(out, f"{scene}-adaptive.png"))
 
 labels = ["uniform", "cycles", "variance", "hybrid-r2-0.005", "hybrid"]
 desc = {
@@ -105,7 +104,7 @@ print("uniform render's of the same seed, mean ± standard error over the seeds 
 print(f"Run time {minutes} min; machine load (1, 5, 15 min) at the start {load}, at the end {load_end}.\n")
 verdict = []
 for scene, title in [("cbox-spheres", "cbox-spheres, 256×256 (uneven: glass sphere, caustic fireflies)"),
-                     ("veach-mis", "Veach MIS, 384×256 (uneven: glossy plates, four lights of different sizes)"),
+                     ("veach-mis", "Veach MIS, 384×256 (uneven: glossy plates, five lights of very different sizes)"),
                      ("cornell-box", "Cornell box, built in, 256×256 (even difficulty)")]:
     print(f"## {title}\n")
     print("| sampling | relMSE | × uniform | mean difference | per-seed mean difference | − uniform, same seed | samples | spp range |")
@@ -134,4 +133,6 @@ print("Default (`hybrid`), per scene: " + "; ".join(
 print(open("tools/adaptive_notes.md").read())
 PY
 mv docs/adaptive.md.tmp docs/adaptive.md
+rm -f "$out/cornell-box-uniform.png" "$out/cornell-box-adaptive.png"
+rm -rf "$tmp"
 echo "wrote docs/adaptive.md"

@@ -25,8 +25,8 @@ const P: f64 = 0.01;
 const TRUTH: f64 = (1.0 + P * FIREFLY + 1.0) / 2.0;
 
 fn value(x: u32, y: u32, index: u32, seed: u64) -> f64 {
-    let u = (hash_words(&[x as u64, y as u64, index as u64, seed]) >> 11) as f64
-        / (1u64 << 53) as f64;
+    let u =
+        (hash_words(&[x as u64, y as u64, index as u64, seed]) >> 11) as f64 / (1u64 << 53) as f64;
     if (x as usize) < W / 2 {
         // 1 + a firefly with probability P (u < P), else exactly 1.
         if u < P {
