@@ -5,8 +5,8 @@
 # SEEDS seeds (default 4), on two scenes of uneven difficulty, cbox-spheres
 # (glass sphere, caustic fireflies) and Veach's MIS scene (glossy plates under
 # lights of very different sizes, dark regions), and the built-in Cornell box
-# (even difficulty). About 60 renders of 256×256 or 384×256 at 64 spp: ~15
-# minutes on 2 idle cores.
+# (even difficulty). 60 renders of 256×256 or 384×256 at 64 spp: 23 minutes on
+# 2 cores at load 11-22 (an estimated 15 on idle cores).
 #
 # Usage (repository root, after `cargo build --release`; the references are
 # benchmarks/refs/{cbox-spheres,veach-mis,cornell-box}.exr from
