@@ -356,17 +356,41 @@ pub fn sample_splat(
     index: u32,
     counters: &mut Counters,
 ) -> Option<(Vec2, glam::Vec3)> {
-    let spec = job.film;
-    let inv = Vec2::new(1.0 / spec.width as f32, 1.0 / spec.height as f32);
     let mut stream = SampleStream::new(job.sampler, (px, py), index);
     let pos = Vec2::new(px as f32, py as f32) + stream.next_2d();
     let lens = stream.next_2d();
-    stream.seek(dims::CAMERA);
-    let ray = job.camera.generate_ray(pos * inv, lens);
-    let l = job
-        .integrator
-        .radiance(job.scene, lights, ray, &mut stream, counters);
+    let l = trace_camera_ray(
+        job,
+        lights,
+        pos * film_scale(job),
+        lens,
+        &mut stream,
+        counters,
+    );
     l.is_finite().then_some((pos, l))
+}
+
+/// 1 / film size: pixel coordinates to the camera's [0, 1)² film position.
+#[inline]
+fn film_scale(job: &RenderJob) -> Vec2 {
+    Vec2::new(1.0 / job.film.width as f32, 1.0 / job.film.height as f32)
+}
+
+/// The radiance along the camera ray through `film_pos` ([0, 1)²) and
+/// `lens`, with the stream moved past the camera's dimensions.
+#[inline]
+fn trace_camera_ray(
+    job: &RenderJob,
+    lights: &crate::scene::light::LightContext,
+    film_pos: Vec2,
+    lens: Vec2,
+    stream: &mut SampleStream,
+    counters: &mut Counters,
+) -> glam::Vec3 {
+    stream.seek(dims::CAMERA);
+    let ray = job.camera.generate_ray(film_pos, lens);
+    job.integrator
+        .radiance(job.scene, lights, ray, stream, counters)
 }
 
 /// One sample of a pixel: its radiance and filter weight, or a dropped
@@ -389,23 +413,17 @@ pub fn sample_pixel(
     index: u32,
     counters: &mut Counters,
 ) -> PixelSample {
-    let spec = job.film;
-    let inv = Vec2::new(1.0 / spec.width as f32, 1.0 / spec.height as f32);
     let mut stream = SampleStream::new(job.sampler, (px, py), index);
-    let (offset, weight) = spec.filter.sample(stream.next_2d());
+    let (offset, weight) = job.film.filter.sample(stream.next_2d());
     let lens = stream.next_2d();
-    stream.seek(dims::CAMERA);
-    let film_pos = (Vec2::new(px as f32 + 0.5, py as f32 + 0.5) + offset) * inv;
+    let film_pos = (Vec2::new(px as f32 + 0.5, py as f32 + 0.5) + offset) * film_scale(job);
     // Like Mitsuba's hdrfilm (sample_border = false), the filter is
     // truncated at the film's edge and renormalized: a sample off the film
     // counts with weight 0.
     if !(film_pos.cmpge(Vec2::ZERO).all() && film_pos.cmplt(Vec2::ONE).all()) {
         return PixelSample::Value(glam::Vec3::ZERO, 0.0);
     }
-    let ray = job.camera.generate_ray(film_pos, lens);
-    let l = job
-        .integrator
-        .radiance(job.scene, lights, ray, &mut stream, counters);
+    let l = trace_camera_ray(job, lights, film_pos, lens, &mut stream, counters);
     if l.is_finite() && weight.is_finite() {
         PixelSample::Value(l, weight)
     } else {

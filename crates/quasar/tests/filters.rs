@@ -203,24 +203,7 @@ fn filter_names_parse() {
 fn box_filter_antialiases_an_edge_that_none_jaggies() {
     let n = 48;
     let scene = |filter: &str, sampler: &str| {
-        let xml = format!(
-            r#"<scene version="3.0.0">
-              <integrator type="path"><integer name="max_depth" value="1"/></integrator>
-              <sensor type="perspective">
-                <float name="fov" value="30"/>
-                <transform name="to_world"><lookat origin="0, 0, 5" target="0, 0, 0" up="0, 1, 0"/></transform>
-                <sampler type="{sampler}"><integer name="sample_count" value="16"/></sampler>
-                <film type="hdrfilm"><integer name="width" value="{n}"/><integer name="height" value="{n}"/>
-                  <rfilter type="{filter}"/></film>
-              </sensor>
-              <shape type="rectangle">
-                <transform name="to_world">
-                  <scale value="10"/><rotate z="1" angle="20"/><translate x="9.3969" y="3.4202"/>
-                </transform>
-                <emitter type="area"><rgb name="radiance" value="1"/></emitter>
-              </shape>
-            </scene>"#
-        );
+        let xml = edge_scene_xml(n, filter, (sampler, 16, 0), "1", 9.3969);
         load_scene_str(&xml, "edge.xml".as_ref(), &LoadOptions::default()).unwrap()
     };
     let residual = |filter: &str| -> (f64, bool) {
@@ -273,6 +256,38 @@ fn box_filter_antialiases_an_edge_that_none_jaggies() {
     );
 }
 
+/// An n×n view of the tilted edge of a large rectangle emitting
+/// `radiance` (direct emission only) whose centre is moved `x` to the
+/// right: at x = 9.3969 the edge crosses the view, at x = 0 the rectangle
+/// covers it.
+fn edge_scene_xml(
+    n: usize,
+    filter: &str,
+    (sampler, spp, seed): (&str, u32, u64),
+    radiance: &str,
+    x: f32,
+) -> String {
+    format!(
+        r#"<scene version="3.0.0">
+          <integrator type="path"><integer name="max_depth" value="1"/></integrator>
+          <sensor type="perspective">
+            <float name="fov" value="30"/>
+            <transform name="to_world"><lookat origin="0, 0, 5" target="0, 0, 0" up="0, 1, 0"/></transform>
+            <sampler type="{sampler}"><integer name="sample_count" value="{spp}"/>
+              <integer name="seed" value="{seed}"/></sampler>
+            <film type="hdrfilm"><integer name="width" value="{n}"/><integer name="height" value="{n}"/>
+              <rfilter type="{filter}"/></film>
+          </sensor>
+          <shape type="rectangle">
+            <transform name="to_world">
+              <scale value="10"/><rotate z="1" angle="20"/><translate x="{x}" y="3.4202"/>
+            </transform>
+            <emitter type="area"><rgb name="radiance" value="{radiance}"/></emitter>
+          </shape>
+        </scene>"#
+    )
+}
+
 /// Splatting and filter importance sampling estimate the same filtered
 /// image: on a tilted emitter edge, with the gaussian and the tent, the
 /// 8×8 block means of the two agree within 4.5 standard errors (from each
@@ -283,34 +298,13 @@ fn box_filter_antialiases_an_edge_that_none_jaggies() {
 fn splatting_and_filter_importance_sampling_agree() {
     use quasar::render::Reconstruction;
     let n = 32;
-    let xml = |filter: &str, offset: f32, seed: u64| {
-        format!(
-            r#"<scene version="3.0.0">
-              <integrator type="path"><integer name="max_depth" value="1"/></integrator>
-              <sensor type="perspective">
-                <float name="fov" value="30"/>
-                <transform name="to_world"><lookat origin="0, 0, 5" target="0, 0, 0" up="0, 1, 0"/></transform>
-                <sampler type="independent"><integer name="sample_count" value="64"/>
-                  <integer name="seed" value="{seed}"/></sampler>
-                <film type="hdrfilm"><integer name="width" value="{n}"/><integer name="height" value="{n}"/>
-                  <rfilter type="{filter}"/></film>
-              </sensor>
-              <shape type="rectangle">
-                <transform name="to_world">
-                  <scale value="10"/><rotate z="1" angle="20"/><translate x="{offset}" y="3.4202"/>
-                </transform>
-                <emitter type="area"><rgb name="radiance" value="2, 1, 0.5"/></emitter>
-              </shape>
-            </scene>"#
-        )
-    };
     let opts = RenderOptions {
         sample_range: (0, 64),
         tile_size: 8,
         time_limit: None,
     };
     let render_mode = |filter: &str, offset: f32, mode: Reconstruction, seed: u64| {
-        let src = xml(filter, offset, seed);
+        let src = edge_scene_xml(n, filter, ("independent", 64, seed), "2, 1, 0.5", offset);
         let mut s = load_scene_str(&src, "edge.xml".as_ref(), &LoadOptions::default()).unwrap();
         s.film.reconstruction = mode;
         let (film, _) = render(&s.job(), &opts, &|_| {}, &AtomicBool::new(false));

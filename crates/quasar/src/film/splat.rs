@@ -73,7 +73,11 @@ impl SplatStats {
 /// Pixels beyond a sample's own pixel that its splat can reach, on each
 /// side: a sample in [x, x+1) reaches the pixel q when |q + ½ − x| < r.
 pub fn margin(filter: &Filter) -> u32 {
-    (filter.radius() - 0.5).ceil().max(0.0) as u32
+    margin_of_radius(filter.radius())
+}
+
+fn margin_of_radius(radius: f32) -> u32 {
+    (radius - 0.5).ceil().max(0.0) as u32
 }
 
 /// Knots of [`SplatKernel`]'s table per pixel of radius.
@@ -155,7 +159,7 @@ impl SplatTile {
         kernel: &SplatKernel,
         film: (u32, u32),
     ) -> Self {
-        let m = (kernel.radius - 0.5).ceil().max(0.0) as i64;
+        let m = margin_of_radius(kernel.radius) as i64;
         let (w, h) = (
             size.0 as usize + 2 * m as usize,
             size.1 as usize + 2 * m as usize,
