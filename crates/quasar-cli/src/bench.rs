@@ -418,6 +418,8 @@ fn bench_rays(args: RaysArgs) -> Result<(), Failure> {
             "build_ms": build_ms,
             "threads": threads,
             "bvh_width": if scene.bvh_width() == BvhWidth::Eight { 8 } else { 4 },
+            "bvh_nodes": scene.bvh().node_count(),
+            "bvh_mean_fill": scene.bvh().mean_fill(),
             "mrays_per_s": mrays,
             "hits": hits,
             "memory": {
@@ -430,9 +432,11 @@ fn bench_rays(args: RaysArgs) -> Result<(), Failure> {
         println!("{}", serde_json::to_string_pretty(&out).expect("json"));
     } else {
         println!(
-            "{}: {triangles} triangles, {}-wide BVH build {build_ms:.1} ms, {per_tri:.1} bytes/triangle",
+            "{}: {triangles} triangles, {}-wide BVH build {build_ms:.1} ms, {per_tri:.1} bytes/triangle, {} nodes of {:.2} children",
             args.mesh.display(),
-            if scene.bvh_width() == BvhWidth::Eight { 8 } else { 4 }
+            if scene.bvh_width() == BvhWidth::Eight { 8 } else { 4 },
+            scene.bvh().node_count(),
+            scene.bvh().mean_fill(),
         );
         println!("batch        rays     hit%   Mrays/s 1 thread   Mrays/s {threads} threads");
         for &(name, many, one, h, n) in &figures {

@@ -81,6 +81,17 @@ fn matches_brute_force(width: BvhWidth, n: usize) {
     };
     assert_eq!(scene.bvh_width(), width);
     assert!(scene.primitive_count() > 60_000);
+    if width == BvhWidth::Eight {
+        // The SAH collapse fills the nodes (2,135 of 6.64 children; the
+        // greedy collapse it replaced gave 4,310 nodes).
+        let fill = scene.bvh().mean_fill();
+        assert!(fill > 6.3, "mean node fill {fill}");
+        assert!(
+            scene.bvh().node_count() < 2_600,
+            "{} nodes",
+            scene.bvh().node_count()
+        );
+    }
     let mut hits = 0;
     for (i, ray) in bunny_rays(&scene, n).iter().enumerate() {
         let fast = scene.intersect(ray);

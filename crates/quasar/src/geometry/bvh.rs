@@ -16,6 +16,7 @@
 use super::aabb::Aabb;
 use super::ray::Ray;
 use glam::Vec3A;
+use rayon::prelude::*;
 use std::mem::MaybeUninit;
 
 const BINS: usize = 32;
@@ -27,6 +28,8 @@ pub(crate) const BLOCK: usize = 4;
 const TRAVERSAL_COST: f32 = 1.0;
 /// Subtrees at least this large are built in parallel.
 const PARALLEL_MIN: usize = 4096;
+/// Nodes at least this large are binned in parallel.
+const PARALLEL_BINNING: usize = 32768;
 /// Depth below which splits are object medians.
 pub(crate) const SAH_DEPTH: usize = 48;
 
@@ -267,6 +270,8 @@ fn blocks(n: u32) -> f32 {
 struct Binning {
     min: Vec3A,
     scale: Vec3A,
+    /// The last bin's index, as a float (for the clamp).
+    last: Vec3A,
     /// Bins in use: fewer for small nodes, whose cost is otherwise the
     /// sweep over empty bins.
     bins: usize,
@@ -282,6 +287,7 @@ impl Binning {
         Binning {
             min: cb.min,
             scale: Vec3A::new(s(e.x), s(e.y), s(e.z)),
+            last: Vec3A::splat((bins - 1) as f32),
             bins,
         }
     }
@@ -289,9 +295,11 @@ impl Binning {
     /// The bin of centroid `c` on each axis.
     #[inline(always)]
     fn bins(&self, c: Vec3A) -> [usize; 3] {
-        let t = truncate((c - self.min) * self.scale);
-        // NaN truncates to i32::MIN, which the clamp also catches.
-        t.map(|i| (i as u32 as usize).min(self.bins - 1))
+        // Clamped before truncation (one `minps`): the offset is never
+        // negative since `min` is the least centroid, and `minps` gives
+        // its second operand, the last bin, for a NaN.
+        let t = truncate(((c - self.min) * self.scale).min(self.last));
+        t.map(|i| i as u32 as usize)
     }
 
     #[inline(always)]
@@ -400,31 +408,94 @@ fn append(nodes: &mut Vec<Node>, sub: Vec<Node>) -> usize {
     base
 }
 
+/// Primitive counts and bounds of the bins on each axis; only the bins in
+/// use are initialized (filling all 3 x 32 boxes for every node was about
+/// 5% of the build's instructions).
+struct Bins {
+    counts: [[u32; BINS]; 3],
+    boxes: [[MaybeUninit<Box3A>; BINS]; 3],
+}
+
+impl Bins {
+    /// Empties the first `nb` boxes (the others stay uninitialized).
+    #[inline(always)]
+    fn init(&mut self, nb: usize) {
+        for axis_boxes in &mut self.boxes {
+            for x in &mut axis_boxes[..nb] {
+                x.write(Box3A::EMPTY);
+            }
+        }
+    }
+
+    /// Bins `prims`.
+    fn add(&mut self, prims: &[BuildPrim], binning: &Binning) {
+        for p in prims {
+            let b = binning.bins(p.centroid());
+            for axis in 0..3 {
+                // `Binning::bins` clamps to `nb - 1`.
+                self.counts[axis][b[axis]] += 1;
+                let slot = &mut self.boxes[axis][b[axis]];
+                // SAFETY: bins below `nb` were initialized in `init`.
+                slot.write(unsafe { slot.assume_init() }.union(p.bounds));
+            }
+        }
+    }
+
+    /// The bins of both sets of primitives. Counts add and boxes unite
+    /// exactly, in any order, so the tree does not depend on how the
+    /// primitives were split among threads.
+    fn merge(mut self, o: &Bins, nb: usize) -> Bins {
+        for axis in 0..3 {
+            for i in 0..nb {
+                self.counts[axis][i] += o.counts[axis][i];
+                // SAFETY: both were initialized below `nb` in `init`.
+                let u = unsafe {
+                    self.boxes[axis][i]
+                        .assume_init()
+                        .union(o.boxes[axis][i].assume_init())
+                };
+                self.boxes[axis][i].write(u);
+            }
+        }
+        self
+    }
+}
+
 /// The cheapest binned SAH split, in units of one block test.
 fn best_split(prims: &[BuildPrim], binning: &Binning, parent_area: f32) -> Option<Split> {
     if parent_area <= 0.0 {
         return None;
     }
     let nb = binning.bins;
-    // Only the `nb` bins in use are initialized: filling all 3 x 32 boxes
-    // for every node was about 5% of the build's instructions.
-    let mut counts = [[0u32; BINS]; 3];
-    let mut boxes = [[MaybeUninit::<Box3A>::uninit(); BINS]; 3];
-    for axis_boxes in &mut boxes {
-        for b in &mut axis_boxes[..nb] {
-            b.write(Box3A::EMPTY);
-        }
-    }
-    for p in prims {
-        let b = binning.bins(p.centroid());
-        for axis in 0..3 {
-            // `Binning::bins` clamps to `nb - 1`.
-            counts[axis][b[axis]] += 1;
-            let slot = &mut boxes[axis][b[axis]];
-            // SAFETY: bins below `nb` were initialized above.
-            slot.write(unsafe { slot.assume_init() }.union(p.bounds));
-        }
-    }
+    // The top nodes are binned in parallel: below them the subtrees are
+    // built in parallel, but the root's binning alone is a sequential pass
+    // over all primitives.
+    // (Built in place: moving the 3.4 kB of bins cost a `memcpy` a node.)
+    let parallel;
+    let mut sequential = Bins {
+        counts: [[0; BINS]; 3],
+        boxes: [[MaybeUninit::uninit(); BINS]; 3],
+    };
+    let Bins { counts, boxes } = if prims.len() >= PARALLEL_BINNING {
+        parallel = prims
+            .par_chunks(PARALLEL_BINNING / 2)
+            .map(|c| {
+                let mut b = Bins {
+                    counts: [[0; BINS]; 3],
+                    boxes: [[MaybeUninit::uninit(); BINS]; 3],
+                };
+                b.init(nb);
+                b.add(c, binning);
+                b
+            })
+            .reduce_with(|a, b| a.merge(&b, nb))
+            .expect("non-empty");
+        &parallel
+    } else {
+        sequential.init(nb);
+        sequential.add(prims, binning);
+        &sequential
+    };
     let mut best: Option<Split> = None;
     for axis in 0..3 {
         if binning.scale[axis] == 0.0 {

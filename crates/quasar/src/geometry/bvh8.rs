@@ -1,11 +1,15 @@
 //! An 8-wide BVH traversed with AVX2 (x86-64 CPUs that have it; the
 //! 4-wide SSE2 hierarchy of [`super::bvh_wide`] is the fallback).
 //!
-//! Collapse as in the 4-wide BVH: the interior child with the largest
-//! surface area is opened until a node has eight children (the BVH8 of
-//! Embree). Nodes are 224 bytes: the six box planes of the eight children
-//! as one AVX register each and eight 32-bit child references (the leaf
-//! references of [`super::bvh_wide::Leaf`]).
+//! The binary tree is collapsed by the SAH-optimal dynamic program of
+//! [`super::wide_collapse`] (Ylitie et al. 2017): it fills the nodes
+//! (bunny: 2,135 nodes of 6.6 children, where the greedy collapse of the
+//! 4-wide layout gave 4,310) and merges small bottom subtrees into leaves
+//! of up to eight packets, their cost counted in pairs of packets. Nodes
+//! are 224 bytes: the six box planes of the eight children as one AVX
+//! register each and eight 32-bit child references (the leaf references
+//! of [`super::bvh_wide::Leaf`]). The slab test is one fused
+//! multiply-add a plane, made conservative per ray (see `RayBoxes`).
 //!
 //! The traversal functions are `#[target_feature(enable = "avx2,fma")]`
 //! with the leaf test inlined: a leaf's triangle packets are tested two at
@@ -20,14 +24,25 @@
 
 use super::aabb::Aabb;
 use super::bvh::{Bvh, SAH_DEPTH};
-use super::bvh_wide::{collapse_children, make_leaf, Leaf, EMPTY, LEAF, SLAB_SCALE};
+use super::bvh_wide::{make_leaf_of, Leaf, EMPTY, LEAF, MAX_LEAF_PACKETS, SLAB_SCALE};
 use super::ray::Ray;
 use super::simd::Lanes;
 use super::simd8::F8;
 use super::triangle::RayShear;
 use super::triangle_packet::{PacketRay, TrianglePacket, LANES};
-use glam::Vec2;
+use super::wide_collapse::{Collapse, CollapseCosts};
+use glam::{Vec2, Vec3A};
 use std::mem::MaybeUninit;
+
+/// The collapse's costs, in units of one node test: a pair of packets
+/// (the watertight test on eight lanes) costs about one and a half node
+/// tests; the instruction counts per ray hardly move between 1 and 4.
+const COSTS: CollapseCosts = CollapseCosts {
+    node: 1.0,
+    pair: 1.5,
+    max_packets: 8,
+};
+const _: () = assert!(COSTS.max_packets <= MAX_LEAF_PACKETS);
 
 /// Children per node.
 pub const WIDTH: usize = 8;
@@ -52,10 +67,30 @@ pub(crate) struct Bvh8 {
     root: u32,
 }
 
+/// Largest `|1/d|` the slab test uses (see [`RayBoxes::new`]).
+const MAX_INV_D: f32 = 1.8e19; // about 2^64
+
 /// The per-ray constants of the slab test.
+///
+/// The slab distances are one fused multiply-add each, `t = p · (1/d) −
+/// o · (1/d)`, instead of the `(p − o) · (1/d)` of the 4-wide layout. The
+/// product is exact inside the FMA, so besides the final rounding (a
+/// relative error, covered with the reciprocal's by [`SLAB_SCALE`]) the
+/// only error is the rounding of `o · (1/d)`, at most `2^-24 |o / d|`.
+/// The constant is moved by four times that bound, up for the near planes
+/// and down for the far planes, so the computed near distance is at most
+/// the exact one times `1 + 2^-23`, the far one at least the exact one
+/// times `1 - 2^-23` (`1/d` rounded included), and the test, with the
+/// same [`SLAB_SCALE`], never misses a box the exact ray meets (the bound
+/// the 4-wide test keeps too). `|1/d|` is clamped to [`MAX_INV_D`] (a zero
+/// component would give `∞ − ∞`); with the shift's floor of
+/// `2^-22 · |1/d|` (world units: `2^-22`, the `max(|o|, 1)` below) that
+/// still holds for distances under about `10^12`.
 struct RayBoxes {
-    o: [F8; 3],
     inv_d: [F8; 3],
+    /// `−(o · 1/d)` moved down (near planes) and up (far planes).
+    near_c: [F8; 3],
+    far_c: [F8; 3],
     near: [usize; 3],
     far: [usize; 3],
 }
@@ -68,34 +103,33 @@ impl RayBoxes {
         let inv = ray.d.recip();
         // By the sign of 1/d, so that d = -0 (1/d = -inf) picks max as near.
         let neg = [inv.x < 0.0, inv.y < 0.0, inv.z < 0.0];
+        let inv = Vec3A::from(inv).clamp(Vec3A::splat(-MAX_INV_D), Vec3A::splat(MAX_INV_D));
+        let o = Vec3A::from(ray.o);
+        let q = o * inv;
+        let slack = Vec3A::splat(2.0 * f32::EPSILON) * inv.abs() * o.abs().max(Vec3A::ONE);
+        let (nc, fc) = (-q - slack, slack - q);
+        let s3 = |v: Vec3A| [F8::splat(v.x), F8::splat(v.y), F8::splat(v.z)];
         RayBoxes {
-            o: [F8::splat(ray.o.x), F8::splat(ray.o.y), F8::splat(ray.o.z)],
-            inv_d: [F8::splat(inv.x), F8::splat(inv.y), F8::splat(inv.z)],
+            inv_d: s3(inv),
+            near_c: s3(nc),
+            far_c: s3(fc),
             near: std::array::from_fn(|a| 2 * a + neg[a] as usize),
             far: std::array::from_fn(|a| 2 * a + 1 - neg[a] as usize),
         }
     }
 
     /// Entry distances and the mask of children the ray meets in
-    /// [0, t_max]: the computation of the 4-wide `RayBoxes::hit`, so the
-    /// same boxes are hit.
+    /// [0, t_max], conservatively.
     #[inline(always)]
     fn hit(&self, node: &Node8, t_max: f32) -> (F8, u32) {
         let p = &node.planes;
         // SAFETY: `self` holds `F8`s, so the CPU has AVX2.
         let ld = |i: usize| unsafe { F8::load(&p[i]) };
         let splat = |x: f32| unsafe { F8::splat(x) };
-        let slab = |i: usize, a: usize| (ld(i) - self.o[a]) * self.inv_d[a];
-        let (nx, ny, nz) = (
-            slab(self.near[0], 0),
-            slab(self.near[1], 1),
-            slab(self.near[2], 2),
-        );
-        let (fx, fy, fz) = (
-            slab(self.far[0], 0),
-            slab(self.far[1], 1),
-            slab(self.far[2], 2),
-        );
+        let near = |a: usize| ld(self.near[a]).mul_add(self.inv_d[a], self.near_c[a]);
+        let far = |a: usize| ld(self.far[a]).mul_add(self.inv_d[a], self.far_c[a]);
+        let (nx, ny, nz) = (near(0), near(1), near(2));
+        let (fx, fy, fz) = (far(0), far(1), far(2));
         let t0 = nx.max(ny.max(nz.max(splat(0.0))));
         let t1 = fx.min(fy.min(fz.min(splat(t_max)))) * splat(SLAB_SCALE);
         (t0, t0.le(t1).bits())
@@ -170,11 +204,12 @@ impl Bvh8 {
     /// Collapses a binary BVH, appending the leaves' slots to `slots`.
     pub(crate) fn build(bvh: &Bvh, slots: &mut Vec<u32>, analytic: &impl Fn(u32) -> bool) -> Bvh8 {
         let mut w = Bvh8 {
-            nodes: Vec::with_capacity(bvh.nodes.len() / 7 + 1),
+            nodes: Vec::with_capacity(bvh.nodes.len() / 10 + 1),
             root: EMPTY,
         };
         if !bvh.nodes.is_empty() {
-            w.root = w.collapse(bvh, 0, slots, analytic);
+            let plan = Collapse::<WIDTH>::new(bvh, &COSTS);
+            w.root = w.collapse(bvh, &plan, 0, slots, analytic);
         }
         w
     }
@@ -182,14 +217,15 @@ impl Bvh8 {
     fn collapse(
         &mut self,
         bvh: &Bvh,
+        plan: &Collapse<WIDTH>,
         index: usize,
         slots: &mut Vec<u32>,
         analytic: &impl Fn(u32) -> bool,
     ) -> u32 {
-        if bvh.nodes[index].count > 0 {
-            return make_leaf(bvh, index, slots, analytic);
+        if plan.is_leaf(index) {
+            return make_leaf_of(bvh, plan.prims(index), slots, analytic);
         }
-        let (kids, k) = collapse_children::<WIDTH>(bvh, index);
+        let (kids, k) = plan.children(bvh, index);
         let me = self.nodes.len();
         self.nodes.push(Node8 {
             planes: [
@@ -204,7 +240,7 @@ impl Bvh8 {
         });
         for (lane, &kid) in kids[..k].iter().enumerate() {
             let b: Aabb = bvh.nodes[kid].bounds;
-            let r = self.collapse(bvh, kid, slots, analytic);
+            let r = self.collapse(bvh, plan, kid, slots, analytic);
             let n = &mut self.nodes[me];
             for a in 0..3 {
                 n.planes[2 * a][lane] = b.min[a];
@@ -213,6 +249,16 @@ impl Bvh8 {
             n.child[lane] = r;
         }
         me as u32
+    }
+
+    /// Mean number of children of the interior nodes.
+    pub(crate) fn mean_fill(&self) -> f64 {
+        let kids: usize = self
+            .nodes
+            .iter()
+            .map(|n| n.child.iter().filter(|&&c| c != EMPTY).count())
+            .sum();
+        kids as f64 / self.nodes.len().max(1) as f64
     }
 
     /// Number of nodes.

@@ -73,6 +73,8 @@ pub(crate) const SLAB_SCALE: f32 = 1.0 + 2.0 * 3.0 * f32::EPSILON;
 const STACK: usize = 256;
 const _: () = assert!((WIDTH - 1) * (SAH_DEPTH + 33) < STACK);
 const _: () = assert!(MAX_LEAF.div_ceil(BLOCK) < 1 << (30 - COUNT_SHIFT));
+/// Most packets a leaf reference holds.
+pub(crate) const MAX_LEAF_PACKETS: usize = (1 << (30 - COUNT_SHIFT)) - 1;
 const _: () = assert!(BLOCK == LANES);
 
 #[derive(Clone, Copy, Debug)]
@@ -224,8 +226,20 @@ pub(crate) fn make_leaf(
     analytic: &impl Fn(u32) -> bool,
 ) -> u32 {
     let node = &bvh.nodes[index];
+    let first = node.offset as usize;
+    make_leaf_of(bvh, first..first + node.count as usize, slots, analytic)
+}
+
+/// Appends the slots of the primitives at positions `range` of the binary
+/// order (padded to whole packets) and returns their leaf reference.
+pub(crate) fn make_leaf_of(
+    bvh: &Bvh,
+    range: Range<usize>,
+    slots: &mut Vec<u32>,
+    analytic: &impl Fn(u32) -> bool,
+) -> u32 {
     let start = slots.len();
-    let prims = &bvh.order[node.offset as usize..node.offset as usize + node.count as usize];
+    let prims = &bvh.order[range];
     let has_analytic = prims.iter().any(|&p| analytic(p));
     slots.extend_from_slice(prims);
     let packets = prims.len().div_ceil(BLOCK);
@@ -384,6 +398,21 @@ impl WideBvh {
             Nodes::Four { nodes, .. } => nodes.len(),
             #[cfg(target_arch = "x86_64")]
             Nodes::Eight(b) => b.node_count(),
+        }
+    }
+
+    /// Mean number of children of an interior node (the node fill).
+    pub fn mean_fill(&self) -> f64 {
+        match &self.nodes {
+            Nodes::Four { nodes, .. } => {
+                let kids: usize = nodes
+                    .iter()
+                    .map(|n| n.child.iter().filter(|&&c| c != EMPTY).count())
+                    .sum();
+                kids as f64 / nodes.len().max(1) as f64
+            }
+            #[cfg(target_arch = "x86_64")]
+            Nodes::Eight(b) => b.mean_fill(),
         }
     }
 

@@ -13,6 +13,7 @@ pub mod simd;
 pub mod simd8;
 pub mod triangle;
 pub mod triangle_packet;
+mod wide_collapse;
 
 pub use aabb::Aabb;
 pub use bvh::Bvh;

@@ -44,6 +44,15 @@ impl F8 {
         F8(_mm256_loadu_ps(v.as_ptr()))
     }
 
+    /// `self · b + c` with one rounding (fused multiply-add). Not used by
+    /// the triangle test, whose lanes must round as the scalar code does;
+    /// the box test of [`super::bvh8`] bounds its error itself.
+    #[inline(always)]
+    pub fn mul_add(self, b: F8, c: F8) -> F8 {
+        // SAFETY: `F8`s exist where AVX2 and FMA were detected.
+        F8(unsafe { _mm256_fmadd_ps(self.0, b.0, c.0) })
+    }
+
     /// The lanes as an array.
     #[inline(always)]
     pub fn to_array(self) -> [f32; 8] {

@@ -232,6 +232,11 @@ impl Scene {
         })
     }
 
+    /// The wide BVH (for statistics: node count, fill, memory).
+    pub fn bvh(&self) -> &WideBvh {
+        &self.bvh
+    }
+
     /// The BVH layout in use.
     pub fn bvh_width(&self) -> BvhWidth {
         self.bvh.width()
