@@ -87,7 +87,7 @@ impl FilmSpec {
     /// The pixels whose samples are taken: the crop window, grown by the
     /// splat margin (clipped to the film) so that a crop's pixels equal
     /// the full image's. Offset and size, full-film coordinates.
-    fn sample_region(&self) -> ((u32, u32), (u32, u32)) {
+    pub fn sample_region(&self) -> ((u32, u32), (u32, u32)) {
         let m = if self.splats() {
             splat::margin(&self.filter)
         } else {

@@ -47,9 +47,12 @@ use crate::error::{Error, Result};
 use crate::film::adaptive::{
     active_pixels, allocate_budget, allocate_towards, is_class_a, per_sample_errors, AdaptiveParams,
 };
+use crate::film::compensated_splat::CompensatedSplats;
+use crate::film::splat::SplatKernel;
 use crate::film::{Film, PixelStats};
 use crate::integrator::Counters;
-use crate::render::{sample_pixel, PixelSample, Progress, RenderJob, RenderStats};
+use crate::render::{sample_pixel, sample_splat, PixelSample, Progress, RenderJob, RenderStats};
+use glam::{Vec2, Vec3};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::{Duration, Instant};
@@ -193,10 +196,31 @@ pub struct RoundInfo {
 /// pure function of its arguments; rays cast go into the counters.
 pub type SampleFn<'a> = dyn Fn((u32, u32), u32, &mut Counters) -> PixelSample + Sync + 'a;
 
+/// A splatting sample source for [`sample_adaptively_splatted`]: sample
+/// `index` of pixel `(x, y)` as its film position (in pixels of the
+/// adaptive film, inside the pixel) and radiance, or None for a NaN or
+/// infinite sample.
+pub type SplatFn<'a> = dyn Fn((u32, u32), u32, &mut Counters) -> Option<(Vec2, Vec3)> + Sync + 'a;
+
+/// How a round's samples reach the film.
+#[derive(Clone, Copy)]
+enum Source<'a, 'b> {
+    /// One pixel per sample, with its filter weight.
+    Pixel(&'a SampleFn<'b>),
+    /// Splatted into the pixels of the filter's footprint.
+    Splat(&'a SplatFn<'b>, &'a SplatKernel),
+}
+
 /// Renders `job` adaptively. `progress` is called from worker threads after
 /// each tile; `on_round` after each round with the film so far; `cancel`
 /// stops at the next tile. Returns the film (all samples), the statistics
 /// and the number of rounds.
+///
+/// With a splatting film ([`crate::render::FilmSpec::splats`]) the samples
+/// are splatted as in [`crate::render::render`] and the image is made of
+/// the splats, while the decisions read each pixel's own samples (see
+/// [`sample_adaptively_splatted`]); pixels of a crop window's margin are
+/// sampled too and count in the budget, as in a uniform render.
 pub fn render_adaptive(
     job: &RenderJob,
     options: &AdaptiveOptions,
@@ -204,15 +228,65 @@ pub fn render_adaptive(
     on_round: &mut dyn FnMut(RoundInfo, &Film),
     cancel: &AtomicBool,
 ) -> Result<(Film, RenderStats, u32)> {
-    let (cw, ch) = job.film.crop_size;
-    let (ox, oy) = job.film.crop_offset;
     let lights = job.scene.light_context();
+    if !job.film.splats() {
+        let (cw, ch) = job.film.crop_size;
+        let (ox, oy) = job.film.crop_offset;
+        let sample = |(x, y): (u32, u32), index: u32, counters: &mut Counters| {
+            sample_pixel(job, &lights, (ox + x, oy + y), index, counters)
+        };
+        return adaptive_loop(
+            (cw as usize, ch as usize),
+            Source::Pixel(&sample),
+            options,
+            progress,
+            on_round,
+            cancel,
+        );
+    }
+    let ((rx, ry), (rw, rh)) = job.film.sample_region();
+    let kernel = SplatKernel::new(&job.film.filter);
     let sample = |(x, y): (u32, u32), index: u32, counters: &mut Counters| {
-        sample_pixel(job, &lights, (ox + x, oy + y), index, counters)
+        sample_splat(job, &lights, (rx + x, ry + y), index, counters)
+            .map(|(pos, l)| (pos - Vec2::new(rx as f32, ry as f32), l))
     };
-    sample_adaptively(
-        (cw as usize, ch as usize),
-        &sample,
+    // The region's edges inside the film are margins: splats clip there
+    // only because the film's pixels beyond them are not kept.
+    let (cx, cy) = (job.film.crop_offset.0 - rx, job.film.crop_offset.1 - ry);
+    let (cw, ch) = job.film.crop_size;
+    let whole = (cx, cy, cw, ch) == (0, 0, rw, rh);
+    let crop = |f: &Film| f.crop(cx as usize, cy as usize, cw as usize, ch as usize);
+    let mut cropped_rounds = |info: RoundInfo, f: &Film| {
+        if whole {
+            on_round(info, f)
+        } else {
+            on_round(info, &crop(f))
+        }
+    };
+    let (film, stats, rounds) = adaptive_loop(
+        (rw as usize, rh as usize),
+        Source::Splat(&sample, &kernel),
+        options,
+        progress,
+        &mut cropped_rounds,
+        cancel,
+    )?;
+    Ok((if whole { film } else { crop(&film) }, stats, rounds))
+}
+
+/// The adaptive loop of [`render_adaptive`] over any sample source of a
+/// `width × height` film (tests and studies use synthetic integrands).
+pub fn sample_adaptively(
+    size: (usize, usize),
+    sample: &SampleFn,
+    options: &AdaptiveOptions,
+    progress: &(dyn Fn(Progress) + Sync),
+    on_round: &mut dyn FnMut(RoundInfo, &Film),
+    cancel: &AtomicBool,
+) -> Result<(Film, RenderStats, u32)> {
+    adaptive_loop(
+        size,
+        Source::Pixel(sample),
         options,
         progress,
         on_round,
@@ -220,11 +294,38 @@ pub fn render_adaptive(
     )
 }
 
-/// The adaptive loop of [`render_adaptive`] over any sample source of a
-/// `width × height` film (tests and studies use synthetic integrands).
-pub fn sample_adaptively(
+/// [`sample_adaptively`] with a splatting film: every sample is splatted
+/// into the pixels of `kernel`'s footprint and the film's image is made of
+/// the splats ([`crate::film::splat`]), while the error estimates read each
+/// pixel's own samples (`Film::pixels`, weight 1 each), which are
+/// independent of their neighbours as the estimates assume.
+///
+/// Where sampling density changes across a footprint, a splatted pixel
+/// weights its neighbours' samples by their density; the dilation of the
+/// active set keeps the density smooth, and `tools/adaptive.sh` measures
+/// the bias this leaves in the image mean (`docs/adaptive.md`).
+pub fn sample_adaptively_splatted(
+    size: (usize, usize),
+    sample: &SplatFn,
+    kernel: &SplatKernel,
+    options: &AdaptiveOptions,
+    progress: &(dyn Fn(Progress) + Sync),
+    on_round: &mut dyn FnMut(RoundInfo, &Film),
+    cancel: &AtomicBool,
+) -> Result<(Film, RenderStats, u32)> {
+    adaptive_loop(
+        size,
+        Source::Splat(sample, kernel),
+        options,
+        progress,
+        on_round,
+        cancel,
+    )
+}
+
+fn adaptive_loop(
     (w, h): (usize, usize),
-    sample: &SampleFn,
+    source: Source,
     options: &AdaptiveOptions,
     progress: &(dyn Fn(Progress) + Sync),
     on_round: &mut dyn FnMut(RoundInfo, &Film),
@@ -233,7 +334,10 @@ pub fn sample_adaptively(
     options.validate()?;
     let start = Instant::now();
     let n_pix = (w * h) as u64;
-    let mut film = Film::new(w, h);
+    let mut film = match source {
+        Source::Pixel(_) => Film::new(w, h),
+        Source::Splat(..) => Film::new_splatted(w, h),
+    };
     let mut half = Film::new(w, h);
     let g = options.granule.max(1) as u64;
     let (min_spp, max_spp) = (options.min_spp as u64, options.max_spp as u64);
@@ -242,7 +346,7 @@ pub fn sample_adaptively(
         _ => n_pix * max_spp,
     };
     let ctx = RoundContext {
-        sample,
+        source,
         options,
         start,
         total,
@@ -255,13 +359,29 @@ pub fn sample_adaptively(
     };
     let mut counts = vec![0u64; w * h];
     let mut add = vec![min_spp; w * h];
+    // Splatting: each pixel's splats, weighted by 1 / its samples taken.
+    let mut splats = match source {
+        Source::Splat(_, kernel) => Some(CompensatedSplats::new(w, h, kernel)),
+        Source::Pixel(_) => None,
+    };
+    let mut taken = vec![0u64; w * h];
     let mut round = 0u32;
     loop {
         let active = add.iter().filter(|&&a| a > 0).count() as u64;
         if active == 0 {
             break;
         }
-        ctx.run_round(&mut film, &mut half, &counts, &add);
+        ctx.run_round(
+            &mut film,
+            &mut half,
+            splats.as_mut(),
+            &mut taken,
+            &counts,
+            &add,
+        );
+        if let Some(sp) = &splats {
+            film.splat = Some(sp.resolve(&taken));
+        }
         // Sample indices taken (dropped NaN/Inf samples included, so a
         // pixel never renders an index twice).
         for (c, a) in counts.iter_mut().zip(&add) {
@@ -339,7 +459,7 @@ fn round_up(x: u64, g: u64) -> u64 {
 }
 
 struct RoundContext<'a, 'b> {
-    sample: &'a SampleFn<'b>,
+    source: Source<'a, 'b>,
     options: &'a AdaptiveOptions,
     start: Instant,
     total: u64,
@@ -353,8 +473,17 @@ struct RoundContext<'a, 'b> {
 
 impl RoundContext<'_, '_> {
     /// Renders samples `[counts_i, counts_i + add_i)` of every pixel `i`
-    /// into `film` (all) and `half` (class A).
-    fn run_round(&self, film: &mut Film, half: &mut Film, counts: &[u64], add: &[u64]) {
+    /// into `film` (all), `half` (class A) and `splats`; `taken` counts
+    /// the sample indices each pixel has taken (dropped samples included).
+    fn run_round(
+        &self,
+        film: &mut Film,
+        half: &mut Film,
+        mut splats: Option<&mut CompensatedSplats>,
+        taken: &mut [u64],
+        counts: &[u64],
+        add: &[u64],
+    ) {
         let (w, h) = (film.width as u32, film.height as u32);
         let ts = self.options.tile_size.max(1);
         let mut tiles = Vec::new();
@@ -370,7 +499,8 @@ impl RoundContext<'_, '_> {
                 }
             }
         }
-        let results: Vec<(usize, Vec<(PixelStats, PixelStats)>)> = tiles
+        let splats_ref = splats.as_deref();
+        let results: Vec<(usize, RoundTile)> = tiles
             .par_iter()
             .enumerate()
             .filter_map(|(ti, &(x0, y0, tw, th))| {
@@ -384,25 +514,47 @@ impl RoundContext<'_, '_> {
                 }
                 let mut counters = Counters::default();
                 let (mut bad, mut n) = (0u64, 0u64);
-                let mut out = Vec::with_capacity((tw * th) as usize);
+                let mut own = Vec::with_capacity((tw * th) as usize);
+                let block_len = splats_ref.map_or(0, |s| s.empty_block().len());
+                let mut blocks = vec![[0f64; 4]; block_len * (tw * th) as usize];
                 for y in y0..y0 + th {
                     for x in x0..x0 + tw {
                         let i = (y * w + x) as usize;
+                        let k = ((y - y0) * tw + x - x0) as usize;
                         let (mut all, mut a) = (PixelStats::default(), PixelStats::default());
                         let (s0, s1) = (counts[i] as u32, (counts[i] + add[i]) as u32);
                         for index in s0..s1 {
-                            match (self.sample)((x, y), index, &mut counters) {
-                                PixelSample::Value(l, wt) => {
-                                    all.add(l, wt);
-                                    if is_class_a(index) {
-                                        a.add(l, wt);
+                            match self.source {
+                                Source::Pixel(sample) => match sample((x, y), index, &mut counters)
+                                {
+                                    PixelSample::Value(l, wt) => {
+                                        all.add(l, wt);
+                                        if is_class_a(index) {
+                                            a.add(l, wt);
+                                        }
+                                    }
+                                    PixelSample::Dropped => bad += 1,
+                                },
+                                Source::Splat(sample, kernel) => {
+                                    match sample((x, y), index, &mut counters) {
+                                        Some((pos, l)) => {
+                                            all.add(l, 1.0);
+                                            if is_class_a(index) {
+                                                a.add(l, 1.0);
+                                            }
+                                            if let Some(sp) = splats_ref {
+                                                let b =
+                                                    &mut blocks[k * block_len..(k + 1) * block_len];
+                                                sp.splat(kernel, b, (x, y), pos, l);
+                                            }
+                                        }
+                                        None => bad += 1,
                                     }
                                 }
-                                PixelSample::Dropped => bad += 1,
                             }
                         }
                         n += add[i];
-                        out.push((all, a));
+                        own.push((all, a));
                     }
                 }
                 self.rays.fetch_add(counters.rays, Ordering::Relaxed);
@@ -413,17 +565,31 @@ impl RoundContext<'_, '_> {
                     samples_total: self.total,
                     rays: self.rays.load(Ordering::Relaxed),
                 });
-                Some((ti, out))
+                Some((ti, RoundTile { own, blocks }))
             })
             .collect();
-        for (ti, stats) in results {
+        for (ti, result) in results {
             let (x0, y0, tw, _) = tiles[ti];
-            for (k, (all, a)) in stats.iter().enumerate() {
+            let block_len = result.blocks.len() / result.own.len();
+            for (k, (all, a)) in result.own.iter().enumerate() {
                 let (x, y) = (x0 + k as u32 % tw, y0 + k as u32 / tw);
                 let i = (y * w + x) as usize;
                 film.pixels[i].merge(all);
                 half.pixels[i].merge(a);
+                taken[i] += add[i];
+                if let Some(sp) = splats.as_deref_mut() {
+                    if add[i] > 0 {
+                        sp.add_block((x, y), &result.blocks[k * block_len..(k + 1) * block_len]);
+                    }
+                }
             }
         }
     }
+}
+
+/// One tile's samples in a round: each pixel's own statistics (all, class
+/// A) and, when splatting, each pixel's block of splats.
+struct RoundTile {
+    own: Vec<(PixelStats, PixelStats)>,
+    blocks: Vec<[f64; 4]>,
 }

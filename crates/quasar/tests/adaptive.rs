@@ -85,6 +85,14 @@ fn small_cbox(spp: u32, sampler: &str) -> LoadedScene {
 }
 
 fn run_adaptive(scene: &LoadedScene, options: &AdaptiveOptions, threads: usize) -> Film {
+    run_adaptive_stats(scene, options, threads).0
+}
+
+fn run_adaptive_stats(
+    scene: &LoadedScene,
+    options: &AdaptiveOptions,
+    threads: usize,
+) -> (Film, quasar::render::RenderStats) {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
@@ -103,7 +111,7 @@ fn run_adaptive(scene: &LoadedScene, options: &AdaptiveOptions, threads: usize) 
         .unwrap();
     assert!(rounds >= 2);
     assert_eq!(stats.dropped, 0);
-    film
+    (film, stats)
 }
 
 #[test]
@@ -117,17 +125,21 @@ fn budget_is_exact_and_deterministic_at_any_thread_count() {
         let mut options = AdaptiveOptions::new(AdaptiveMode::Budget { avg_spp: 9 }, 4, 64);
         options.params.estimate = estimate;
         options.tile_size = 4;
-        let one = run_adaptive(&scene, &options, 1);
+        let (one, stats) = run_adaptive_stats(&scene, &options, 1);
         let three = run_adaptive(&scene, &options, 3);
         assert_eq!(one, three, "{estimate:?}: 1 vs 3 threads");
+        // The splatting film samples the crop and its margin of 2 pixels
+        // (the gaussian's), as a uniform render does: the budget covers them.
+        assert_eq!(stats.samples, 17 * 15 * 9, "{estimate:?}");
         let total: u64 = one.pixels.iter().map(|p| p.count).sum();
-        assert_eq!(total, 13 * 11 * 9, "{estimate:?}");
+        assert!(total > 13 * 11 * 4 && total < 17 * 15 * 9, "{estimate:?}");
         let (lo, hi) = one.sample_count_range();
         assert!(lo >= 4 && hi <= 64 && hi > lo, "{lo}..{hi}");
     }
     // Whole patterns of 4 (a non-progressive sampler), with a remainder:
     // 143 · (9 − 4) = 715 = 4 · 178 + 3.
-    let scene = small_cbox(4, "stratified");
+    let mut scene = small_cbox(4, "stratified");
+    scene.film.reconstruction = quasar::render::Reconstruction::Importance;
     let mut options = AdaptiveOptions::new(AdaptiveMode::Budget { avg_spp: 9 }, 4, 64);
     options.granule = 4;
     let film = run_adaptive(&scene, &options, 2);

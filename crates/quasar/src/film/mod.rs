@@ -20,6 +20,7 @@
 //! ```
 
 pub mod adaptive;
+pub mod compensated_splat;
 pub mod filter;
 pub mod filter_table;
 pub mod image_io;
@@ -176,6 +177,25 @@ impl Film {
     /// The estimate of pixel (x, y).
     pub fn pixel_mean(&self, x: usize, y: usize) -> Vec3 {
         self.mean_at(y * self.width + x)
+    }
+
+    /// The `w × h` window at `(x0, y0)` of this film (statistics and
+    /// splats); it must lie inside the film.
+    pub fn crop(&self, x0: usize, y0: usize, w: usize, h: usize) -> Film {
+        assert!(
+            x0 + w <= self.width && y0 + h <= self.height,
+            "crop outside the film"
+        );
+        let window = |i: usize| (y0 + i / w) * self.width + x0 + i % w;
+        Film {
+            width: w,
+            height: h,
+            pixels: (0..w * h).map(|i| self.pixels[window(i)]).collect(),
+            splat: self
+                .splat
+                .as_ref()
+                .map(|s| (0..w * h).map(|i| s[window(i)]).collect()),
+        }
     }
 
     /// Adds another film of the same size (samples of other ranges).

@@ -76,7 +76,7 @@ pub fn margin(filter: &Filter) -> u32 {
     margin_of_radius(filter.radius())
 }
 
-fn margin_of_radius(radius: f32) -> u32 {
+pub(crate) fn margin_of_radius(radius: f32) -> u32 {
     (radius - 0.5).ceil().max(0.0) as u32
 }
 
