@@ -431,10 +431,10 @@ impl Bins {
     fn add(&mut self, prims: &[BuildPrim], binning: &Binning) {
         for p in prims {
             let b = binning.bins(p.centroid());
-            for axis in 0..3 {
+            for (axis, &bin) in b.iter().enumerate() {
                 // `Binning::bins` clamps to `nb - 1`.
-                self.counts[axis][b[axis]] += 1;
-                let slot = &mut self.boxes[axis][b[axis]];
+                self.counts[axis][bin] += 1;
+                let slot = &mut self.boxes[axis][bin];
                 // SAFETY: bins below `nb` were initialized in `init`.
                 slot.write(unsafe { slot.assume_init() }.union(p.bounds));
             }
