@@ -2,7 +2,7 @@
 //! 4-wide SSE2 hierarchy of [`super::bvh_wide`] is the fallback).
 //!
 //! The binary tree is collapsed by the SAH-optimal dynamic program of
-//! [`super::wide_collapse`] (Ylitie et al. 2017): it fills the nodes
+//! `geometry/wide_collapse.rs` (Ylitie et al. 2017): it fills the nodes
 //! (bunny: 2,135 nodes of 6.6 children, where the greedy collapse of the
 //! 4-wide layout gave 4,310) and merges small bottom subtrees into leaves
 //! of up to eight packets, their cost counted in pairs of packets. Nodes
