@@ -276,7 +276,9 @@ impl Bvh8 {
     /// analytic shapes.
     ///
     /// # Safety
-    /// The CPU must have AVX2 and FMA.
+    /// The CPU must have AVX2 and FMA, and `packets` must be those of the
+    /// leaves this hierarchy was built with (the slots of
+    /// [`Bvh8::build`], in packets of four).
     #[target_feature(enable = "avx2,fma")]
     pub(crate) unsafe fn closest_hit<F>(
         &self,
@@ -300,7 +302,8 @@ impl Bvh8 {
         let mut cur = self.root;
         loop {
             if cur & LEAF == 0 {
-                let node = &self.nodes[cur as usize];
+                // SAFETY: interior references are indices `collapse` pushed.
+                let node = self.nodes.get_unchecked(cur as usize);
                 let (t0, m) = r.hit(node, t_max);
                 if m != 0 {
                     cur = descend(node, t0, m, &mut stack, &mut sp);
@@ -312,11 +315,12 @@ impl Bvh8 {
                 let mut p = range.start;
                 while p < range.end {
                     let second = if p + 1 < range.end {
-                        &packets[p + 1]
+                        // SAFETY: leaf ranges lie in `packets` (the contract).
+                        packets.get_unchecked(p + 1)
                     } else {
                         &TrianglePacket::EMPTY
                     };
-                    let pair = [&packets[p], second];
+                    let pair = [packets.get_unchecked(p), second];
                     if let Some((lane, t, c)) =
                         TrianglePacket::closest_hit_pair(pair, &pray, shear, t_max)
                     {
@@ -352,7 +356,9 @@ impl Bvh8 {
     /// in a leaf holding analytic shapes, blocks the ray.
     ///
     /// # Safety
-    /// The CPU must have AVX2 and FMA.
+    /// The CPU must have AVX2 and FMA, and `packets` must be those of the
+    /// leaves this hierarchy was built with (the slots of
+    /// [`Bvh8::build`], in packets of four).
     #[target_feature(enable = "avx2,fma")]
     pub(crate) unsafe fn occluded<F>(
         &self,
@@ -375,7 +381,8 @@ impl Bvh8 {
         let mut cur = self.root;
         loop {
             if cur & LEAF == 0 {
-                let node = &self.nodes[cur as usize];
+                // SAFETY: interior references are indices `collapse` pushed.
+                let node = self.nodes.get_unchecked(cur as usize);
                 let (t0, m) = r.hit(node, t_max);
                 if m != 0 {
                     cur = descend(node, t0, m, &mut stack, &mut sp);
@@ -387,11 +394,13 @@ impl Bvh8 {
                 let mut p = range.start;
                 while p < range.end {
                     let second = if p + 1 < range.end {
-                        &packets[p + 1]
+                        // SAFETY: leaf ranges lie in `packets` (the contract).
+                        packets.get_unchecked(p + 1)
                     } else {
                         &TrianglePacket::EMPTY
                     };
-                    if TrianglePacket::any_hit_pair([&packets[p], second], &pray, shear, t_max) {
+                    let pair = [packets.get_unchecked(p), second];
+                    if TrianglePacket::any_hit_pair(pair, &pray, shear, t_max) {
                         return true;
                     }
                     p += 2;

@@ -452,7 +452,7 @@ impl WideBvh {
         match &self.nodes {
             Nodes::Four { nodes, root } => self.closest4(nodes, *root, ray, shear, analytic),
             // SAFETY: `Nodes::Eight` is only built where AVX2 and FMA were
-            // detected.
+            // detected, and `self.packets` are its leaves' packets.
             #[cfg(target_arch = "x86_64")]
             Nodes::Eight(b) => unsafe { b.closest_hit(ray, shear, &self.packets, analytic) },
         }
