@@ -1,8 +1,9 @@
 //! The parallel render loop: tiles × sample ranges, a progress callback and
 //! cancellation.
 //!
-//! Work is split into passes of a few samples per pixel; within a pass the
-//! tiles are rendered in parallel. Every sample is a pure function of
+//! Work is split into passes of a few samples per pixel over tiles; the
+//! (pass, tile) items are handed out in order to the threads of one
+//! parallel region, without a barrier between passes. Every sample is a pure function of
 //! (pixel, index, dimension, seed) and the film adds in exact fixed point,
 //! so the image does not depend on the thread count or on how the sample
 //! range is split.
@@ -15,7 +16,8 @@ use crate::scene::camera::Camera;
 use crate::scene::Scene;
 use glam::Vec2;
 use rayon::prelude::*;
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
+use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 /// The film's geometry (Mitsuba's `hdrfilm`): full size, crop window and
@@ -203,69 +205,83 @@ pub fn render(
     let kernel = splats.then(|| SplatKernel::new(&spec.filter));
     // Passes of a few samples keep progress and cancellation responsive.
     let pass = ((s1.saturating_sub(s0)) / 8).clamp(1, 16);
-    let mut s = s0;
-    while s < s1 {
+    let passes = (s1.saturating_sub(s0)).div_ceil(pass) as usize;
+    // One parallel region over the work items (pass, tile), handed out in
+    // pass-major order by a counter: no barrier between passes. Each tile
+    // keeps its sums across passes (allocated once, by the worker that
+    // first renders it) and they reach the film once, at the end; the
+    // fixed-point sums do not depend on the order of the additions. The
+    // lock only waits when one tile's pass outlasts all the other tiles'.
+    let accums: Vec<Mutex<Option<TileResult>>> = tiles.iter().map(|_| Mutex::new(None)).collect();
+    let next = AtomicUsize::new(0);
+    let items = passes * tiles.len();
+    let worker = || loop {
+        let k = next.fetch_add(1, Ordering::Relaxed);
+        if k >= items {
+            return;
+        }
+        let out_of_time = options.time_limit.is_some_and(|l| start.elapsed() >= l);
+        if cancel.load(Ordering::Relaxed) || out_of_time {
+            stopped.store(true, Ordering::Relaxed);
+            return;
+        }
+        let (p, ti) = (k / tiles.len(), k % tiles.len());
+        let s = s0 + p as u32 * pass;
         let e = (s + pass).min(s1);
-        let results: Vec<(usize, TileResult)> = tiles
-            .par_iter()
-            .enumerate()
-            .filter_map(|(ti, tile)| {
-                let out_of_time = options.time_limit.is_some_and(|l| start.elapsed() >= l);
-                if cancel.load(Ordering::Relaxed) || out_of_time {
-                    stopped.store(true, Ordering::Relaxed);
-                    return None;
-                }
-                let mut counters = Counters::default();
-                let mut bad = 0u64;
-                let stats = render_tile(
-                    job,
-                    &lights,
-                    kernel.as_ref(),
-                    tile,
-                    (s, e),
-                    &mut counters,
-                    &mut bad,
-                );
-                rays.fetch_add(counters.rays, Ordering::Relaxed);
-                dropped.fetch_add(bad, Ordering::Relaxed);
-                let n = (e - s) as u64 * tile.w as u64 * tile.h as u64;
-                let d = done.fetch_add(n, Ordering::Relaxed) + n;
-                progress(Progress {
-                    samples_done: d,
-                    samples_total: total,
-                    rays: rays.load(Ordering::Relaxed),
-                });
-                Some((ti, stats))
-            })
-            .collect();
-        let (ox, oy) = (spec.crop_offset.0 as i64, spec.crop_offset.1 as i64);
-        let crop_index = |x: i64, y: i64| {
-            let (x, y) = (x - ox, y - oy);
-            (x >= 0 && y >= 0 && x < cw as i64 && y < ch as i64)
-                .then_some((y * cw as i64 + x) as usize)
+        let tile = &tiles[ti];
+        let mut counters = Counters::default();
+        let mut bad = 0u64;
+        {
+            let mut acc = accums[ti].lock().unwrap_or_else(|e| e.into_inner());
+            let acc = acc.get_or_insert_with(|| TileResult::new(spec, kernel.as_ref(), tile));
+            render_tile(
+                job,
+                &lights,
+                kernel.as_ref(),
+                tile,
+                (s, e),
+                acc,
+                &mut counters,
+                &mut bad,
+            );
+        }
+        rays.fetch_add(counters.rays, Ordering::Relaxed);
+        dropped.fetch_add(bad, Ordering::Relaxed);
+        let n = (e - s) as u64 * tile.w as u64 * tile.h as u64;
+        let d = done.fetch_add(n, Ordering::Relaxed) + n;
+        progress(Progress {
+            samples_done: d,
+            samples_total: total,
+            rays: rays.load(Ordering::Relaxed),
+        });
+    };
+    (0..rayon::current_num_threads())
+        .into_par_iter()
+        .for_each(|_| worker());
+    let (ox, oy) = (spec.crop_offset.0 as i64, spec.crop_offset.1 as i64);
+    let crop_index = |x: i64, y: i64| {
+        let (x, y) = (x - ox, y - oy);
+        (x >= 0 && y >= 0 && x < cw as i64 && y < ch as i64).then_some((y * cw as i64 + x) as usize)
+    };
+    // Fixed-point sums: the order of these additions does not matter.
+    for (t, acc) in tiles.iter().zip(accums) {
+        let Some(result) = acc.into_inner().unwrap_or_else(|e| e.into_inner()) else {
+            continue;
         };
-        // Fixed-point sums: the order of these additions does not matter.
-        for (ti, result) in results {
-            let t = &tiles[ti];
-            for y in 0..t.h {
-                for x in 0..t.w {
-                    if let Some(i) = crop_index((t.x0 + x) as i64, (t.y0 + y) as i64) {
-                        film.pixels[i].merge(&result.own[(y * t.w + x) as usize]);
-                    }
-                }
-            }
-            if let (Some(buf), Some(dst)) = (&result.splat, &mut film.splat) {
-                for ((x, y), c) in buf.cells() {
-                    if let Some(i) = crop_index(x, y) {
-                        dst[i].merge(c);
-                    }
+        for y in 0..t.h {
+            for x in 0..t.w {
+                if let Some(i) = crop_index((t.x0 + x) as i64, (t.y0 + y) as i64) {
+                    film.pixels[i].merge(&result.own[(y * t.w + x) as usize]);
                 }
             }
         }
-        if stopped.load(Ordering::Relaxed) {
-            break;
+        if let (Some(buf), Some(dst)) = (&result.splat, &mut film.splat) {
+            for ((x, y), c) in buf.cells() {
+                if let Some(i) = crop_index(x, y) {
+                    dst[i].merge(c);
+                }
+            }
         }
-        s = e;
     }
     let stats = RenderStats {
         samples: done.load(Ordering::Relaxed),
@@ -284,44 +300,37 @@ struct TileResult {
     splat: Option<SplatTile>,
 }
 
+impl TileResult {
+    fn new(spec: &FilmSpec, kernel: Option<&SplatKernel>, tile: &Tile) -> Self {
+        TileResult {
+            own: vec![PixelStats::default(); (tile.w * tile.h) as usize],
+            splat: kernel.map(|k| {
+                SplatTile::new(
+                    (tile.x0, tile.y0),
+                    (tile.w, tile.h),
+                    k,
+                    (spec.width, spec.height),
+                )
+            }),
+        }
+    }
+}
+
+/// Adds samples `[s0, s1)` of the tile's pixels to `acc`.
+#[allow(clippy::too_many_arguments)]
 fn render_tile(
     job: &RenderJob,
     lights: &crate::scene::light::LightContext,
     kernel: Option<&SplatKernel>,
     tile: &Tile,
     (s0, s1): (u32, u32),
+    acc: &mut TileResult,
     counters: &mut Counters,
     dropped: &mut u64,
-) -> TileResult {
-    let spec = job.film;
-    let mut own = vec![PixelStats::default(); (tile.w * tile.h) as usize];
-    let mut splat = kernel.map(|k| {
-        let buf = SplatTile::new(
-            (tile.x0, tile.y0),
-            (tile.w, tile.h),
-            k,
-            (spec.width, spec.height),
-        );
-        (k, buf)
-    });
-    match &mut splat {
-        None => {
-            for y in 0..tile.h {
-                for x in 0..tile.w {
-                    // Pixel coordinates on the full film, so that a crop
-                    // renders exactly the pixels of the full image.
-                    let (px, py) = (tile.x0 + x, tile.y0 + y);
-                    let stats = &mut own[(y * tile.w + x) as usize];
-                    for index in s0..s1 {
-                        match sample_pixel(job, lights, (px, py), index, counters) {
-                            PixelSample::Value(l, w) => stats.add(l, w),
-                            PixelSample::Dropped => *dropped += 1,
-                        }
-                    }
-                }
-            }
-        }
-        Some((k, buf)) => {
+) {
+    let own = &mut acc.own;
+    match (kernel, &mut acc.splat) {
+        (Some(k), Some(buf)) => {
             // Index by index, so that each flush holds one index's splats.
             for index in s0..s1 {
                 for y in 0..tile.h {
@@ -339,10 +348,22 @@ fn render_tile(
                 buf.flush();
             }
         }
-    }
-    TileResult {
-        own,
-        splat: splat.map(|(_, b)| b),
+        _ => {
+            for y in 0..tile.h {
+                for x in 0..tile.w {
+                    // Pixel coordinates on the full film, so that a crop
+                    // renders exactly the pixels of the full image.
+                    let (px, py) = (tile.x0 + x, tile.y0 + y);
+                    let stats = &mut own[(y * tile.w + x) as usize];
+                    for index in s0..s1 {
+                        match sample_pixel(job, lights, (px, py), index, counters) {
+                            PixelSample::Value(l, w) => stats.add(l, w),
+                            PixelSample::Dropped => *dropped += 1,
+                        }
+                    }
+                }
+            }
+        }
     }
 }
 
