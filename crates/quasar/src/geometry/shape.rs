@@ -463,9 +463,57 @@ fn sample_sphere_cone(s: &Sphere, r: Vec3, u: Vec2) -> Option<(Vec3, Vec3, f32)>
     Some((p, n, sphere_cone_pdf(r2, d2)))
 }
 
+/// Ray–sphere intersection in single precision, with the discriminant of
+/// Haines et al. 2019 (Ray Tracing Gems ch. 7, eq. 10): r² − |l|², where l
+/// is the centre's offset from the ray's closest point, instead of
+/// b² − 4ac, which cancels for large or distant spheres; the root of smaller
+/// magnitude comes from c / q (Numerical Recipes §5.6), which does not
+/// cancel either. The hit point is reprojected onto the sphere by
+/// [`Shape::surface`], so the error of t only moves it along the surface.
+///
+/// Like pbrt-v4's sphere, a root is taken only where it is surely positive:
+/// the small root c / q has the sign of c = |o|² − r², whose rounding error
+/// is below 4ε (|o|² + r²); within that band (a ray starting on the
+/// surface) it is dropped, so a ray spawned off the sphere cannot hit the
+/// surface it leaves, even where its offset is smaller than that error
+/// (large spheres). Tested against the double-precision solution.
+#[inline]
 fn intersect_sphere(s: &Sphere, ray: &Ray, t_max: f32) -> Option<f32> {
-    // Double precision and the "less cancellation" discriminant of
-    // Haines et al. 2019 (Ray Tracing Gems ch. 7) for large, far spheres.
+    let o = ray.o - s.center;
+    let d = ray.d;
+    let a = d.length_squared();
+    let inv_a = 1.0 / a;
+    let b = -o.dot(d);
+    let r2 = s.radius * s.radius;
+    let l = o + (b * inv_a) * d;
+    let disc = a * (r2 - l.length_squared());
+    if !(disc >= 0.0) {
+        return None;
+    }
+    let q = b + disc.sqrt().copysign(b);
+    let o2 = o.length_squared();
+    let c = o2 - r2;
+    let c_err = 4.0 * f32::EPSILON * (o2 + r2);
+    let t_large = q * inv_a;
+    let t_small = if c.abs() > c_err { c / q } else { -1.0 };
+    let (t0, t1) = if t_large < t_small {
+        (t_large, t_small)
+    } else {
+        (t_small, t_large)
+    };
+    if t0 > 0.0 && t0 < t_max {
+        Some(t0)
+    } else if t1 > 0.0 && t1 < t_max {
+        Some(t1)
+    } else {
+        None
+    }
+}
+
+/// The double-precision solution the single-precision one is tested
+/// against (the same formulas; what Quasar used before).
+#[cfg(test)]
+fn intersect_sphere_f64(s: &Sphere, ray: &Ray, t_max: f32) -> Option<f32> {
     let o = (ray.o - s.center).as_dvec3();
     let d = ray.d.as_dvec3();
     let a = d.length_squared();
@@ -680,6 +728,126 @@ mod tests {
                         format!("{:?}", (hp.p, hp.n, hp.shading, hp.uv))
                     );
                     assert_eq!(a.sample_area(b), p.sample_area(b));
+                }
+            }
+        }
+    }
+
+    /// Spheres of the test scenes' sizes, a small far one and a large
+    /// ground-like one.
+    fn test_spheres() -> Vec<Sphere> {
+        [
+            (Vec3::new(0.3, -0.5, 0.2), 0.3),
+            (Vec3::ZERO, 1.0),
+            (Vec3::new(2.0, 3.0, -1.0), 5.0),
+            (Vec3::new(500.0, 20.0, -300.0), 0.05),
+            (Vec3::new(0.0, -1000.0, 0.0), 1000.0),
+        ]
+        .into_iter()
+        .map(|(center, radius)| Sphere {
+            center,
+            radius,
+            to_object: Affine3A::IDENTITY,
+        })
+        .collect()
+    }
+
+    fn rand3(rng: &mut crate::sampling::pcg32::Pcg32) -> Vec3 {
+        Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32())
+    }
+
+    #[test]
+    fn f32_sphere_test_agrees_with_f64() {
+        // Rays from all around towards points near each sphere (half of
+        // them miss), unit and non-unit directions: hit or miss agree except
+        // within 1e-4 r of tangency, and the distances agree to 2e-6 of the
+        // ray's scale (|o| + r) except near tangency, where the root is
+        // ill-conditioned.
+        let mut rng = crate::sampling::pcg32::Pcg32::new(7, 11);
+        for s in test_spheres() {
+            let (mut hits, mut far, mut mismatched) = (0, 0, 0);
+            let n = 20_000;
+            for k in 0..n {
+                let dist = s.radius * (1.05 + 20.0 * rng.next_f32());
+                let dir = warp::square_to_uniform_sphere(Vec2::new(rng.next_f32(), rng.next_f32()));
+                let o = s.center + dist * dir;
+                let target = s.center + 1.5 * s.radius * (2.0 * rand3(&mut rng) - Vec3::ONE);
+                let mut d = target - o;
+                if k % 2 == 0 {
+                    d = d.normalize();
+                }
+                let ray = Ray::new(o, d);
+                let (a, b) = (
+                    intersect_sphere(&s, &ray, f32::INFINITY),
+                    intersect_sphere_f64(&s, &ray, f32::INFINITY),
+                );
+                // Distance of the ray's line from the centre, in f64.
+                let (od, dd) = ((o - s.center).as_dvec3(), d.as_dvec3());
+                let line = od.cross(dd).length() / dd.length();
+                let tangent = (line - s.radius as f64).abs() < 1e-4 * s.radius as f64;
+                match (a, b) {
+                    (Some(ta), Some(tb)) => {
+                        hits += 1;
+                        let scale = ((o - s.center).length() + s.radius) / d.length();
+                        if (ta - tb).abs() > 2e-6 * scale {
+                            far += 1;
+                            assert!(tangent, "{s:?} {ray:?}: {ta} vs {tb}");
+                        }
+                    }
+                    (None, None) => {}
+                    _ => {
+                        mismatched += 1;
+                        assert!(tangent, "{s:?} {ray:?}: {a:?} vs {b:?}");
+                    }
+                }
+            }
+            assert!(hits > n / 4, "{s:?}: {hits} hits");
+            assert!(
+                far + mismatched < n / 500,
+                "{s:?}: {far} far, {mismatched} mismatched"
+            );
+        }
+    }
+
+    #[test]
+    fn rays_spawned_off_a_sphere_do_not_hit_it_again() {
+        // From points on the surface: rays leaving outward never hit the
+        // sphere; rays going inward hit its far side (the chord of length
+        // 2 r cos θ), never the point they leave, including the large sphere
+        // whose spawn offset is below the error of c.
+        let mut rng = crate::sampling::pcg32::Pcg32::new(3, 5);
+        for s in test_spheres() {
+            for k in 0..20_000 {
+                let mut n =
+                    warp::square_to_uniform_sphere(Vec2::new(rng.next_f32(), rng.next_f32()));
+                if k % 2 == 0 {
+                    // Half of the points where the offset is smallest against
+                    // the sphere's size: near the world origin (the top of the
+                    // ground sphere).
+                    let near =
+                        Vec3::new(4.0 * rng.next_f32() - 2.0, 0.0, 4.0 * rng.next_f32() - 2.0);
+                    n = (near - s.center).normalize();
+                }
+                let p = s.center + s.radius * n;
+                let w = warp::square_to_uniform_sphere(Vec2::new(rng.next_f32(), rng.next_f32()));
+                let ray = crate::geometry::ray::spawn_ray(p, n, w);
+                let hit = intersect_sphere(&s, &ray, f32::INFINITY);
+                let cos = n.dot(w);
+                if cos >= 0.0 {
+                    assert_eq!(hit, None, "{s:?} {ray:?}");
+                } else if cos < -0.01 {
+                    let chord = 2.0 * s.radius * -cos;
+                    let t = hit.unwrap_or_else(|| panic!("{s:?} {ray:?}: no hit"));
+                    // The spawn offset and the rounding of p (a few ulp of
+                    // |centre| + r) move the origin off the surface by δ, which
+                    // changes the distance by at most 2δ / |cos θ|.
+                    let delta = (1.0 + p.abs().max_element()) * crate::geometry::ray::RAY_EPSILON
+                        + 2.0 * f32::EPSILON * (s.center.length() + s.radius);
+                    let tol = 1e-5 * chord + 2.0 * delta / -cos;
+                    assert!(
+                        (t - chord).abs() < tol,
+                        "{s:?} {ray:?}: {t} vs chord {chord}"
+                    );
                 }
             }
         }
