@@ -26,7 +26,7 @@
 //! ```
 
 use super::{to_fixed, Filter};
-use glam::{Vec2, Vec3};
+use glam::{DVec4, Vec2, Vec3, Vec4};
 
 /// The splatted sums of one pixel.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -147,7 +147,7 @@ pub struct SplatTile {
     cells: Vec<SplatStats>,
     /// This sample index's splats in f64 (R, G, B, weight), added to
     /// `cells` in fixed point by [`SplatTile::flush`].
-    pending: Vec<[f64; 4]>,
+    pending: Vec<DVec4>,
 }
 
 impl SplatTile {
@@ -171,7 +171,7 @@ impl SplatTile {
             h,
             film,
             cells: vec![SplatStats::default(); w * h],
-            pending: vec![[0.0; 4]; w * h],
+            pending: vec![DVec4::ZERO; w * h],
         }
     }
 
@@ -182,13 +182,13 @@ impl SplatTile {
     /// conversion per cell and index instead of per splat).
     pub fn flush(&mut self) {
         for (c, p) in self.cells.iter_mut().zip(self.pending.iter_mut()) {
-            if p.iter().any(|&v| v != 0.0) {
-                for (sum, &v) in c.sum.iter_mut().zip(p.iter()) {
+            if *p != DVec4::ZERO {
+                for (sum, v) in c.sum.iter_mut().zip([p.x, p.y, p.z]) {
                     *sum += to_fixed(v);
                 }
-                c.weight += to_fixed(p[3]);
+                c.weight += to_fixed(p.w);
             }
-            *p = [0.0; 4];
+            *p = DVec4::ZERO;
         }
     }
 
@@ -213,18 +213,16 @@ impl SplatTile {
         let mut wy = [0f32; MAX_FOOTPRINT];
         let (qx, nx) = axis(pos.x, self.film.0, self.x0, self.w, &mut wx);
         let (qy, ny) = axis(pos.y, self.film.1, self.y0, self.h, &mut wy);
+        // (f L, f) per cell: the f32 products, widened and added in f64.
+        let l1 = Vec4::new(l.x, l.y, l.z, 1.0);
         for (j, &fy) in wy.iter().enumerate().take(ny) {
             if fy == 0.0 {
                 continue;
             }
             let row = (qy + j as i64 - self.y0) as usize * self.w;
-            for (i, &fx) in wx.iter().enumerate().take(nx) {
-                let f = fx * fy;
-                let p = &mut self.pending[row + (qx + i as i64 - self.x0) as usize];
-                p[0] += (f * l.x) as f64;
-                p[1] += (f * l.y) as f64;
-                p[2] += (f * l.z) as f64;
-                p[3] += f as f64;
+            let start = row + (qx - self.x0) as usize;
+            for (p, &fx) in self.pending[start..start + nx].iter_mut().zip(&wx) {
+                *p += (l1 * (fx * fy)).as_dvec4();
             }
         }
     }

@@ -289,10 +289,11 @@ impl Tracer<'_, '_, '_> {
                     Some(area) => area.sample_li(self.lights, hit.p, u_light_point),
                     None => light.sample_li(self.lights, hit.p, u_light_point),
                 };
-                if let Some(ls) = ls {
+                // A light sample facing away (zero radiance) needs no BSDF.
+                if let Some(ls) = ls.filter(|ls| ls.radiance != Vec3::ZERO && ls.pdf > 0.0) {
                     let wo = frame.to_local(ls.wi);
                     let (f, bsdf_pdf) = it.hemisphere.eval_pdf(bsdf, &ctx, wi, wo);
-                    if ls.radiance != Vec3::ZERO && f != Vec3::ZERO && ls.pdf > 0.0 {
+                    if f != Vec3::ZERO {
                         let shadow = if ls.infinite {
                             let mut r = spawn_ray(hit.p, hit.n, ls.wi);
                             r.t_max = f32::INFINITY;

@@ -49,6 +49,10 @@ pub struct Scene {
     /// (NaN lanes for analytic shapes and padding), so that a leaf's
     /// triangles are read without indirection.
     bvh: WideBvh,
+    /// Per triangle packet, a bit per lane that holds an analytic
+    /// primitive: the leaves that hold some are mostly triangles, and
+    /// testing each lane for a triangle cost more than the sphere tests.
+    analytic_lanes: Vec<u8>,
     prim_count: usize,
     bounds: Aabb,
 }
@@ -136,9 +140,21 @@ impl Scene {
         drop(binary);
         let slots = bvh.slots();
         let prim_count = prims.len();
-        let prims = slots
+        let prims: Vec<(u32, u32)> = slots
             .iter()
             .map(|&p| prims.get(p as usize).copied().unwrap_or(NO_PRIM))
+            .collect();
+        let analytic_lanes = bvh
+            .packets()
+            .iter()
+            .enumerate()
+            .map(|(p, packet)| {
+                (0..LANES)
+                    .filter(|&lane| {
+                        prims[p * LANES + lane] != NO_PRIM && packet.vertices(lane).is_none()
+                    })
+                    .fold(0u8, |m, lane| m | 1 << lane)
+            })
             .collect();
         let bounds = bvh.bounds();
         let infinite_lights = (0..lights.len() as u32)
@@ -152,6 +168,7 @@ impl Scene {
             infinite_lights,
             prims,
             bvh,
+            analytic_lanes,
             prim_count,
             bounds,
         };
@@ -249,12 +266,12 @@ impl Scene {
     ) -> Option<(usize, f32, Vec2)> {
         let mut best = None;
         for p in leaf.packets() {
-            for lane in 0..LANES {
+            let mut lanes = self.analytic_lanes[p];
+            while lanes != 0 {
+                let lane = lanes.trailing_zeros() as usize;
+                lanes &= lanes - 1;
                 let slot = p * LANES + lane;
                 let (s, i) = self.prims[slot];
-                if (s, i) == NO_PRIM || self.bvh.packets()[p].vertices(lane).is_some() {
-                    continue;
-                }
                 if let Some((t, c)) = self.shapes[s as usize].intersect(i, ray, shear, t_max) {
                     if t < t_max {
                         t_max = t;
