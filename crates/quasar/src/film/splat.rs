@@ -126,10 +126,28 @@ impl SplatKernel {
         }
         let n = self.table.len() - 2;
         let t = a / self.radius * n as f32;
-        let i = (t as usize).min(n);
+        // t ∈ [0, n]: the u32 conversion is cheaper than usize's.
+        let i = (t as u32 as usize).min(n);
         let f = t - i as f32;
         self.table[i] + (self.table[i + 1] - self.table[i]) * f
     }
+}
+
+/// `x.floor() as i64` for finite x, without the library call `floor` is
+/// on x86-64 without SSE4.1: truncation, then one step down where it
+/// rounded up (exact: a non-integer f32 is below 2^23, where i64 → f32 is
+/// exact).
+#[inline]
+fn floor_i64(x: f32) -> i64 {
+    let i = x as i64;
+    i - ((i as f32) > x) as i64
+}
+
+/// `x.ceil() as i64` for finite x (as [`floor_i64`]).
+#[inline]
+fn ceil_i64(x: f32) -> i64 {
+    let i = x as i64;
+    i + ((i as f32) < x) as i64
 }
 
 /// The longest footprint on one axis (radius ≤ 16).
@@ -199,8 +217,8 @@ impl SplatTile {
         let r = kernel.radius;
         let axis = |p: f32, n: u32, lo_buf: i64, len: usize, w: &mut [f32; MAX_FOOTPRINT]| {
             // Pixels q with p − r − ½ < q < p + r − ½, on the film and in the buffer.
-            let lo = ((p - r - 0.5).floor() as i64 + 1).max(0).max(lo_buf);
-            let hi = (((p + r - 0.5).ceil() as i64) - 1)
+            let lo = (floor_i64(p - r - 0.5) + 1).max(0).max(lo_buf);
+            let hi = (ceil_i64(p + r - 0.5) - 1)
                 .min(n as i64 - 1)
                 .min(lo_buf + len as i64 - 1);
             let count = (hi - lo + 1).clamp(0, MAX_FOOTPRINT as i64) as usize;
@@ -243,5 +261,32 @@ impl SplatTile {
                 c,
             )
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn integer_floor_and_ceil_match_the_library() {
+        let mut xs = vec![0.0f32, -0.0, 0.5, -0.5, 1.0, -1.0, 2.5, -2.5, 1e-30, -1e-30];
+        xs.extend([8388607.5, -8388607.5, 8388608.0, 16777217.0, 1e12, -1e12]);
+        let mut rng = crate::sampling::pcg32::Pcg32::new(1, 2);
+        for _ in 0..100_000 {
+            xs.push((rng.next_f32() - 0.5) * 5000.0);
+        }
+        for k in -2000..2000 {
+            let x = k as f32 / 8.0;
+            xs.extend([
+                x,
+                f32::from_bits(x.to_bits() + 1),
+                f32::from_bits(x.to_bits().max(1) - 1),
+            ]);
+        }
+        for x in xs {
+            assert_eq!(floor_i64(x), x.floor() as i64, "floor {x}");
+            assert_eq!(ceil_i64(x), x.ceil() as i64, "ceil {x}");
+        }
     }
 }
