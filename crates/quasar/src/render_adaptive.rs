@@ -22,6 +22,12 @@
 //! exact fixed-point film between rounds, so the image is bit-identical at
 //! any thread count (except in time mode, whose stopping point is the clock).
 //!
+//! With a splatting film (the default reconstruction) the decisions read
+//! each pixel's own samples and the image is made of density-compensated
+//! splats ([`crate::film::compensated_splat`]): every sample of pixel `p`
+//! weighs `1 / n_p`, so that pixels with few samples next to pixels with
+//! many are not pulled towards them.
+//!
 //! ```
 //! use quasar::load::{load_scene_str, LoadOptions};
 //! use quasar::render_adaptive::{render_adaptive, AdaptiveMode, AdaptiveOptions};
@@ -191,20 +197,20 @@ pub struct RoundInfo {
     pub elapsed: Duration,
 }
 
-/// A sample source for [`sample_adaptively`]: sample `index` of pixel
+/// A sample source for [`SampleSource::Pixel`]: sample `index` of pixel
 /// `(x, y)` (film coordinates from the top left of the rendered region), a
 /// pure function of its arguments; rays cast go into the counters.
 pub type SampleFn<'a> = dyn Fn((u32, u32), u32, &mut Counters) -> PixelSample + Sync + 'a;
 
-/// A splatting sample source for [`sample_adaptively_splatted`]: sample
+/// A splatting sample source for [`SampleSource::Splat`]: sample
 /// `index` of pixel `(x, y)` as its film position (in pixels of the
 /// adaptive film, inside the pixel) and radiance, or None for a NaN or
 /// infinite sample.
 pub type SplatFn<'a> = dyn Fn((u32, u32), u32, &mut Counters) -> Option<(Vec2, Vec3)> + Sync + 'a;
 
-/// How a round's samples reach the film.
+/// The samples of [`sample_adaptively`] and how they reach the film.
 #[derive(Clone, Copy)]
-enum Source<'a, 'b> {
+pub enum SampleSource<'a, 'b> {
     /// One pixel per sample, with its filter weight.
     Pixel(&'a SampleFn<'b>),
     /// Splatted into the pixels of the filter's footprint.
@@ -237,7 +243,7 @@ pub fn render_adaptive(
         };
         return adaptive_loop(
             (cw as usize, ch as usize),
-            Source::Pixel(&sample),
+            SampleSource::Pixel(&sample),
             options,
             progress,
             on_round,
@@ -265,7 +271,7 @@ pub fn render_adaptive(
     };
     let (film, stats, rounds) = adaptive_loop(
         (rw as usize, rh as usize),
-        Source::Splat(&sample, &kernel),
+        SampleSource::Splat(&sample, &kernel),
         options,
         progress,
         &mut cropped_rounds,
@@ -276,56 +282,25 @@ pub fn render_adaptive(
 
 /// The adaptive loop of [`render_adaptive`] over any sample source of a
 /// `width × height` film (tests and studies use synthetic integrands).
+///
+/// With [`SampleSource::Splat`] every sample is splatted into the pixels
+/// of the kernel's footprint and the image is made of density-compensated
+/// splats ([`crate::film::compensated_splat`]), while the error estimates
+/// read each pixel's own samples (`Film::pixels`, weight 1 each).
 pub fn sample_adaptively(
     size: (usize, usize),
-    sample: &SampleFn,
+    source: SampleSource,
     options: &AdaptiveOptions,
     progress: &(dyn Fn(Progress) + Sync),
     on_round: &mut dyn FnMut(RoundInfo, &Film),
     cancel: &AtomicBool,
 ) -> Result<(Film, RenderStats, u32)> {
-    adaptive_loop(
-        size,
-        Source::Pixel(sample),
-        options,
-        progress,
-        on_round,
-        cancel,
-    )
-}
-
-/// [`sample_adaptively`] with a splatting film: every sample is splatted
-/// into the pixels of `kernel`'s footprint and the film's image is made of
-/// the splats ([`crate::film::splat`]), while the error estimates read each
-/// pixel's own samples (`Film::pixels`, weight 1 each), which are
-/// independent of their neighbours as the estimates assume.
-///
-/// Where sampling density changes across a footprint, a splatted pixel
-/// weights its neighbours' samples by their density; the dilation of the
-/// active set keeps the density smooth, and `tools/adaptive.sh` measures
-/// the bias this leaves in the image mean (`docs/adaptive.md`).
-pub fn sample_adaptively_splatted(
-    size: (usize, usize),
-    sample: &SplatFn,
-    kernel: &SplatKernel,
-    options: &AdaptiveOptions,
-    progress: &(dyn Fn(Progress) + Sync),
-    on_round: &mut dyn FnMut(RoundInfo, &Film),
-    cancel: &AtomicBool,
-) -> Result<(Film, RenderStats, u32)> {
-    adaptive_loop(
-        size,
-        Source::Splat(sample, kernel),
-        options,
-        progress,
-        on_round,
-        cancel,
-    )
+    adaptive_loop(size, source, options, progress, on_round, cancel)
 }
 
 fn adaptive_loop(
     (w, h): (usize, usize),
-    source: Source,
+    source: SampleSource,
     options: &AdaptiveOptions,
     progress: &(dyn Fn(Progress) + Sync),
     on_round: &mut dyn FnMut(RoundInfo, &Film),
@@ -335,8 +310,8 @@ fn adaptive_loop(
     let start = Instant::now();
     let n_pix = (w * h) as u64;
     let mut film = match source {
-        Source::Pixel(_) => Film::new(w, h),
-        Source::Splat(..) => Film::new_splatted(w, h),
+        SampleSource::Pixel(_) => Film::new(w, h),
+        SampleSource::Splat(..) => Film::new_splatted(w, h),
     };
     let mut half = Film::new(w, h);
     let g = options.granule.max(1) as u64;
@@ -361,8 +336,8 @@ fn adaptive_loop(
     let mut add = vec![min_spp; w * h];
     // Splatting: each pixel's splats, weighted by 1 / its samples taken.
     let mut splats = match source {
-        Source::Splat(_, kernel) => Some(CompensatedSplats::new(w, h, kernel)),
-        Source::Pixel(_) => None,
+        SampleSource::Splat(_, kernel) => Some(CompensatedSplats::new(w, h, kernel)),
+        SampleSource::Pixel(_) => None,
     };
     let mut taken = vec![0u64; w * h];
     let mut round = 0u32;
@@ -459,7 +434,7 @@ fn round_up(x: u64, g: u64) -> u64 {
 }
 
 struct RoundContext<'a, 'b> {
-    source: Source<'a, 'b>,
+    source: SampleSource<'a, 'b>,
     options: &'a AdaptiveOptions,
     start: Instant,
     total: u64,
@@ -515,7 +490,7 @@ impl RoundContext<'_, '_> {
                 let mut counters = Counters::default();
                 let (mut bad, mut n) = (0u64, 0u64);
                 let mut own = Vec::with_capacity((tw * th) as usize);
-                let block_len = splats_ref.map_or(0, |s| s.empty_block().len());
+                let block_len = splats_ref.map_or(0, CompensatedSplats::block_len);
                 let mut blocks = vec![[0f64; 4]; block_len * (tw * th) as usize];
                 for y in y0..y0 + th {
                     for x in x0..x0 + tw {
@@ -525,17 +500,18 @@ impl RoundContext<'_, '_> {
                         let (s0, s1) = (counts[i] as u32, (counts[i] + add[i]) as u32);
                         for index in s0..s1 {
                             match self.source {
-                                Source::Pixel(sample) => match sample((x, y), index, &mut counters)
-                                {
-                                    PixelSample::Value(l, wt) => {
-                                        all.add(l, wt);
-                                        if is_class_a(index) {
-                                            a.add(l, wt);
+                                SampleSource::Pixel(sample) => {
+                                    match sample((x, y), index, &mut counters) {
+                                        PixelSample::Value(l, wt) => {
+                                            all.add(l, wt);
+                                            if is_class_a(index) {
+                                                a.add(l, wt);
+                                            }
                                         }
+                                        PixelSample::Dropped => bad += 1,
                                     }
-                                    PixelSample::Dropped => bad += 1,
-                                },
-                                Source::Splat(sample, kernel) => {
+                                }
+                                SampleSource::Splat(sample, kernel) => {
                                     match sample((x, y), index, &mut counters) {
                                         Some((pos, l)) => {
                                             all.add(l, 1.0);

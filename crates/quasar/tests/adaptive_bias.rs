@@ -13,7 +13,7 @@ use quasar::film::adaptive::{per_sample_errors, AdaptiveParams, ErrorEstimate};
 use quasar::film::Film;
 use quasar::integrator::Counters;
 use quasar::render::PixelSample;
-use quasar::render_adaptive::{sample_adaptively, AdaptiveMode, AdaptiveOptions};
+use quasar::render_adaptive::{sample_adaptively, AdaptiveMode, AdaptiveOptions, SampleSource};
 use quasar::sampling::hash::hash_words;
 use std::sync::atomic::AtomicBool;
 
@@ -49,7 +49,7 @@ fn mean_error(params: AdaptiveParams, seed: u64) -> f64 {
     options.params = params;
     let (film, stats, _) = sample_adaptively(
         (W, H),
-        &sample,
+        SampleSource::Pixel(&sample),
         &options,
         &|_| {},
         &mut |_, _| {},

@@ -15,7 +15,7 @@ use quasar::integrator::Counters;
 use quasar::load::{load_cornell_box, LoadOptions, SamplerSpec};
 use quasar::render::{render, RenderOptions};
 use quasar::render_adaptive::{
-    render_adaptive, sample_adaptively_splatted, AdaptiveMode, AdaptiveOptions,
+    render_adaptive, sample_adaptively, AdaptiveMode, AdaptiveOptions, SampleSource,
 };
 use quasar::sampling::hash::hash_words;
 use std::sync::atomic::AtomicBool;
@@ -160,10 +160,9 @@ fn adaptive_splatting_keeps_the_edge() {
         let mut options = AdaptiveOptions::new(AdaptiveMode::Budget { avg_spp: 64 }, 16, 1024);
         // Whole 4×4 patterns, so that every pixel's samples cover it evenly.
         options.granule = 16;
-        let (film, stats, _) = sample_adaptively_splatted(
+        let (film, stats, _) = sample_adaptively(
             (W, H),
-            &source,
-            &kernel,
+            SampleSource::Splat(&source, &kernel),
             &options,
             &|_| {},
             &mut |_, _| {},

@@ -68,7 +68,8 @@ impl CompensatedSplats {
         }
     }
 
-    fn block_len(&self) -> usize {
+    /// Cells of one source pixel's block, `(2m + 1)²`.
+    pub fn block_len(&self) -> usize {
         (2 * self.margin + 1) * (2 * self.margin + 1)
     }
 
