@@ -3,10 +3,10 @@
 //!
 //! Work is split into passes of a few samples per pixel over tiles; the
 //! (pass, tile) items are handed out in order to the threads of one
-//! parallel region, without a barrier between passes. Every sample is a pure function of
-//! (pixel, index, dimension, seed) and the film adds in exact fixed point,
-//! so the image does not depend on the thread count or on how the sample
-//! range is split.
+//! parallel region, without a barrier between passes. Every sample is a
+//! pure function of (pixel, index, dimension, seed) and the film adds in
+//! exact fixed point, so the image does not depend on the thread count or
+//! on how the sample range is split.
 
 use crate::film::splat::{self, SplatKernel, SplatTile};
 use crate::film::{Film, Filter, PixelStats};
