@@ -26,7 +26,7 @@
 //! ```
 
 use super::{to_fixed, Filter};
-use glam::{Vec2, Vec3};
+use glam::{DVec4, Vec2, Vec3, Vec4};
 
 /// The splatted sums of one pixel.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -126,10 +126,28 @@ impl SplatKernel {
         }
         let n = self.table.len() - 2;
         let t = a / self.radius * n as f32;
-        let i = (t as usize).min(n);
+        // t ∈ [0, n]: the u32 conversion is cheaper than usize's.
+        let i = (t as u32 as usize).min(n);
         let f = t - i as f32;
         self.table[i] + (self.table[i + 1] - self.table[i]) * f
     }
+}
+
+/// `x.floor() as i64` for finite x, without the library call `floor` is
+/// on x86-64 without SSE4.1: truncation, then one step down where it
+/// rounded up (exact: a non-integer f32 is below 2^23, where i64 → f32 is
+/// exact).
+#[inline]
+fn floor_i64(x: f32) -> i64 {
+    let i = x as i64;
+    i - ((i as f32) > x) as i64
+}
+
+/// `x.ceil() as i64` for finite x (as [`floor_i64`]).
+#[inline]
+fn ceil_i64(x: f32) -> i64 {
+    let i = x as i64;
+    i + ((i as f32) < x) as i64
 }
 
 /// The longest footprint on one axis (radius ≤ 16).
@@ -147,7 +165,7 @@ pub struct SplatTile {
     cells: Vec<SplatStats>,
     /// This sample index's splats in f64 (R, G, B, weight), added to
     /// `cells` in fixed point by [`SplatTile::flush`].
-    pending: Vec<[f64; 4]>,
+    pending: Vec<DVec4>,
 }
 
 impl SplatTile {
@@ -171,7 +189,7 @@ impl SplatTile {
             h,
             film,
             cells: vec![SplatStats::default(); w * h],
-            pending: vec![[0.0; 4]; w * h],
+            pending: vec![DVec4::ZERO; w * h],
         }
     }
 
@@ -182,13 +200,13 @@ impl SplatTile {
     /// conversion per cell and index instead of per splat).
     pub fn flush(&mut self) {
         for (c, p) in self.cells.iter_mut().zip(self.pending.iter_mut()) {
-            if p.iter().any(|&v| v != 0.0) {
-                for (sum, &v) in c.sum.iter_mut().zip(p.iter()) {
+            if *p != DVec4::ZERO {
+                for (sum, v) in c.sum.iter_mut().zip([p.x, p.y, p.z]) {
                     *sum += to_fixed(v);
                 }
-                c.weight += to_fixed(p[3]);
+                c.weight += to_fixed(p.w);
             }
-            *p = [0.0; 4];
+            *p = DVec4::ZERO;
         }
     }
 
@@ -199,8 +217,8 @@ impl SplatTile {
         let r = kernel.radius;
         let axis = |p: f32, n: u32, lo_buf: i64, len: usize, w: &mut [f32; MAX_FOOTPRINT]| {
             // Pixels q with p − r − ½ < q < p + r − ½, on the film and in the buffer.
-            let lo = ((p - r - 0.5).floor() as i64 + 1).max(0).max(lo_buf);
-            let hi = (((p + r - 0.5).ceil() as i64) - 1)
+            let lo = (floor_i64(p - r - 0.5) + 1).max(0).max(lo_buf);
+            let hi = (ceil_i64(p + r - 0.5) - 1)
                 .min(n as i64 - 1)
                 .min(lo_buf + len as i64 - 1);
             let count = (hi - lo + 1).clamp(0, MAX_FOOTPRINT as i64) as usize;
@@ -213,18 +231,16 @@ impl SplatTile {
         let mut wy = [0f32; MAX_FOOTPRINT];
         let (qx, nx) = axis(pos.x, self.film.0, self.x0, self.w, &mut wx);
         let (qy, ny) = axis(pos.y, self.film.1, self.y0, self.h, &mut wy);
+        // (f L, f) per cell: the f32 products, widened and added in f64.
+        let l1 = Vec4::new(l.x, l.y, l.z, 1.0);
         for (j, &fy) in wy.iter().enumerate().take(ny) {
             if fy == 0.0 {
                 continue;
             }
             let row = (qy + j as i64 - self.y0) as usize * self.w;
-            for (i, &fx) in wx.iter().enumerate().take(nx) {
-                let f = fx * fy;
-                let p = &mut self.pending[row + (qx + i as i64 - self.x0) as usize];
-                p[0] += (f * l.x) as f64;
-                p[1] += (f * l.y) as f64;
-                p[2] += (f * l.z) as f64;
-                p[3] += f as f64;
+            let start = row + (qx - self.x0) as usize;
+            for (p, &fx) in self.pending[start..start + nx].iter_mut().zip(&wx) {
+                *p += (l1 * (fx * fy)).as_dvec4();
             }
         }
     }
@@ -245,5 +261,32 @@ impl SplatTile {
                 c,
             )
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn integer_floor_and_ceil_match_the_library() {
+        let mut xs = vec![0.0f32, -0.0, 0.5, -0.5, 1.0, -1.0, 2.5, -2.5, 1e-30, -1e-30];
+        xs.extend([8388607.5, -8388607.5, 8388608.0, 16777217.0, 1e12, -1e12]);
+        let mut rng = crate::sampling::pcg32::Pcg32::new(1, 2);
+        for _ in 0..100_000 {
+            xs.push((rng.next_f32() - 0.5) * 5000.0);
+        }
+        for k in -2000..2000 {
+            let x = k as f32 / 8.0;
+            xs.extend([
+                x,
+                f32::from_bits(x.to_bits() + 1),
+                f32::from_bits(x.to_bits().max(1) - 1),
+            ]);
+        }
+        for x in xs {
+            assert_eq!(floor_i64(x), x.floor() as i64, "floor {x}");
+            assert_eq!(ceil_i64(x), x.ceil() as i64, "ceil {x}");
+        }
     }
 }
