@@ -16,7 +16,6 @@
 use super::aabb::Aabb;
 use super::ray::Ray;
 use glam::Vec3A;
-use rayon::prelude::*;
 use std::mem::MaybeUninit;
 
 const BINS: usize = 32;
@@ -28,8 +27,6 @@ pub(crate) const BLOCK: usize = 4;
 const TRAVERSAL_COST: f32 = 1.0;
 /// Subtrees at least this large are built in parallel.
 const PARALLEL_MIN: usize = 4096;
-/// Nodes at least this large are binned in parallel.
-const PARALLEL_BINNING: usize = 32768;
 /// Depth below which splits are object medians.
 pub(crate) const SAH_DEPTH: usize = 48;
 
@@ -440,25 +437,6 @@ impl Bins {
             }
         }
     }
-
-    /// The bins of both sets of primitives. Counts add and boxes unite
-    /// exactly, in any order, so the tree does not depend on how the
-    /// primitives were split among threads.
-    fn merge(mut self, o: &Bins, nb: usize) -> Bins {
-        for axis in 0..3 {
-            for i in 0..nb {
-                self.counts[axis][i] += o.counts[axis][i];
-                // SAFETY: both were initialized below `nb` in `init`.
-                let u = unsafe {
-                    self.boxes[axis][i]
-                        .assume_init()
-                        .union(o.boxes[axis][i].assume_init())
-                };
-                self.boxes[axis][i].write(u);
-            }
-        }
-        self
-    }
 }
 
 /// The cheapest binned SAH split, in units of one block test.
@@ -467,35 +445,13 @@ fn best_split(prims: &[BuildPrim], binning: &Binning, parent_area: f32) -> Optio
         return None;
     }
     let nb = binning.bins;
-    // The top nodes are binned in parallel: below them the subtrees are
-    // built in parallel, but the root's binning alone is a sequential pass
-    // over all primitives.
-    // (Built in place: moving the 3.4 kB of bins cost a `memcpy` a node.)
-    let parallel;
-    let mut sequential = Bins {
+    let mut bins = Bins {
         counts: [[0; BINS]; 3],
         boxes: [[MaybeUninit::uninit(); BINS]; 3],
     };
-    let Bins { counts, boxes } = if prims.len() >= PARALLEL_BINNING {
-        parallel = prims
-            .par_chunks(PARALLEL_BINNING / 2)
-            .map(|c| {
-                let mut b = Bins {
-                    counts: [[0; BINS]; 3],
-                    boxes: [[MaybeUninit::uninit(); BINS]; 3],
-                };
-                b.init(nb);
-                b.add(c, binning);
-                b
-            })
-            .reduce_with(|a, b| a.merge(&b, nb))
-            .expect("non-empty");
-        &parallel
-    } else {
-        sequential.init(nb);
-        sequential.add(prims, binning);
-        &sequential
-    };
+    bins.init(nb);
+    bins.add(prims, binning);
+    let Bins { counts, boxes } = &bins;
     let mut best: Option<Split> = None;
     for axis in 0..3 {
         if binning.scale[axis] == 0.0 {
