@@ -43,13 +43,14 @@ pub struct FilmSpec {
 pub enum Reconstruction {
     /// Each sample is added to every pixel in the filter's support,
     /// weighted by the filter ([`crate::film::splat`]; Mitsuba 3, the
-    /// default). Lower per-pixel variance; neighbouring pixels correlate.
+    /// default; adaptive renders weight each pixel's splats by 1 / its
+    /// samples, [`crate::film::compensated_splat`]). Lower per-pixel
+    /// variance; neighbouring pixels correlate.
     #[default]
     Splat,
     /// Filter importance sampling (Ernst et al. 2006; pbrt-v4): each
     /// sample's offset is drawn from the filter and belongs to one pixel,
-    /// so pixels are independent (DESIGN.md invariant 4; adaptive
-    /// sampling always renders this way).
+    /// so pixels are independent (DESIGN.md invariant 4).
     Importance,
 }
 

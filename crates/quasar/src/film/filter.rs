@@ -2,7 +2,7 @@
 //! ([`super::splat`], the default, as Mitsuba 3) or by filter importance
 //! sampling (Ernst et al. 2006; `--filter-mode importance`): each sample's
 //! film position is then drawn from the filter, so a pixel owns all its
-//! samples (DESIGN.md invariant 4; adaptive renders always work this way).
+//! samples (DESIGN.md invariant 4).
 //!
 //! | filter | parameters (Mitsuba 3 names) | default |
 //! |---|---|---|
