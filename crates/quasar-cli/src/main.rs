@@ -63,6 +63,15 @@ impl Failure {
 }
 
 fn main() -> ExitCode {
+    // A reader that closes the pipe early (`quasar bench rays | head -1`)
+    // ends the process quietly, as it does other Unix tools, instead of
+    // making `println!` panic: Rust ignores SIGPIPE by default.
+    #[cfg(unix)]
+    // SAFETY: restoring the default disposition of one signal before any
+    // thread is started.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Render(args) => render_cmd::render(*args),
