@@ -34,14 +34,20 @@ fn cornell() -> LoadedScene {
     small(load_cornell_box(&LoadOptions::default()).unwrap())
 }
 
-fn glossy() -> LoadedScene {
+/// cbox-spheres from `../shared` (None, and the caller skips, where the
+/// checkout has no `../shared`).
+fn glossy() -> Option<LoadedScene> {
     let path = concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/../../../shared/scenes/cbox-spheres/scene.xml"
     );
+    if !std::path::Path::new(path).is_file() {
+        eprintln!("skipped: {path} is absent");
+        return None;
+    }
     let mut s = small(load_scene_file(path.as_ref(), &LoadOptions::default()).unwrap());
     s.integrator.set("max_depth", "6").unwrap();
-    s
+    Some(s)
 }
 
 /// Renders `scene` with `integrator`, `spp` independent samples, `seed`.
@@ -187,7 +193,9 @@ fn unbiased_switches_cornell_box() {
 
 #[test]
 fn unbiased_switches_glossy_scene() {
-    check_unbiased(glossy(), 256, 128, "cbox-spheres");
+    if let Some(scene) = glossy() {
+        check_unbiased(scene, 256, 128, "cbox-spheres");
+    }
 }
 
 /// Stochastic ray tracing with B = 1 is the path tracer sample for sample.
@@ -214,7 +222,12 @@ fn branching_one_is_the_path_tracer_bit_for_bit() {
 /// and glass: it must be darker on the glossy scene.
 #[test]
 fn direct_strategies_match_depth_two_paths() {
-    for (k, mut scene) in [cornell(), glossy()].into_iter().enumerate() {
+    // k = 1: the glossy scene, when ../shared has it.
+    for (k, mut scene) in [Some(cornell()), glossy()]
+        .into_iter()
+        .enumerate()
+        .filter_map(|(k, s)| Some((k, s?)))
+    {
         let base = with(&scene.integrator.clone(), "path", &[("max_depth", "2")]);
         let reference = run(&mut scene, &base, 256, 1);
         for (label, opts) in [
