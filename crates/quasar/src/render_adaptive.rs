@@ -241,7 +241,7 @@ pub fn render_adaptive(
         let sample = |(x, y): (u32, u32), index: u32, counters: &mut Counters| {
             sample_pixel(job, &lights, (ox + x, oy + y), index, counters)
         };
-        return adaptive_loop(
+        return sample_adaptively(
             (cw as usize, ch as usize),
             SampleSource::Pixel(&sample),
             options,
@@ -269,7 +269,7 @@ pub fn render_adaptive(
             on_round(info, &crop(f))
         }
     };
-    let (film, stats, rounds) = adaptive_loop(
+    let (film, stats, rounds) = sample_adaptively(
         (rw as usize, rh as usize),
         SampleSource::Splat(&sample, &kernel),
         options,
@@ -288,17 +288,6 @@ pub fn render_adaptive(
 /// splats ([`crate::film::compensated_splat`]), while the error estimates
 /// read each pixel's own samples (`Film::pixels`, weight 1 each).
 pub fn sample_adaptively(
-    size: (usize, usize),
-    source: SampleSource,
-    options: &AdaptiveOptions,
-    progress: &(dyn Fn(Progress) + Sync),
-    on_round: &mut dyn FnMut(RoundInfo, &Film),
-    cancel: &AtomicBool,
-) -> Result<(Film, RenderStats, u32)> {
-    adaptive_loop(size, source, options, progress, on_round, cancel)
-}
-
-fn adaptive_loop(
     (w, h): (usize, usize),
     source: SampleSource,
     options: &AdaptiveOptions,
