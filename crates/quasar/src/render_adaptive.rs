@@ -535,7 +535,6 @@ impl RoundContext<'_, '_> {
             .collect();
         for (ti, result) in results {
             let (x0, y0, tw, _) = tiles[ti];
-            let block_len = result.blocks.len() / result.own.len();
             for (k, (all, a)) in result.own.iter().enumerate() {
                 let (x, y) = (x0 + k as u32 % tw, y0 + k as u32 / tw);
                 let i = (y * w + x) as usize;
@@ -543,8 +542,9 @@ impl RoundContext<'_, '_> {
                 half.pixels[i].merge(a);
                 taken[i] += add[i];
                 if let Some(sp) = splats.as_deref_mut() {
+                    let n = sp.block_len();
                     if add[i] > 0 {
-                        sp.add_block((x, y), &result.blocks[k * block_len..(k + 1) * block_len]);
+                        sp.add_block((x, y), &result.blocks[k * n..(k + 1) * n]);
                     }
                 }
             }

@@ -39,7 +39,7 @@
 //! assert!((pixels[0].mean().x - 0.6).abs() < 1e-6);
 //! ```
 
-use super::splat::{margin_of_radius, SplatKernel, SplatStats};
+use super::splat::{margin_of_radius, SplatKernel, SplatStats, MAX_FOOTPRINT};
 use super::to_fixed;
 use glam::{Vec2, Vec3};
 
@@ -102,8 +102,8 @@ impl CompensatedSplats {
                 };
             }
         };
-        let mut wx = [0f32; 33];
-        let mut wy = [0f32; 33];
+        let mut wx = [0f32; MAX_FOOTPRINT];
+        let mut wy = [0f32; MAX_FOOTPRINT];
         axis(p.0, pos.x, self.width, &mut wx[..k]);
         axis(p.1, pos.y, self.height, &mut wy[..k]);
         for (j, &fy) in wy[..k].iter().enumerate() {

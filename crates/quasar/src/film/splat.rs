@@ -151,7 +151,7 @@ fn ceil_i64(x: f32) -> i64 {
 }
 
 /// The longest footprint on one axis (radius ≤ 16).
-const MAX_FOOTPRINT: usize = 34;
+pub(crate) const MAX_FOOTPRINT: usize = 34;
 
 /// The splats of one tile's samples: the tile and a margin around it, in
 /// full-film pixel coordinates, clipped to the film.

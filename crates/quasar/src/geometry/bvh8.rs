@@ -150,6 +150,21 @@ fn entry_distance(e: u64) -> f32 {
 /// The nearest of the hit children `m` (entry distances `t0`), the others
 /// pushed far to near.
 ///
+/// Packets `p` and `p + 1` of a leaf ending at `end`, the second an empty
+/// packet where the leaf has an odd count (the leaf tests take pairs).
+///
+/// # Safety
+/// `p < end <= packets.len()`.
+#[inline(always)]
+unsafe fn packet_pair(packets: &[TrianglePacket], p: usize, end: usize) -> [&TrianglePacket; 2] {
+    let second = if p + 1 < end {
+        packets.get_unchecked(p + 1)
+    } else {
+        &TrianglePacket::EMPTY
+    };
+    [packets.get_unchecked(p), second]
+}
+
 /// # Safety
 /// `stack` must have room for `WIDTH - 1` more entries above `sp`.
 #[inline(always)]
@@ -314,13 +329,8 @@ impl Bvh8 {
                 let range = leaf.packets();
                 let mut p = range.start;
                 while p < range.end {
-                    let second = if p + 1 < range.end {
-                        // SAFETY: leaf ranges lie in `packets` (the contract).
-                        packets.get_unchecked(p + 1)
-                    } else {
-                        &TrianglePacket::EMPTY
-                    };
-                    let pair = [packets.get_unchecked(p), second];
+                    // SAFETY: leaf ranges lie in `packets` (the contract).
+                    let pair = packet_pair(packets, p, range.end);
                     if let Some((lane, t, c)) =
                         TrianglePacket::closest_hit_pair(pair, &pray, shear, t_max)
                     {
@@ -393,13 +403,8 @@ impl Bvh8 {
                 let range = leaf.packets();
                 let mut p = range.start;
                 while p < range.end {
-                    let second = if p + 1 < range.end {
-                        // SAFETY: leaf ranges lie in `packets` (the contract).
-                        packets.get_unchecked(p + 1)
-                    } else {
-                        &TrianglePacket::EMPTY
-                    };
-                    let pair = [packets.get_unchecked(p), second];
+                    // SAFETY: leaf ranges lie in `packets` (the contract).
+                    let pair = packet_pair(packets, p, range.end);
                     if TrianglePacket::any_hit_pair(pair, &pray, shear, t_max) {
                         return true;
                     }
