@@ -1,7 +1,8 @@
 //! The BVH finds exactly the hits a brute-force loop over all primitives
 //! finds, on random rays over a real mesh (the Stanford bunny), with every
 //! node layout this CPU runs; and the 4-wide and 8-wide layouts find the
-//! very same hits.
+//! very same hits, on the bunny and on a subdivided bunny large enough for
+//! the 8-wide traversal's prefetching path.
 
 use glam::{Vec2, Vec3};
 use quasar::geometry::bvh_wide::BvhWidth;
@@ -13,7 +14,26 @@ use quasar::sampling::warp::square_to_uniform_sphere;
 use quasar::scene::Scene;
 use std::path::Path;
 
+/// Splits each triangle into four at its edge midpoints.
+fn subdivide(positions: &[Vec3], indices: &[[u32; 3]]) -> (Vec<Vec3>, Vec<[u32; 3]>) {
+    let mut p = Vec::with_capacity(indices.len() * 6);
+    let mut ix = Vec::with_capacity(indices.len() * 4);
+    for &[a, b, c] in indices {
+        let [a, b, c] = [a, b, c].map(|i| positions[i as usize]);
+        let base = p.len() as u32;
+        p.extend_from_slice(&[a, b, c, 0.5 * (a + b), 0.5 * (b + c), 0.5 * (c + a)]);
+        let [a, b, c, ab, bc, ca] = std::array::from_fn(|i| base + i as u32);
+        ix.extend_from_slice(&[[a, ab, ca], [ab, b, bc], [ca, bc, c], [ab, bc, ca]]);
+    }
+    (p, ix)
+}
+
 fn bunny_scene(width: BvhWidth) -> Option<Scene> {
+    bunny_scene_subdivided(width, 0)
+}
+
+/// The bunny, each triangle split into four `times` times.
+fn bunny_scene_subdivided(width: BvhWidth, times: u32) -> Option<Scene> {
     let path = Path::new(concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/../../../shared/meshes/stanford-bunny.obj"
@@ -23,7 +43,11 @@ fn bunny_scene(width: BvhWidth) -> Option<Scene> {
         return None;
     }
     let m = load_obj(path).unwrap();
-    let mesh = TriangleMesh::new(m.positions, None, None, m.indices);
+    let (mut positions, mut indices) = (m.positions, m.indices);
+    for _ in 0..times {
+        (positions, indices) = subdivide(&positions, &indices);
+    }
+    let mesh = TriangleMesh::new(positions, None, None, indices);
     let mut shapes = vec![Shape {
         geometry: ShapeGeometry::Mesh(mesh),
         flip_normals: false,
@@ -124,14 +148,28 @@ fn bvh8_matches_brute_force_on_the_bunny() {
 /// Same distance, shape, primitive and barycentrics, bit for bit.
 #[test]
 fn four_and_eight_wide_find_identical_hits() {
+    identical_hits(0, 20_000, 5_000);
+}
+
+/// The same on 278k triangles, where the 8-wide traversal prefetches.
+#[test]
+fn four_and_eight_wide_find_identical_hits_when_prefetching() {
+    identical_hits(1, 5_000, 1_250);
+}
+
+fn identical_hits(subdivisions: u32, n: usize, min_hits: u32) {
     if !BvhWidth::Eight.is_available() {
         eprintln!("skipping: this CPU does not run the 8-wide BVH");
         return;
     }
-    let (Some(four), Some(eight)) = (bunny_scene(BvhWidth::Four), bunny_scene(BvhWidth::Eight))
-    else {
+    let (Some(four), Some(eight)) = (
+        bunny_scene_subdivided(BvhWidth::Four, subdivisions),
+        bunny_scene_subdivided(BvhWidth::Eight, subdivisions),
+    ) else {
         return;
     };
+    assert!(!four.bvh().prefetches());
+    assert_eq!(eight.bvh().prefetches(), subdivisions > 0);
     let key = |h: Option<quasar::scene::RawHit>| {
         h.map(|h| {
             (
@@ -144,11 +182,11 @@ fn four_and_eight_wide_find_identical_hits() {
         })
     };
     let mut hits = 0;
-    for (i, ray) in bunny_rays(&four, 20_000).iter().enumerate() {
+    for (i, ray) in bunny_rays(&four, n).iter().enumerate() {
         let (a, b) = (key(four.closest_hit(ray)), key(eight.closest_hit(ray)));
         assert_eq!(a, b, "ray {i}");
         assert_eq!(four.occluded(ray), eight.occluded(ray), "ray {i}");
         hits += a.is_some() as u32;
     }
-    assert!(hits > 5000, "only {hits} hits");
+    assert!(hits > min_hits, "only {hits} hits");
 }

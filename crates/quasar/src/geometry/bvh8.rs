@@ -65,7 +65,16 @@ struct Node8 {
 pub(crate) struct Bvh8 {
     nodes: Vec<Node8>,
     root: u32,
+    /// Traverse with software prefetching (large hierarchies, see
+    /// [`PREFETCH_MIN_PRIMITIVES`]).
+    prefetch: bool,
 }
+
+/// Hierarchies over at least this many primitives (about 9 MB of triangle
+/// packets, four times a core's L2 cache) are traversed with software
+/// prefetching; below it, where the data stays in the caches, the prefetch
+/// instructions only cost time.
+const PREFETCH_MIN_PRIMITIVES: usize = 1 << 18;
 
 /// Largest `|1/d|` the slab test uses (see [`RayBoxes::new`]).
 const MAX_INV_D: f32 = 1.8e19; // about 2^64
@@ -215,12 +224,55 @@ unsafe fn descend(
     stack.get_unchecked(*sp).assume_init() as u32
 }
 
+/// Asks the cache for the `bytes` bytes at `p` (a hint: it never faults,
+/// whatever the address).
+#[inline(always)]
+fn prefetch<T>(p: *const T, bytes: usize) {
+    use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+    let p = p as *const i8;
+    let mut off = 0;
+    while off < bytes {
+        // SAFETY: a prefetch is a hint that reads nothing and never faults
+        // (SSE, in the x86-64 baseline); `wrapping_add` keeps the pointer
+        // arithmetic defined.
+        unsafe { _mm_prefetch(p.wrapping_add(off), _MM_HINT_T0) };
+        off += 64;
+    }
+}
+
+impl Bvh8 {
+    /// Prefetches what the children of `node` in mask `m` reference: the
+    /// node, or the leaf's packets.
+    #[inline(always)]
+    fn prefetch_children(&self, node: &Node8, mut m: u32, packets: &[TrianglePacket]) {
+        while m != 0 {
+            let i = m.trailing_zeros() as usize;
+            m &= m - 1;
+            // SAFETY: `i < 8`.
+            let c = unsafe { *node.child.get_unchecked(i) };
+            if c & LEAF == 0 {
+                prefetch(self.nodes.as_ptr().wrapping_add(c as usize), 224);
+            } else {
+                let r = Leaf(c).packets();
+                prefetch(
+                    packets.as_ptr().wrapping_add(r.start),
+                    r.len().min(PREFETCH_PACKETS) * std::mem::size_of::<TrianglePacket>(),
+                );
+            }
+        }
+    }
+}
+
+/// Packets of a leaf prefetched when its parent is tested.
+const PREFETCH_PACKETS: usize = 8;
+
 impl Bvh8 {
     /// Collapses a binary BVH, appending the leaves' slots to `slots`.
     pub(crate) fn build(bvh: &Bvh, slots: &mut Vec<u32>, analytic: &impl Fn(u32) -> bool) -> Bvh8 {
         let mut w = Bvh8 {
             nodes: Vec::with_capacity(bvh.nodes.len() / 10 + 1),
             root: EMPTY,
+            prefetch: bvh.order.len() >= PREFETCH_MIN_PRIMITIVES,
         };
         if !bvh.nodes.is_empty() {
             let plan = Collapse::<WIDTH>::new(bvh, &COSTS);
@@ -276,6 +328,11 @@ impl Bvh8 {
         kids as f64 / self.nodes.len().max(1) as f64
     }
 
+    /// True when the traversal prefetches (see [`PREFETCH_MIN_PRIMITIVES`]).
+    pub(crate) fn prefetches(&self) -> bool {
+        self.prefetch
+    }
+
     /// Number of nodes.
     pub(crate) fn node_count(&self) -> usize {
         self.nodes.len()
@@ -296,6 +353,29 @@ impl Bvh8 {
     /// [`Bvh8::build`], in packets of four).
     #[target_feature(enable = "avx2,fma")]
     pub(crate) unsafe fn closest_hit<F>(
+        &self,
+        ray: &Ray,
+        shear: &RayShear,
+        packets: &[TrianglePacket],
+        analytic: F,
+    ) -> Option<(usize, f32, Vec2)>
+    where
+        F: FnMut(Leaf, f32) -> Option<(usize, f32, Vec2)>,
+    {
+        if self.prefetch {
+            self.closest_hit_with::<true, F>(ray, shear, packets, analytic)
+        } else {
+            self.closest_hit_with::<false, F>(ray, shear, packets, analytic)
+        }
+    }
+
+    /// [`Bvh8::closest_hit`], prefetching where `PREFETCH`.
+    ///
+    /// # Safety
+    /// As for [`Bvh8::closest_hit`].
+    #[target_feature(enable = "avx2,fma")]
+    #[inline]
+    unsafe fn closest_hit_with<const PREFETCH: bool, F>(
         &self,
         ray: &Ray,
         shear: &RayShear,
@@ -321,6 +401,9 @@ impl Bvh8 {
                 let node = self.nodes.get_unchecked(cur as usize);
                 let (t0, m) = r.hit(node, t_max);
                 if m != 0 {
+                    if PREFETCH {
+                        self.prefetch_children(node, m, packets);
+                    }
                     cur = descend(node, t0, m, &mut stack, &mut sp);
                     continue;
                 }
@@ -375,6 +458,29 @@ impl Bvh8 {
         ray: &Ray,
         shear: &RayShear,
         packets: &[TrianglePacket],
+        analytic: F,
+    ) -> bool
+    where
+        F: FnMut(Leaf, f32) -> bool,
+    {
+        if self.prefetch {
+            self.occluded_with::<true, F>(ray, shear, packets, analytic)
+        } else {
+            self.occluded_with::<false, F>(ray, shear, packets, analytic)
+        }
+    }
+
+    /// [`Bvh8::occluded`], prefetching where `PREFETCH`.
+    ///
+    /// # Safety
+    /// As for [`Bvh8::occluded`].
+    #[target_feature(enable = "avx2,fma")]
+    #[inline]
+    unsafe fn occluded_with<const PREFETCH: bool, F>(
+        &self,
+        ray: &Ray,
+        shear: &RayShear,
+        packets: &[TrianglePacket],
         mut analytic: F,
     ) -> bool
     where
@@ -395,6 +501,9 @@ impl Bvh8 {
                 let node = self.nodes.get_unchecked(cur as usize);
                 let (t0, m) = r.hit(node, t_max);
                 if m != 0 {
+                    if PREFETCH {
+                        self.prefetch_children(node, m, packets);
+                    }
                     cur = descend(node, t0, m, &mut stack, &mut sp);
                     continue;
                 }

@@ -401,6 +401,17 @@ impl WideBvh {
         }
     }
 
+    /// True when the traversal prefetches children's nodes and packets
+    /// (8-wide hierarchies over large meshes, whose data misses the
+    /// caches).
+    pub fn prefetches(&self) -> bool {
+        match &self.nodes {
+            Nodes::Four { .. } => false,
+            #[cfg(target_arch = "x86_64")]
+            Nodes::Eight(b) => b.prefetches(),
+        }
+    }
+
     /// Mean number of children of an interior node (the node fill).
     pub fn mean_fill(&self) -> f64 {
         match &self.nodes {
