@@ -19,8 +19,16 @@
 //! entry distance (distance bits and child index in one `u64`, which
 //! orders as the distance since distances are non-negative), pushes all
 //! but the nearest and skips stack entries a closer hit has put out of
-//! reach. Nothing is allocated and nothing is called dynamically per ray;
-//! only the rare leaves holding analytic shapes call back into the caller.
+//! reach. On large meshes (see `PREFETCH_MIN_PRIMITIVES`), whose nodes and
+//! packets miss the caches, the traversal prefetches the nodes and the
+//! leaf packets of all the children a ray meets as soon as their parent's
+//! box test is done, so that their cache misses overlap with the work on
+//! the nearest child instead of following one another (1.1M triangles:
+//! incoherent and shadow rays about a quarter faster; on the bunny, whose
+//! data stays in the caches, the prefetches only cost time, so it
+//! traverses without). Nothing is allocated and nothing is called
+//! dynamically per ray; only the rare leaves holding analytic shapes call
+//! back into the caller.
 
 use super::aabb::Aabb;
 use super::bvh::{Bvh, SAH_DEPTH};
@@ -224,6 +232,10 @@ unsafe fn descend(
     stack.get_unchecked(*sp).assume_init() as u32
 }
 
+/// Most packets of a leaf prefetched when its parent is tested (the
+/// collapse's leaves hold at most [`COSTS`]`.max_packets`).
+const PREFETCH_PACKETS: usize = 8;
+
 /// Asks the cache for the `bytes` bytes at `p` (a hint: it never faults,
 /// whatever the address).
 #[inline(always)]
@@ -251,7 +263,8 @@ impl Bvh8 {
             // SAFETY: `i < 8`.
             let c = unsafe { *node.child.get_unchecked(i) };
             if c & LEAF == 0 {
-                prefetch(self.nodes.as_ptr().wrapping_add(c as usize), 224);
+                let n = self.nodes.as_ptr().wrapping_add(c as usize);
+                prefetch(n, std::mem::size_of::<Node8>());
             } else {
                 let r = Leaf(c).packets();
                 prefetch(
@@ -261,12 +274,7 @@ impl Bvh8 {
             }
         }
     }
-}
 
-/// Packets of a leaf prefetched when its parent is tested.
-const PREFETCH_PACKETS: usize = 8;
-
-impl Bvh8 {
     /// Collapses a binary BVH, appending the leaves' slots to `slots`.
     pub(crate) fn build(bvh: &Bvh, slots: &mut Vec<u32>, analytic: &impl Fn(u32) -> bool) -> Bvh8 {
         let mut w = Bvh8 {
