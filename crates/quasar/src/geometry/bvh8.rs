@@ -236,18 +236,20 @@ unsafe fn descend(
 /// collapse's leaves hold at most [`COSTS`]`.max_packets`).
 const PREFETCH_PACKETS: usize = 8;
 
-/// Asks the cache for the `bytes` bytes at `p` (a hint: it never faults,
-/// whatever the address).
+/// Asks the cache for the cache lines holding the `bytes` bytes at `p` (a
+/// hint: it never faults, whatever the address).
 #[inline(always)]
 fn prefetch<T>(p: *const T, bytes: usize) {
     use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
     let p = p as *const i8;
+    // From the start of `p`'s line to the line of its last byte.
+    let skew = p as usize & 63;
     let mut off = 0;
-    while off < bytes {
+    while off < bytes + skew {
         // SAFETY: a prefetch is a hint that reads nothing and never faults
-        // (SSE, in the x86-64 baseline); `wrapping_add` keeps the pointer
-        // arithmetic defined.
-        unsafe { _mm_prefetch(p.wrapping_add(off), _MM_HINT_T0) };
+        // (SSE, in the x86-64 baseline); `wrapping_add`/`wrapping_sub`
+        // keep the pointer arithmetic defined.
+        unsafe { _mm_prefetch(p.wrapping_add(off).wrapping_sub(skew), _MM_HINT_T0) };
         off += 64;
     }
 }
