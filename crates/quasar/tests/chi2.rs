@@ -694,24 +694,126 @@ fn outline_test(name: String, domain: Domain, seed: u64) -> Chi2 {
         .max_bad_per_million(SILHOUETTE_ROUNDING_PER_MILLION)
 }
 
-#[test]
-fn shape_mesh_rectangle() {
-    // A unit square of two triangles, tilted, seen obliquely.
-    let to_world = Affine3A::from_rotation_translation(
+/// A unit square of two triangles, tilted; its normal points away from
+/// the test point (-0.3, 0.2, 0.1).
+fn tilted_square(scale: f32, offset: Vec3) -> Vec<Vec3> {
+    let to_world = Affine3A::from_scale_rotation_translation(
+        Vec3::splat(scale),
         Quat::from_euler(glam::EulerRot::XYZ, 0.5, -0.3, 0.2),
-        Vec3::new(0.4, -0.2, 2.0),
+        Vec3::new(0.4, -0.2, 2.0) + offset,
     );
-    let positions: Vec<Vec3> = [(-0.5, -0.5), (0.5, -0.5), (0.5, 0.5), (-0.5, 0.5)]
+    [(-0.5, -0.5), (0.5, -0.5), (0.5, 0.5), (-0.5, 0.5)]
         .iter()
         .map(|&(x, y)| to_world.transform_point3(Vec3::new(x, y, 0.0)))
-        .collect();
+        .collect()
+}
+
+#[test]
+fn shape_mesh_rectangle() {
+    // Seen obliquely from its emitting side (flip_normals turns it towards
+    // r), from mid range (Ω = 0.12 sr, by solid angle) and from close by
+    // (Ω = 2.4 sr), for both triangles' windings.
+    let r = Vec3::new(-0.3, 0.2, 0.1);
+    for (i, (scale, offset)) in [(1.0, Vec3::ZERO), (3.0, Vec3::new(0.0, 0.0, -1.2))]
+        .into_iter()
+        .enumerate()
+    {
+        let positions = tilted_square(scale, offset);
+        let mesh = TriangleMesh::new(positions.clone(), None, None, vec![[0, 1, 2], [0, 2, 3]]);
+        let mut s = shape(ShapeGeometry::Mesh(mesh));
+        s.flip_normals = true;
+        let test = outline_test(
+            format!("mesh: rectangle ×{scale}, r = {r:?}"),
+            cap_of_points(r, &positions),
+            92 + 10 * i as u64,
+        );
+        shape_chi2(test, &s, r).assert_pass();
+    }
+}
+
+#[test]
+fn shape_mesh_rectangle_from_behind() {
+    // Seen from behind, a flat emitter has nothing to sample (it emits on
+    // its front only) and the density of its points is zero.
+    let positions = tilted_square(1.0, Vec3::ZERO);
     let mesh = TriangleMesh::new(positions.clone(), None, None, vec![[0, 1, 2], [0, 2, 3]]);
     let s = shape(ShapeGeometry::Mesh(mesh));
     let r = Vec3::new(-0.3, 0.2, 0.1);
+    let n = (positions[1] - positions[0]).cross(positions[2] - positions[0]);
+    assert!((positions[0] - r).dot(n) > 0.0, "r is behind");
+    let mut rng = Pcg32::new(1, 2);
+    for _ in 0..1000 {
+        assert!(s.sample_from(r, next_2d(&mut rng)).is_none());
+    }
+    let c = positions.iter().sum::<Vec3>() / 4.0;
+    assert_eq!(s.pdf_from(r, c, n.normalize()), 0.0);
+}
+
+#[test]
+fn shape_mesh_far_rectangle_by_area() {
+    // Far enough (Ω ≈ 5e-4 sr < MIN_SOLID_ANGLE) to be sampled by area:
+    // the density is area sampling's, both sides count.
+    let positions = tilted_square(0.05, Vec3::ZERO);
+    let mesh = TriangleMesh::new(positions.clone(), None, None, vec![[0, 1, 2], [0, 2, 3]]);
+    let mut s = shape(ShapeGeometry::Mesh(mesh));
+    s.flip_normals = true;
+    let r = Vec3::new(-0.3, 0.2, 0.1);
+    let ShapeGeometry::Mesh(m) = &s.geometry else {
+        unreachable!()
+    };
+    assert!(quasar::geometry::mesh_solid_angle::facing_solid_angles(m, true, r).is_none());
     let test = outline_test(
-        format!("mesh: rectangle, r = {r:?}"),
+        format!("mesh: far rectangle, r = {r:?}"),
         cap_of_points(r, &positions),
-        92,
+        112,
+    );
+    shape_chi2(test, &s, r).assert_pass();
+}
+
+#[test]
+fn shape_mesh_small_triangle_by_solid_angle() {
+    // Just above MIN_SOLID_ANGLE (Ω ≈ 2e-3 sr): the spherical map is
+    // still exact to the sampled point's rounding.
+    let positions = tilted_square(0.14, Vec3::ZERO);
+    let mesh = TriangleMesh::new(positions.clone(), None, None, vec![[0, 2, 1]]);
+    let s = shape(ShapeGeometry::Mesh(mesh));
+    let r = Vec3::new(-0.3, 0.2, 0.1);
+    let ShapeGeometry::Mesh(m) = &s.geometry else {
+        unreachable!()
+    };
+    let (_, total) = quasar::geometry::mesh_solid_angle::facing_solid_angles(m, false, r)
+        .expect("by solid angle");
+    println!("Ω = {total}");
+    assert!(total < 3e-3, "{total}");
+    let test = outline_test(
+        format!("mesh: small triangle, r = {r:?}"),
+        cap_of_points(r, &positions[..3]),
+        113,
+    );
+    shape_chi2(test, &s, r).assert_pass();
+}
+
+#[test]
+fn shape_mesh_quad_with_vertex_normals() {
+    // With vertex normals every triangle is sampled (the side is decided
+    // per point), seen here from behind the face winding.
+    let positions = tilted_square(1.0, Vec3::ZERO);
+    let n = (positions[1] - positions[0])
+        .cross(positions[2] - positions[0])
+        .normalize();
+    let normals = vec![n; 4];
+    let mesh = TriangleMesh::new(
+        positions.clone(),
+        Some(normals),
+        None,
+        vec![[0, 1, 2], [0, 2, 3]],
+    );
+    let s = shape(ShapeGeometry::Mesh(mesh));
+    let r = Vec3::new(-0.3, 0.2, 0.1);
+    let test = outline_test(
+        format!("mesh: quad with vertex normals, r = {r:?}"),
+        cap_of_points(r, &positions),
+        114,
     );
     shape_chi2(test, &s, r).assert_pass();
 }

@@ -4,6 +4,7 @@
 
 use super::aabb::Aabb;
 use super::frame::Frame;
+use super::mesh_solid_angle;
 use super::ray::Ray;
 use super::triangle::{self, RayShear};
 use crate::sampling::warp;
@@ -113,8 +114,9 @@ impl TriangleMesh {
         }
     }
 
+    /// The vertices of triangle `i`.
     #[inline]
-    fn vertices(&self, i: u32) -> (Vec3, Vec3, Vec3) {
+    pub(super) fn vertices(&self, i: u32) -> (Vec3, Vec3, Vec3) {
         let [a, b, c] = self.indices[i as usize];
         (
             self.positions[a as usize],
@@ -356,14 +358,33 @@ impl Shape {
 
     /// A point on the surface sampled as seen from `r`: by solid angle for
     /// spheres seen from outside (uniform in the cone of directions they
-    /// subtend), by area otherwise (converted to solid angle).
+    /// subtend) and for small meshes (uniform over the spherical triangles
+    /// of the faces towards `r`, [`mesh_solid_angle`]), by area otherwise
+    /// (converted to solid angle).
     pub fn sample_from(&self, r: Vec3, u: Vec2) -> Option<ShapeSample> {
-        if let ShapeGeometry::Sphere(s) = &self.geometry {
-            if let Some((p, n, pdf)) = sample_sphere_cone(s, r, u) {
-                let n = if self.flip_normals { -n } else { n };
-                let dist = (p - r).length();
-                return Some(ShapeSample { p, n, pdf, dist });
+        match &self.geometry {
+            ShapeGeometry::Sphere(s) => {
+                if let Some((p, n, pdf)) = sample_sphere_cone(s, r, u) {
+                    let n = if self.flip_normals { -n } else { n };
+                    let dist = (p - r).length();
+                    return Some(ShapeSample { p, n, pdf, dist });
+                }
             }
+            ShapeGeometry::Mesh(m) => {
+                if let Some((omega, total)) =
+                    mesh_solid_angle::facing_solid_angles(m, self.flip_normals, r)
+                {
+                    let (p, i, b, pdf, dist) = mesh_solid_angle::sample(m, r, &omega, total, u)?;
+                    let n = if m.normals.is_some() {
+                        mesh_point(m, i, b).1
+                    } else {
+                        m.face_normal(i)
+                    };
+                    let n = if self.flip_normals { -n } else { n };
+                    return Some(ShapeSample { p, n, pdf, dist });
+                }
+            }
+            ShapeGeometry::Disk(_) => {}
         }
         let (p, n) = self.sample_area(u);
         let (pdf, dist) = area_to_solid_angle_dist(self.inv_area(), r, p, n)?;
@@ -373,12 +394,28 @@ impl Shape {
     /// The density of [`Shape::sample_from`] for the point `p` (normal `n`)
     /// seen from `r`, per unit solid angle.
     pub fn pdf_from(&self, r: Vec3, p: Vec3, n: Vec3) -> f32 {
-        if let ShapeGeometry::Sphere(s) = &self.geometry {
-            let d2 = (s.center - r).length_squared();
-            let r2 = s.radius * s.radius;
-            if d2 > r2 * (1.0 + 1e-4) {
-                return sphere_cone_pdf(r2, d2);
+        match &self.geometry {
+            ShapeGeometry::Sphere(s) => {
+                let d2 = (s.center - r).length_squared();
+                let r2 = s.radius * s.radius;
+                if d2 > r2 * (1.0 + 1e-4) {
+                    return sphere_cone_pdf(r2, d2);
+                }
             }
+            ShapeGeometry::Mesh(m) => {
+                if let Some((_, total)) =
+                    mesh_solid_angle::facing_solid_angles(m, self.flip_normals, r)
+                {
+                    // Flat meshes sample only the faces towards r.
+                    let facing = m.normals.is_some() || (r - p).dot(n) > 0.0;
+                    return if total > 0.0 && facing {
+                        1.0 / total
+                    } else {
+                        0.0
+                    };
+                }
+            }
+            ShapeGeometry::Disk(_) => {}
         }
         area_to_solid_angle(self.inv_area(), r, p, n).unwrap_or(0.0)
     }

@@ -33,6 +33,7 @@ pub mod radical_inverse;
 pub mod scramble;
 pub mod sobol;
 pub mod sobol_matrices;
+pub mod spherical_triangle;
 pub mod stratified;
 pub mod warp;
 

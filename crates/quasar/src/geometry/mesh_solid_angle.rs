@@ -1,0 +1,155 @@
+//! Sampling a small triangle mesh by the solid angle it subtends at the
+//! shading point, instead of by area.
+//!
+//! Area sampling converted to solid angle has density d² / (A cos θ_l): it
+//! varies over the light with the distance and the light's cosine, which
+//! close to a light makes the estimator noisy. Here each triangle facing
+//! the point is chosen with probability Ω_i / Σ Ω (its solid angle, Van
+//! Oosterom & Strackee 1983) and a direction is drawn uniformly inside its
+//! spherical triangle (Arvo 1995, [`crate::sampling::spherical_triangle`]),
+//! so the density is 1 / Σ Ω over the whole visible mesh, what pbrt-v4
+//! does for each triangle (§6.5.4). A rectangle (two triangles) is then
+//! sampled uniformly over its spherical rectangle: the same density as
+//! Ureña et al. 2013's parametrization, so that method would only change
+//! the cost, not the noise.
+//!
+//! Back faces emit nothing (an `area` emitter is one-sided), so for flat
+//! meshes (no vertex normals, where the face normal decides the side) they
+//! get no samples, which for a closed emitter halves the wasted samples.
+//!
+//! The density depends only on the point, not on which triangle was hit,
+//! so the MIS density of a BSDF-sampled hit needs no primitive index.
+
+use super::shape::TriangleMesh;
+use crate::sampling::spherical_triangle::{solid_angle, SphericalTriangle};
+use glam::{Vec2, Vec3};
+
+/// Meshes of at most this many triangles are sampled by solid angle: each
+/// sample computes the solid angle of every triangle (about 15 ns each),
+/// which for larger meshes costs more than it saves. Parallelograms (2),
+/// quads and small polygons (≤ 8) qualify.
+pub const MAX_TRIANGLES: usize = 8;
+
+/// Below this total solid angle (sr) the mesh is sampled by area. There
+/// the density of area sampling is already nearly uniform in solid angle
+/// (its relative spread is of the order of the light's angular size,
+/// √Ω ≈ 3 % at 1e-3 sr) so solid-angle sampling gains little variance;
+/// and Girard's area α + β + γ − π, which Arvo's map sweeps, cancels in
+/// f32 (absolute error ~1e-7 sr, measured: the sampled density's bias is
+/// 1e-4 at 1e-3 sr and grows as 1/Ω below).
+pub const MIN_SOLID_ANGLE: f32 = 1e-3;
+
+/// Above this solid angle (sr) of a single triangle (at most 2π, for a
+/// point on its plane and inside it) the mesh is sampled by area: the
+/// spherical triangle degenerates into a hemisphere, whose interior angles
+/// approach π and whose map loses precision (pbrt-v4 uses 6.22 sr).
+pub const MAX_TRIANGLE_SOLID_ANGLE: f32 = 6.22;
+
+/// The solid angles the triangles of `m` facing `r` subtend there (zero for
+/// the others), and their sum. None when the mesh is to be sampled by area
+/// (too many triangles, too small or too large a solid angle).
+///
+/// `flip` is the shape's `flip_normals`. With vertex normals every
+/// triangle counts as facing (the side is decided per point there).
+#[inline]
+pub fn facing_solid_angles(
+    m: &TriangleMesh,
+    flip: bool,
+    r: Vec3,
+) -> Option<([f32; MAX_TRIANGLES], f32)> {
+    let n = m.indices.len();
+    if n > MAX_TRIANGLES || n == 0 {
+        return None;
+    }
+    let cull = m.normals.is_none();
+    let mut omega = [0.0f32; MAX_TRIANGLES];
+    let mut total = 0.0f32;
+    for (i, o) in omega.iter_mut().enumerate().take(n) {
+        let (p0, p1, p2) = m.vertices(i as u32);
+        let (a, b, c) = (p0 - r, p1 - r, p2 - r);
+        // a · (b × c) = a · N with N = (p1 − p0) × (p2 − p0): exact to
+        // rounding even where the triangle is small against |a|.
+        let triple = a.dot((p1 - p0).cross(p2 - p0));
+        // The face normal points towards r when a · N < 0.
+        let facing = if cull {
+            (if flip { triple } else { -triple }) > 0.0
+        } else {
+            triple != 0.0
+        };
+        if facing {
+            *o = solid_angle(a, b, c, triple);
+            if !(*o <= MAX_TRIANGLE_SOLID_ANGLE) {
+                return None;
+            }
+            total += *o;
+        }
+    }
+    if cull && total == 0.0 {
+        // Only back faces: nothing to sample, density zero everywhere.
+        return Some((omega, 0.0));
+    }
+    (total >= MIN_SOLID_ANGLE).then_some((omega, total))
+}
+
+/// A point sampled on the facing triangles of `m` uniformly in the solid
+/// angle they subtend at `r`: (point, triangle, barycentrics of the point,
+/// density 1 / Σ Ω, distance). `omega`, `total` come from
+/// [`facing_solid_angles`]; None where nothing faces `r` or the spherical
+/// triangle is degenerate in f32.
+#[inline]
+pub fn sample(
+    m: &TriangleMesh,
+    r: Vec3,
+    omega: &[f32; MAX_TRIANGLES],
+    total: f32,
+    u: Vec2,
+) -> Option<(Vec3, u32, Vec2, f32, f32)> {
+    if !(total > 0.0) {
+        return None;
+    }
+    let n = m.indices.len();
+    // Choose a triangle by solid angle, reusing u.x within it.
+    let target = u.x * total;
+    let mut acc = 0.0f32;
+    let mut i = n;
+    let mut ux = 0.0;
+    for (k, &o) in omega.iter().enumerate().take(n) {
+        if o > 0.0 {
+            i = k;
+            if target < acc + o {
+                ux = ((target - acc) / o).clamp(0.0, 1.0);
+                break;
+            }
+            acc += o;
+            ux = 1.0;
+        }
+    }
+    if i == n {
+        return None;
+    }
+    // In double precision from here (see [`SphericalTriangle`]); the
+    // differences of f32 points are exact in f64.
+    let (p0, p1, p2) = m.vertices(i as u32);
+    let (p0, p1, p2, rd) = (p0.as_dvec3(), p1.as_dvec3(), p2.as_dvec3(), r.as_dvec3());
+    let (a, b, c) = (p0 - rd, p1 - rd, p2 - rd);
+    let tri = SphericalTriangle::new(a.normalize(), b.normalize(), c.normalize())?;
+    let w = tri.sample(Vec2::new(ux, u.y));
+    // Where the direction meets the triangle's plane.
+    let (e1, e2) = (p1 - p0, p2 - p0);
+    let nn = e1.cross(e2);
+    let t = a.dot(nn) / w.dot(nn);
+    if !(t > 0.0 && t.is_finite()) {
+        return None;
+    }
+    let p = rd + t * w;
+    // Barycentrics (for the normal of meshes with vertex normals):
+    // b1 = ((p − p0) × e2) · N / |N|², b2 = (e1 × (p − p0)) · N / |N|².
+    let q = p - p0;
+    let inv = 1.0 / nn.length_squared();
+    let bary = Vec2::new(
+        (q.cross(e2).dot(nn) * inv) as f32,
+        (e1.cross(q).dot(nn) * inv) as f32,
+    );
+    let p = p.as_vec3();
+    Some((p, i as u32, bary, 1.0 / total, (p - r).length()))
+}
