@@ -4,6 +4,7 @@
 use crate::Failure;
 use clap::Args;
 use quasar::film::Filter;
+use quasar::geometry::mesh_solid_angle::EmitterSampling;
 use quasar::integrator::Integrator;
 use quasar::render::Reconstruction;
 
@@ -37,6 +38,12 @@ pub struct IntegratorArgs {
     /// off (light sampling for direct light, BSDF sampling for the rest).
     #[arg(long, help_heading = "Integrator")]
     pub mis: Option<String>,
+    /// Sampling of triangle-mesh emitters (up to 8 triangles: rectangles,
+    /// quads): auto (default; by solid angle where the light subtends at
+    /// least 0.2 sr, by area elsewhere), solid-angle (wherever it is well
+    /// conditioned), area (Mitsuba 3's way).
+    #[arg(long, help_heading = "Integrator", value_name = "MODE", value_parser = parse_light_sampling)]
+    pub light_sampling: Option<EmitterSampling>,
     /// Light samples per hit (direct).
     #[arg(long, help_heading = "Integrator")]
     pub emitter_samples: Option<u32>,
@@ -64,6 +71,10 @@ pub struct IntegratorArgs {
     /// pixels). Adaptive renders always use importance.
     #[arg(long, help_heading = "Integrator", value_name = "MODE", value_parser = parse_filter_mode)]
     pub filter_mode: Option<Reconstruction>,
+}
+
+fn parse_light_sampling(s: &str) -> Result<EmitterSampling, String> {
+    EmitterSampling::parse(s)
 }
 
 fn parse_filter_mode(s: &str) -> Result<Reconstruction, String> {

@@ -238,6 +238,13 @@ fn apply_overrides(loaded: &mut LoadedScene, args: &RenderArgs) -> Result<(), Fa
     if let Some(mode) = args.integrator_args.filter_mode {
         loaded.film.reconstruction = mode;
     }
+    if let Some(mode) = args.integrator_args.light_sampling {
+        for shape in &mut loaded.scene.shapes {
+            if let quasar::geometry::ShapeGeometry::Mesh(m) = &mut shape.geometry {
+                m.sampling = mode;
+            }
+        }
+    }
     loaded.integrator.validate().map_err(Failure::usage)?;
     if let Some((w, h)) = args.resolution {
         loaded.film.width = w;

@@ -694,6 +694,20 @@ fn outline_test(name: String, domain: Domain, seed: u64) -> Chi2 {
         .max_bad_per_million(SILHOUETTE_ROUNDING_PER_MILLION)
 }
 
+/// A mesh sampled by solid angle wherever that is well conditioned
+/// (`EmitterSampling::SolidAngle`; the default, `Auto`, uses area sampling
+/// below 0.2 sr).
+fn solid_angle_mesh(
+    positions: Vec<Vec3>,
+    normals: Option<Vec<Vec3>>,
+    uvs: Option<Vec<Vec2>>,
+    indices: Vec<[u32; 3]>,
+) -> TriangleMesh {
+    let mut m = TriangleMesh::new(positions, normals, uvs, indices);
+    m.sampling = quasar::geometry::mesh_solid_angle::EmitterSampling::SolidAngle;
+    m
+}
+
 /// A unit square of two triangles, tilted; its normal points away from
 /// the test point (-0.3, 0.2, 0.1).
 fn tilted_square(scale: f32, offset: Vec3) -> Vec<Vec3> {
@@ -719,7 +733,7 @@ fn shape_mesh_rectangle() {
         .enumerate()
     {
         let positions = tilted_square(scale, offset);
-        let mesh = TriangleMesh::new(positions.clone(), None, None, vec![[0, 1, 2], [0, 2, 3]]);
+        let mesh = solid_angle_mesh(positions.clone(), None, None, vec![[0, 1, 2], [0, 2, 3]]);
         let mut s = shape(ShapeGeometry::Mesh(mesh));
         s.flip_normals = true;
         let test = outline_test(
@@ -736,7 +750,7 @@ fn shape_mesh_rectangle_from_behind() {
     // Seen from behind, a flat emitter has nothing to sample (it emits on
     // its front only) and the density of its points is zero.
     let positions = tilted_square(1.0, Vec3::ZERO);
-    let mesh = TriangleMesh::new(positions.clone(), None, None, vec![[0, 1, 2], [0, 2, 3]]);
+    let mesh = solid_angle_mesh(positions.clone(), None, None, vec![[0, 1, 2], [0, 2, 3]]);
     let s = shape(ShapeGeometry::Mesh(mesh));
     let r = Vec3::new(-0.3, 0.2, 0.1);
     let n = (positions[1] - positions[0]).cross(positions[2] - positions[0]);
@@ -754,7 +768,7 @@ fn shape_mesh_far_rectangle_by_area() {
     // Far enough (Ω ≈ 5e-4 sr < MIN_SOLID_ANGLE) to be sampled by area:
     // the density is area sampling's, both sides count.
     let positions = tilted_square(0.05, Vec3::ZERO);
-    let mesh = TriangleMesh::new(positions.clone(), None, None, vec![[0, 1, 2], [0, 2, 3]]);
+    let mesh = solid_angle_mesh(positions.clone(), None, None, vec![[0, 1, 2], [0, 2, 3]]);
     let mut s = shape(ShapeGeometry::Mesh(mesh));
     s.flip_normals = true;
     let r = Vec3::new(-0.3, 0.2, 0.1);
@@ -775,7 +789,7 @@ fn shape_mesh_small_triangle_by_solid_angle() {
     // Just above MIN_SOLID_ANGLE (Ω ≈ 2e-3 sr): the spherical map is
     // still exact to the sampled point's rounding.
     let positions = tilted_square(0.14, Vec3::ZERO);
-    let mesh = TriangleMesh::new(positions.clone(), None, None, vec![[0, 2, 1]]);
+    let mesh = solid_angle_mesh(positions.clone(), None, None, vec![[0, 2, 1]]);
     let s = shape(ShapeGeometry::Mesh(mesh));
     let r = Vec3::new(-0.3, 0.2, 0.1);
     let ShapeGeometry::Mesh(m) = &s.geometry else {
@@ -802,7 +816,7 @@ fn shape_mesh_quad_with_vertex_normals() {
         .cross(positions[2] - positions[0])
         .normalize();
     let normals = vec![n; 4];
-    let mesh = TriangleMesh::new(
+    let mesh = solid_angle_mesh(
         positions.clone(),
         Some(normals),
         None,
@@ -831,7 +845,7 @@ fn shape_mesh_tetrahedron() {
         o + Vec3::new(0.3, 0.2, 0.7),
     ];
     let indices = vec![[0, 2, 1], [0, 1, 3], [1, 2, 3], [0, 3, 2]];
-    let mesh = TriangleMesh::new(positions.clone(), None, None, indices);
+    let mesh = solid_angle_mesh(positions.clone(), None, None, indices);
     let s = shape(ShapeGeometry::Mesh(mesh));
     let r = Vec3::new(0.1, 0.2, -0.3);
     let test = outline_test(
@@ -855,7 +869,7 @@ fn shape_mesh_bent_strip() {
         Vec3::new(0.2, 0.3, 4.5),
     ];
     let indices = vec![[0, 2, 1], [1, 2, 3], [2, 4, 3], [3, 4, 5], [3, 5, 6]];
-    let mesh = TriangleMesh::new(positions.clone(), None, None, indices);
+    let mesh = solid_angle_mesh(positions.clone(), None, None, indices);
     let s = shape(ShapeGeometry::Mesh(mesh));
     let r = Vec3::new(0.0, 0.2, 0.0);
     let test = outline_test(

@@ -39,6 +39,18 @@ pub const MAX_TRIANGLES: usize = 8;
 /// 1e-4 at 1e-3 sr and grows as 1/Ω below).
 pub const MIN_SOLID_ANGLE: f32 = 1e-3;
 
+/// With [`EmitterSampling::Auto`], meshes that subtend less than this
+/// (sr, estimated as Σ A_i cos θ_i / d_i²) are sampled by area: a solid-angle
+/// sample costs ~110 ns more (two `atan2`, a `sin_cos` and a chain of f64
+/// square roots and divisions), ~25 % more CPU time on the Cornell box, and
+/// further away area sampling is nearly as good. Measured at 32 spp on the
+/// Cornell box (relMSE / CPU time against area sampling): threshold 0:
+/// 0.960 / 1.28; 0.05: 0.973 / 1.14; 0.2: 0.992 / 0.99. At 0.2 sr the
+/// area-sampled irradiance from a square light has 9× the variance
+/// (`tests/mesh_emitter.rs`), enough to pay for the cost where direct
+/// light matters.
+pub const AUTO_SOLID_ANGLE: f32 = 0.2;
+
 /// Above this solid angle (sr) of a single triangle (at most 2π, for a
 /// point on its plane and inside it) the mesh is sampled by area: the
 /// spherical triangle degenerates into a hemisphere, whose interior angles
@@ -58,18 +70,21 @@ pub fn facing_solid_angles(
     r: Vec3,
 ) -> Option<([f32; MAX_TRIANGLES], f32)> {
     let n = m.indices.len();
-    if n > MAX_TRIANGLES || n == 0 {
+    if n > MAX_TRIANGLES || n == 0 || m.sampling == EmitterSampling::Area {
         return None;
     }
     let cull = m.normals.is_none();
-    let mut omega = [0.0f32; MAX_TRIANGLES];
-    let mut total = 0.0f32;
-    for (i, o) in omega.iter_mut().enumerate().take(n) {
+    // First the cheap estimate Σ A_i cos θ_i / d_i² = Σ |a·N_i| / (2 d_i³),
+    // d_i to the centroid, which decides the strategy (any function of r
+    // does, as long as pdf_from decides the same way).
+    let mut triples = [0.0f32; MAX_TRIANGLES];
+    let mut estimate = 0.0f32;
+    let mut any_facing = false;
+    for (i, t) in triples.iter_mut().enumerate().take(n) {
         let (p0, p1, p2) = m.vertices(i as u32);
-        let (a, b, c) = (p0 - r, p1 - r, p2 - r);
         // a · (b × c) = a · N with N = (p1 − p0) × (p2 − p0): exact to
         // rounding even where the triangle is small against |a|.
-        let triple = a.dot((p1 - p0).cross(p2 - p0));
+        let triple = (p0 - r).dot((p1 - p0).cross(p2 - p0));
         // The face normal points towards r when a · N < 0.
         let facing = if cull {
             (if flip { triple } else { -triple }) > 0.0
@@ -77,18 +92,72 @@ pub fn facing_solid_angles(
             triple != 0.0
         };
         if facing {
-            *o = solid_angle(a, b, c, triple);
-            if !(*o <= MAX_TRIANGLE_SOLID_ANGLE) {
-                return None;
-            }
-            total += *o;
+            any_facing = true;
+            *t = triple;
+            let d2 = ((p0 + p1 + p2) * (1.0 / 3.0) - r).length_squared();
+            estimate += triple.abs() / (2.0 * d2 * d2.sqrt());
         }
     }
-    if cull && total == 0.0 {
+    if cull && !any_facing {
         // Only back faces: nothing to sample, density zero everywhere.
-        return Some((omega, 0.0));
+        return Some(([0.0; MAX_TRIANGLES], 0.0));
+    }
+    if !(estimate >= m.sampling.threshold()) {
+        return None;
+    }
+    let mut omega = [0.0f32; MAX_TRIANGLES];
+    let mut total = 0.0f32;
+    for i in 0..n {
+        if triples[i] != 0.0 {
+            let (p0, p1, p2) = m.vertices(i as u32);
+            omega[i] = solid_angle(p0 - r, p1 - r, p2 - r, triples[i]);
+            if !(omega[i] <= MAX_TRIANGLE_SOLID_ANGLE) {
+                return None;
+            }
+            total += omega[i];
+        }
     }
     (total >= MIN_SOLID_ANGLE).then_some((omega, total))
+}
+
+/// How a triangle-mesh emitter is sampled from a shading point.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum EmitterSampling {
+    /// By area, converted to solid angle (Mitsuba 3's way).
+    Area,
+    /// By solid angle wherever the spherical map is well conditioned
+    /// (Ω ≥ [`MIN_SOLID_ANGLE`], no triangle above
+    /// [`MAX_TRIANGLE_SOLID_ANGLE`], at most [`MAX_TRIANGLES`] triangles).
+    SolidAngle,
+    /// By solid angle where the mesh subtends at least
+    /// [`AUTO_SOLID_ANGLE`] (estimated), by area elsewhere (the default).
+    #[default]
+    Auto,
+}
+
+impl EmitterSampling {
+    /// Parses `area`, `solid-angle` (or `solid_angle`), `auto`.
+    pub fn parse(s: &str) -> Result<Self, String> {
+        match s {
+            "area" => Ok(EmitterSampling::Area),
+            "solid-angle" | "solid_angle" => Ok(EmitterSampling::SolidAngle),
+            "auto" => Ok(EmitterSampling::Auto),
+            o => Err(format!(
+                "unknown emitter sampling '{o}' (known: area, solid-angle, auto)"
+            )),
+        }
+    }
+
+    /// The estimated solid angle from which a mesh is sampled by solid
+    /// angle.
+    #[inline]
+    fn threshold(self) -> f32 {
+        match self {
+            EmitterSampling::Area => f32::INFINITY,
+            EmitterSampling::SolidAngle => 0.0,
+            EmitterSampling::Auto => AUTO_SOLID_ANGLE,
+        }
+    }
 }
 
 /// A point sampled on the facing triangles of `m` uniformly in the solid
@@ -132,7 +201,7 @@ pub fn sample(
     let (p0, p1, p2) = m.vertices(i as u32);
     let (p0, p1, p2, rd) = (p0.as_dvec3(), p1.as_dvec3(), p2.as_dvec3(), r.as_dvec3());
     let (a, b, c) = (p0 - rd, p1 - rd, p2 - rd);
-    let tri = SphericalTriangle::new(a.normalize(), b.normalize(), c.normalize())?;
+    let tri = SphericalTriangle::new(a.normalize(), b.normalize(), c.normalize(), omega[i] as f64)?;
     let w = tri.sample(Vec2::new(ux, u.y));
     // Where the direction meets the triangle's plane.
     let (e1, e2) = (p1 - p0, p2 - p0);
@@ -142,14 +211,18 @@ pub fn sample(
         return None;
     }
     let p = rd + t * w;
-    // Barycentrics (for the normal of meshes with vertex normals):
+    // Barycentrics, for the normal of meshes with vertex normals only:
     // b1 = ((p − p0) × e2) · N / |N|², b2 = (e1 × (p − p0)) · N / |N|².
-    let q = p - p0;
-    let inv = 1.0 / nn.length_squared();
-    let bary = Vec2::new(
-        (q.cross(e2).dot(nn) * inv) as f32,
-        (e1.cross(q).dot(nn) * inv) as f32,
-    );
+    let bary = if m.normals.is_some() {
+        let q = p - p0;
+        let inv = 1.0 / nn.length_squared();
+        Vec2::new(
+            (q.cross(e2).dot(nn) * inv) as f32,
+            (e1.cross(q).dot(nn) * inv) as f32,
+        )
+    } else {
+        Vec2::ZERO
+    };
     let p = p.as_vec3();
     Some((p, i as u32, bary, 1.0 / total, (p - r).length()))
 }

@@ -4,7 +4,7 @@
 
 use super::aabb::Aabb;
 use super::frame::Frame;
-use super::mesh_solid_angle;
+use super::mesh_solid_angle::{self, EmitterSampling};
 use super::ray::Ray;
 use super::triangle::{self, RayShear};
 use crate::sampling::warp;
@@ -28,6 +28,8 @@ pub struct TriangleMesh {
     inv_area: f32,
     /// Per-triangle constants of [`mesh_surface`].
     constants: TriangleConstants,
+    /// How the mesh is sampled as an emitter ([`mesh_solid_angle`]).
+    pub sampling: EmitterSampling,
 }
 
 /// Meshes of at most this many triangles keep [`TriangleConstants`]: their
@@ -80,6 +82,7 @@ impl TriangleMesh {
             area_cdf,
             inv_area: 0.0,
             constants: TriangleConstants::None,
+            sampling: EmitterSampling::default(),
         };
         mesh.inv_area = 1.0 / mesh.area();
         if mesh.indices.len() <= MAX_CACHED_TRIANGLES {

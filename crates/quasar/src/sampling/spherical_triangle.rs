@@ -18,7 +18,7 @@
 //! let (a, b, c) = (Vec3::X, Vec3::Y, Vec3::Z);
 //! let omega = solid_angle(a, b, c, a.dot(b.cross(c)));
 //! assert!((omega - std::f32::consts::PI / 2.0).abs() < 1e-6);
-//! let tri = SphericalTriangle::new(DVec3::X, DVec3::Y, DVec3::Z).unwrap();
+//! let tri = SphericalTriangle::from_vertices(DVec3::X, DVec3::Y, DVec3::Z).unwrap();
 //! let w = tri.sample(Vec2::new(0.3, 0.6));
 //! assert!((w.length() - 1.0).abs() < 1e-5 && w.min_element() >= 0.0);
 //! ```
@@ -42,58 +42,61 @@ pub fn solid_angle(a: Vec3, b: Vec3, c: Vec3, triple: f32) -> f32 {
 }
 
 /// A spherical triangle ready for [`SphericalTriangle::sample`]: its unit
-/// vertices, the interior angle α at `a`, and its area from the angles.
+/// vertices, the sine and cosine of its interior angle α at `a`, and its
+/// area.
 ///
 /// In double precision: in f32, Arvo's map places points near the edges
 /// of a small triangle off by ~1e-6 rad (cos θ near 1 keeps 6e-8 absolute
 /// precision, so θ keeps 6e-8 / θ), which put 4–5 samples in 10⁴ outside
 /// the triangles of the shape tests (`tests/chi2.rs`); in f64 the error is
-/// below the f32 rounding of the sampled point.
+/// below the f32 rounding of the sampled point. No angle is computed: the
+/// map needs only sin α, cos α and the sine and cosine of the sampled
+/// area, so a sample costs one `sin_cos` (the area comes from
+/// [`solid_angle`], which the caller has already computed to choose the
+/// triangle).
 #[derive(Clone, Copy, Debug)]
 pub struct SphericalTriangle {
     a: DVec3,
     b: DVec3,
     c: DVec3,
-    /// α, the angle at `a` between the arcs to `b` and `c`, its sine and
-    /// cosine.
-    alpha: f64,
     sin_alpha: f64,
     cos_alpha: f64,
-    /// Area α + β + γ − π (Girard's theorem).
     area: f64,
 }
 
 impl SphericalTriangle {
-    /// The triangle with unit vertices `a`, `b`, `c`; None when it is
-    /// degenerate (zero area, or a vertex repeated).
+    /// The triangle with unit vertices `a`, `b`, `c` and solid angle
+    /// `area` (from [`solid_angle`]); None when it is degenerate.
     #[inline]
-    pub fn new(a: DVec3, b: DVec3, c: DVec3) -> Option<Self> {
+    pub fn new(a: DVec3, b: DVec3, c: DVec3, area: f64) -> Option<Self> {
         let triple = a.dot(b.cross(c)).abs();
         let (ab, ac, bc) = (a.dot(b), a.dot(c), b.dot(c));
-        // The angle at a vertex is the angle between the planes of its two
-        // arcs, whose normals' cross product has length |triple|:
-        // α = atan2(|a·(b×c)|, (a×b)·(a×c)), (a×b)·(a×c) = b·c − (a·b)(a·c).
-        let alpha = triple.atan2(bc - ab * ac);
-        let beta = triple.atan2(ac - ab * bc);
-        let gamma = triple.atan2(ab - ac * bc);
-        let area = alpha + beta + gamma - std::f64::consts::PI;
-        if !(area > 0.0) || !(triple > 0.0) {
+        // α is the angle between the planes of the arcs ab and ac, whose
+        // normals a×b and a×c have (a×b)·(a×c) = b·c − (a·b)(a·c) and
+        // |(a×b)×(a×c)| = |a·(b×c)|.
+        let norm = (a.cross(b).length_squared() * a.cross(c).length_squared()).sqrt();
+        if !(area > 0.0) || !(triple > 0.0) || !(norm > 0.0) {
             return None;
         }
-        let (sin_alpha, cos_alpha) = alpha.sin_cos();
         Some(SphericalTriangle {
             a,
             b,
             c,
-            alpha,
-            sin_alpha,
-            cos_alpha,
+            sin_alpha: triple / norm,
+            cos_alpha: (bc - ab * ac) / norm,
             area,
         })
     }
 
-    /// Area (solid angle) from the interior angles. Cancels for small
-    /// triangles (the angles sum to nearly π); [`solid_angle`] does not.
+    /// The triangle with unit vertices `a`, `b`, `c`, its solid angle
+    /// computed here.
+    pub fn from_vertices(a: DVec3, b: DVec3, c: DVec3) -> Option<Self> {
+        let triple = a.dot(b.cross(c));
+        let area = 2.0 * triple.abs().atan2(1.0 + a.dot(b) + a.dot(c) + b.dot(c));
+        Self::new(a, b, c, area)
+    }
+
+    /// Area (solid angle).
     #[inline]
     pub fn area(&self) -> f64 {
         self.area
@@ -105,9 +108,10 @@ impl SphericalTriangle {
     pub fn sample(&self, u: Vec2) -> DVec3 {
         let (a, b, c) = (self.a, self.b, self.c);
         let (sin_a, cos_a) = (self.sin_alpha, self.cos_alpha);
-        // The sub-triangle of area Â: its angle at Ĉ follows from Â − α.
-        let area_hat = u.x as f64 * self.area;
-        let (s, t) = (area_hat - self.alpha).sin_cos();
+        // The sub-triangle of area Â: s, t = sin, cos (Â − α).
+        let (sin_ah, cos_ah) = (u.x as f64 * self.area).sin_cos();
+        let s = sin_ah * cos_a - cos_ah * sin_a;
+        let t = cos_ah * cos_a + sin_ah * sin_a;
         let uu = t - cos_a;
         let vv = s + sin_a * a.dot(b);
         // q = cos of the arc length from a to Ĉ.
@@ -123,8 +127,8 @@ impl SphericalTriangle {
         // sin² θ = (1 − cos θ)(1 + cos θ), which do not cancel near b.
         let h = u.y as f64 * 0.5 * (c_hat - b).length_squared();
         let sin_theta = (h * (2.0 - h)).max(0.0).sqrt();
-        let w = (1.0 - h) * b + sin_theta * orthonormal_part(c_hat, b);
-        w.try_normalize().unwrap_or(b)
+        // Unit by construction (b ⟂ the unit orthonormal part).
+        (1.0 - h) * b + sin_theta * orthonormal_part(c_hat, b)
     }
 }
 
@@ -155,10 +159,24 @@ mod tests {
         );
         let o = solid_angle(a, b, c, a.dot(b.cross(c)));
         assert!((o - 4.0 * PI / 12.0).abs() < 1e-6, "{o}");
-        // Girard's area agrees for a large triangle.
+        // Girard's theorem agrees: the area is α + β + γ − π, the angles
+        // between the arcs' tangents at the vertices.
         let d = |v: Vec3| v.as_dvec3().normalize();
-        let t = SphericalTriangle::new(d(a), d(b), d(c)).unwrap();
-        assert!((t.area() as f32 - o).abs() < 1e-5, "{} vs {o}", t.area());
+        let (a, b, c) = (d(a), d(b), d(c));
+        let angle = |v: DVec3, p: DVec3, q: DVec3| {
+            orthonormal_part(p, v)
+                .dot(orthonormal_part(q, v))
+                .clamp(-1.0, 1.0)
+                .acos()
+        };
+        let girard = angle(a, b, c) + angle(b, c, a) + angle(c, a, b) - std::f64::consts::PI;
+        let t = SphericalTriangle::from_vertices(a, b, c).unwrap();
+        assert!(
+            (t.area() - girard).abs() < 1e-12,
+            "{} vs {girard}",
+            t.area()
+        );
+        assert!((girard as f32 - o).abs() < 1e-6, "{girard} vs {o}");
     }
 
     #[test]
@@ -173,7 +191,7 @@ mod tests {
                     - DVec3::ONE
             };
             let (a, b, c) = (v().normalize(), v().normalize(), v().normalize());
-            let Some(t) = SphericalTriangle::new(a, b, c) else {
+            let Some(t) = SphericalTriangle::from_vertices(a, b, c) else {
                 continue;
             };
             let s = a.dot(b.cross(c)).signum();
