@@ -40,7 +40,7 @@ pub const MAX_TRIANGLES: usize = 8;
 pub const MIN_SOLID_ANGLE: f32 = 1e-3;
 
 /// With [`EmitterSampling::Auto`], meshes that subtend less than this
-/// (sr, estimated as Σ A_i cos θ_i / d_i²) are sampled by area: a solid-angle
+/// (sr, estimated as A cos θ / d² from the centroid) are sampled by area: a solid-angle
 /// sample costs ~110 ns more (two `atan2`, a `sin_cos` and a chain of f64
 /// square roots and divisions), ~25 % more CPU time on the Cornell box, and
 /// further away area sampling is nearly as good. Measured at 32 spp on the
@@ -73,12 +73,19 @@ pub fn facing_solid_angles(
     if n > MAX_TRIANGLES || n == 0 || m.sampling == EmitterSampling::Area {
         return None;
     }
+    // First the cheap estimate |(c − r) · Σ A_i n_i| / |c − r|³ (c the
+    // centroid; A cos θ / d² for a flat mesh), which decides the strategy:
+    // any function of r does, as long as pdf_from decides the same way.
+    let threshold = m.sampling.threshold();
+    if threshold > 0.0 {
+        let d = m.centroid - r;
+        let d2 = d.length_squared();
+        if !(d.dot(m.area_normal).abs() >= threshold * d2 * d2.sqrt()) {
+            return None;
+        }
+    }
     let cull = m.normals.is_none();
-    // First the cheap estimate Σ A_i cos θ_i / d_i² = Σ |a·N_i| / (2 d_i³),
-    // d_i to the centroid, which decides the strategy (any function of r
-    // does, as long as pdf_from decides the same way).
     let mut triples = [0.0f32; MAX_TRIANGLES];
-    let mut estimate = 0.0f32;
     let mut any_facing = false;
     for (i, t) in triples.iter_mut().enumerate().take(n) {
         let (p0, p1, p2) = m.vertices(i as u32);
@@ -94,16 +101,11 @@ pub fn facing_solid_angles(
         if facing {
             any_facing = true;
             *t = triple;
-            let d2 = ((p0 + p1 + p2) * (1.0 / 3.0) - r).length_squared();
-            estimate += triple.abs() / (2.0 * d2 * d2.sqrt());
         }
     }
     if cull && !any_facing {
         // Only back faces: nothing to sample, density zero everywhere.
         return Some(([0.0; MAX_TRIANGLES], 0.0));
-    }
-    if !(estimate >= m.sampling.threshold()) {
-        return None;
     }
     let mut omega = [0.0f32; MAX_TRIANGLES];
     let mut total = 0.0f32;
