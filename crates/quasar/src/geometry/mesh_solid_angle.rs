@@ -25,30 +25,32 @@ use crate::sampling::spherical_triangle::{solid_angle, SphericalTriangle};
 use glam::{Vec2, Vec3};
 
 /// Meshes of at most this many triangles are sampled by solid angle: each
-/// sample computes the solid angle of every triangle (about 15 ns each),
-/// which for larger meshes costs more than it saves. Parallelograms (2),
-/// quads and small polygons (≤ 8) qualify.
+/// sample computes the solid angle of every facing triangle (an `atan2`
+/// and three square roots each), which for larger meshes costs more than
+/// it saves. Parallelograms (2), quads and small polygons (≤ 8) qualify.
 pub const MAX_TRIANGLES: usize = 8;
 
 /// Below this total solid angle (sr) the mesh is sampled by area. There
-/// the density of area sampling is already nearly uniform in solid angle
-/// (its relative spread is of the order of the light's angular size,
-/// √Ω ≈ 3 % at 1e-3 sr) so solid-angle sampling gains little variance;
-/// and Girard's area α + β + γ − π, which Arvo's map sweeps, cancels in
-/// f32 (absolute error ~1e-7 sr, measured: the sampled density's bias is
-/// 1e-4 at 1e-3 sr and grows as 1/Ω below).
+/// area sampling's density is already nearly uniform in solid angle (its
+/// spread over the light is of the order of the light's angular size, √Ω),
+/// so the variance gained is negligible against the cost; the f32 solid
+/// angles that choose the triangle and scale the f64 map are good to
+/// ~5e-7 relative. The chi-square tests pass down to 1.7e-3 sr
+/// (`tests/chi2.rs`); the value is the order of pbrt-v4's 3e-4 sr, rounded
+/// up, not measured below.
 pub const MIN_SOLID_ANGLE: f32 = 1e-3;
 
-/// With [`EmitterSampling::Auto`], meshes that subtend less than this
-/// (sr, estimated as A cos θ / d² from the centroid) are sampled by area: a solid-angle
-/// sample costs ~110 ns more (two `atan2`, a `sin_cos` and a chain of f64
-/// square roots and divisions), ~25 % more CPU time on the Cornell box, and
-/// further away area sampling is nearly as good. Measured at 32 spp on the
-/// Cornell box (relMSE / CPU time against area sampling): threshold 0:
-/// 0.960 / 1.28; 0.05: 0.973 / 1.14; 0.2: 0.992 / 0.99. At 0.2 sr the
-/// area-sampled irradiance from a square light has 9× the variance
-/// (`tests/mesh_emitter.rs`), enough to pay for the cost where direct
-/// light matters.
+/// With [`EmitterSampling::Auto`], meshes that subtend less than this (sr,
+/// estimated as A cos θ / d² from the centroid) are sampled by area. A
+/// solid-angle sample costs ~110 ns more than an area sample (two `atan2`,
+/// a `sin_cos` and a chain of f64 square roots and divisions): 26 % more
+/// CPU time on the Cornell box, for 4 % less relMSE, since there most
+/// points see the light small. Measured at 32 spp (CPU time, relMSE
+/// against area sampling): Cornell box, solid-angle everywhere 1.26,
+/// 0.960; auto at 0.2 sr 1.02, 0.991; the Cornell box with a 1.6 × 1.4 m
+/// light, solid-angle 1.33, 0.661, auto 1.34, 0.711 (`docs/performance.md`).
+/// At 0.2 sr area sampling's unoccluded irradiance from a square light has
+/// 8.5× the variance (`tests/mesh_emitter.rs`).
 pub const AUTO_SOLID_ANGLE: f32 = 0.2;
 
 /// Above this solid angle (sr) of a single triangle (at most 2π, for a
@@ -163,7 +165,8 @@ impl EmitterSampling {
 }
 
 /// A point sampled on the facing triangles of `m` uniformly in the solid
-/// angle they subtend at `r`: (point, triangle, barycentrics of the point,
+/// angle they subtend at `r`: (point, triangle, barycentrics of the point
+/// (zero for meshes without vertex normals, which do not need them),
 /// density 1 / Σ Ω, distance). `omega`, `total` come from
 /// [`facing_solid_angles`]; None where nothing faces `r` or the spherical
 /// triangle is degenerate in f32.
