@@ -23,8 +23,16 @@ const BINS: usize = 32;
 pub(crate) const MAX_LEAF: usize = 16;
 /// Primitives per SIMD block (a triangle packet).
 pub(crate) const BLOCK: usize = 4;
-/// Cost of a traversal step relative to one block test.
-const TRAVERSAL_COST: f32 = 1.0;
+/// Cost of a traversal step relative to one block test: none. The binary
+/// tree is only the input of the wide collapse (`wide_collapse.rs`), whose
+/// node tests cover up to eight children at once and whose dynamic program
+/// merges subtrees back into leaves where that is cheaper; a binary leaf is
+/// an atom it cannot split. With a cost of 1 two walls of a room (four
+/// triangles, one block, but a box spanning the room) stayed one leaf, and
+/// every ray reaching either wall tested both: on the Cornell box a
+/// closest-hit ray took 848 instructions with 1 and 685 with 0 (callgrind,
+/// rays from random points in the scene's bounds), the render 8% fewer.
+const TRAVERSAL_COST: f32 = 0.0;
 /// Subtrees at least this large are built in parallel.
 const PARALLEL_MIN: usize = 4096;
 /// Depth below which splits are object medians.
