@@ -293,17 +293,25 @@ impl Shape {
 
     /// The surface point of a hit found by [`Shape::intersect`].
     pub fn surface(&self, i: u32, ray: &Ray, t: f32, coords: Vec2) -> SurfaceHit {
+        self.surface_with(i, ray, t, coords, true)
+    }
+
+    /// [`Shape::surface`], with the uv of spheres and disks left at zero
+    /// unless `uv` (they cost an `atan2` and an `acos` or a square root; a
+    /// mesh's interpolated uv is cheap and always there).
+    #[inline]
+    pub fn surface_with(&self, i: u32, ray: &Ray, t: f32, coords: Vec2, uv: bool) -> SurfaceHit {
         let mut hit = match &self.geometry {
             ShapeGeometry::Mesh(m) => mesh_surface(m, i, coords),
             ShapeGeometry::Sphere(s) => {
                 // Reproject onto the sphere: o + t d carries the error of t.
                 let p0 = ray.at(t);
                 let n = (p0 - s.center).normalize();
-                sphere_surface(s, n)
+                sphere_surface(s, n, uv)
             }
             ShapeGeometry::Disk(d) => {
                 let local = Vec3::new(coords.x, coords.y, 0.0);
-                disk_surface(d, local)
+                disk_surface(d, local, uv)
             }
         };
         if self.flip_normals {
@@ -547,37 +555,47 @@ fn intersect_sphere_f64(s: &Sphere, ray: &Ray, t_max: f32) -> Option<f32> {
     }
 }
 
-fn sphere_surface(s: &Sphere, n: Vec3) -> SurfaceHit {
+fn sphere_surface(s: &Sphere, n: Vec3, with_uv: bool) -> SurfaceHit {
     let p = s.center + s.radius * n;
     // Mitsuba's sphere uv: (phi / 2π, theta / π) in object space.
-    let local = s.to_object.transform_vector3(n).normalize();
-    let mut phi = local.y.atan2(local.x);
-    if phi < 0.0 {
-        phi += 2.0 * PI;
-    }
-    let theta = local.z.clamp(-1.0, 1.0).acos();
+    let uv = if with_uv {
+        let local = s.to_object.transform_vector3(n).normalize();
+        let mut phi = local.y.atan2(local.x);
+        if phi < 0.0 {
+            phi += 2.0 * PI;
+        }
+        let theta = local.z.clamp(-1.0, 1.0).acos();
+        Vec2::new(phi / (2.0 * PI), theta / PI)
+    } else {
+        Vec2::ZERO
+    };
     let dpdu = Vec3::new(-n.y, n.x, 0.0);
     SurfaceHit {
         p,
         n,
         shading: Frame::from_normal_tangent(n, dpdu),
-        uv: Vec2::new(phi / (2.0 * PI), theta / PI),
+        uv,
     }
 }
 
-fn disk_surface(d: &Disk, local: Vec3) -> SurfaceHit {
+fn disk_surface(d: &Disk, local: Vec3, with_uv: bool) -> SurfaceHit {
     let p = d.to_world.transform_point3(local);
-    let r = (local.x * local.x + local.y * local.y).sqrt();
-    let mut phi = local.y.atan2(local.x);
-    if phi < 0.0 {
-        phi += 2.0 * PI;
-    }
+    let uv = if with_uv {
+        let r = (local.x * local.x + local.y * local.y).sqrt();
+        let mut phi = local.y.atan2(local.x);
+        if phi < 0.0 {
+            phi += 2.0 * PI;
+        }
+        Vec2::new(r, phi / (2.0 * PI))
+    } else {
+        Vec2::ZERO
+    };
     let dpdu = d.to_world.transform_vector3(Vec3::X);
     SurfaceHit {
         p,
         n: d.normal,
         shading: Frame::from_normal_tangent(d.normal, dpdu),
-        uv: Vec2::new(r, phi / (2.0 * PI)),
+        uv,
     }
 }
 

@@ -53,6 +53,8 @@ pub struct Scene {
     /// primitive: the leaves that hold some are mostly triangles, and
     /// testing each lane for a triangle cost more than the sphere tests.
     analytic_lanes: Vec<u8>,
+    /// Per shape: its BSDF reads uv ([`Bsdf::reads_uv`]), so a hit needs it.
+    uv_needed: Vec<bool>,
     prim_count: usize,
     bounds: Aabb,
 }
@@ -160,6 +162,10 @@ impl Scene {
         let infinite_lights = (0..lights.len() as u32)
             .filter(|&i| lights[i as usize].is_infinite())
             .collect();
+        let uv_needed = shapes
+            .iter()
+            .map(|sh| bsdfs.get(sh.bsdf as usize).is_none_or(|b| b.reads_uv()))
+            .collect();
         let mut scene = Scene {
             shapes,
             bsdfs,
@@ -169,6 +175,7 @@ impl Scene {
             prims,
             bvh,
             analytic_lanes,
+            uv_needed,
             prim_count,
             bounds,
         };
@@ -215,7 +222,8 @@ impl Scene {
     #[inline]
     pub fn intersect(&self, ray: &Ray) -> Option<Intersection> {
         let h = self.closest_hit(ray)?;
-        let hit = self.shapes[h.shape as usize].surface(h.prim, ray, h.t, h.coords);
+        let s = h.shape as usize;
+        let hit = self.shapes[s].surface_with(h.prim, ray, h.t, h.coords, self.uv_needed[s]);
         Some(Intersection {
             t: h.t,
             shape: h.shape,

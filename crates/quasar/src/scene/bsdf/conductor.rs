@@ -56,6 +56,10 @@ impl SmoothConductor {
 }
 
 impl Bsdf for SmoothConductor {
+    fn reads_uv(&self) -> bool {
+        !self.eta.is_constant() || !self.k.is_constant() || !self.specular_reflectance.is_constant()
+    }
+
     fn eval(&self, _: &BsdfContext, _: Vec3, _: Vec3) -> Vec3 {
         Vec3::ZERO
     }

@@ -38,6 +38,10 @@ impl SmoothDielectric {
 }
 
 impl Bsdf for SmoothDielectric {
+    fn reads_uv(&self) -> bool {
+        !self.specular_reflectance.is_constant() || !self.specular_transmittance.is_constant()
+    }
+
     fn eval(&self, _: &BsdfContext, _: Vec3, _: Vec3) -> Vec3 {
         Vec3::ZERO
     }

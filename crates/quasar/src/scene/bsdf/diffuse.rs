@@ -27,6 +27,10 @@ impl Diffuse {
 }
 
 impl Bsdf for Diffuse {
+    fn reads_uv(&self) -> bool {
+        !self.reflectance.is_constant()
+    }
+
     #[inline]
     fn eval(&self, ctx: &BsdfContext, wi: Vec3, wo: Vec3) -> Vec3 {
         if wi.z <= 0.0 || wo.z <= 0.0 {

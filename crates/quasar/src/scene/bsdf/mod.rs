@@ -105,6 +105,13 @@ pub trait Bsdf: Send + Sync + std::fmt::Debug {
     fn as_diffuse(&self) -> Option<&Diffuse> {
         None
     }
+    /// True when some parameter is a texture that varies over the surface,
+    /// so the BSDF reads [`BsdfContext::uv`]. Where no BSDF of a shape does,
+    /// the scene skips the shape's uv (a sphere's is an `atan2` and an
+    /// `acos` a hit). The default, true, is always safe.
+    fn reads_uv(&self) -> bool {
+        true
+    }
 }
 
 /// Mirror reflection about +z.

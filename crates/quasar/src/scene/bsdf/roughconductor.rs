@@ -79,6 +79,14 @@ impl RoughConductor {
 }
 
 impl Bsdf for RoughConductor {
+    fn reads_uv(&self) -> bool {
+        !self.alpha_u.is_constant()
+            || !self.alpha_v.is_constant()
+            || !self.eta.is_constant()
+            || !self.k.is_constant()
+            || !self.specular_reflectance.is_constant()
+    }
+
     fn eval(&self, ctx: &BsdfContext, wi: Vec3, wo: Vec3) -> Vec3 {
         if wi.z <= 0.0 || wo.z <= 0.0 {
             return Vec3::ZERO;

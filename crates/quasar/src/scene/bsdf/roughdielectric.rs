@@ -111,6 +111,13 @@ fn jacobian(wi: Vec3, wo: Vec3, m: Vec3, reflect: bool, eta: f32) -> f64 {
 }
 
 impl Bsdf for RoughDielectric {
+    fn reads_uv(&self) -> bool {
+        !self.alpha_u.is_constant()
+            || !self.alpha_v.is_constant()
+            || !self.specular_reflectance.is_constant()
+            || !self.specular_transmittance.is_constant()
+    }
+
     fn eval(&self, ctx: &BsdfContext, wi: Vec3, wo: Vec3) -> Vec3 {
         if wi.z == 0.0 || wo.z == 0.0 {
             return Vec3::ZERO;

@@ -161,6 +161,10 @@ impl RoughPlastic {
 }
 
 impl Bsdf for RoughPlastic {
+    fn reads_uv(&self) -> bool {
+        !self.diffuse_reflectance.is_constant() || !self.specular_reflectance.is_constant()
+    }
+
     fn eval(&self, ctx: &BsdfContext, wi: Vec3, wo: Vec3) -> Vec3 {
         if wi.z <= 0.0 || wo.z <= 0.0 {
             return Vec3::ZERO;

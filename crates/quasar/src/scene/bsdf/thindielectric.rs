@@ -54,6 +54,10 @@ impl ThinDielectric {
 }
 
 impl Bsdf for ThinDielectric {
+    fn reads_uv(&self) -> bool {
+        !self.specular_reflectance.is_constant() || !self.specular_transmittance.is_constant()
+    }
+
     fn eval(&self, _: &BsdfContext, _: Vec3, _: Vec3) -> Vec3 {
         Vec3::ZERO
     }

@@ -20,6 +20,10 @@ fn flip(w: Vec3) -> Vec3 {
 }
 
 impl Bsdf for TwoSided {
+    fn reads_uv(&self) -> bool {
+        self.front.reads_uv() || self.back.reads_uv()
+    }
+
     fn eval(&self, ctx: &BsdfContext, wi: Vec3, wo: Vec3) -> Vec3 {
         if wi.z > 0.0 {
             self.front.eval(ctx, wi, wo)

@@ -109,6 +109,7 @@ impl Texture {
     }
 
     /// True when the texture does not vary.
+    #[inline]
     pub fn is_constant(&self) -> bool {
         matches!(self, Texture::Constant(_))
     }
