@@ -37,6 +37,11 @@ pub struct IntegratorArgs {
     /// off (light sampling for direct light, BSDF sampling for the rest).
     #[arg(long, help_heading = "Integrator")]
     pub mis: Option<String>,
+    /// How next-event estimation picks a light: uniform (default; every
+    /// light with probability 1/N, as Mitsuba 3) or power (proportional
+    /// to the lights' power).
+    #[arg(long, help_heading = "Integrator")]
+    pub light_sampler: Option<String>,
     /// Light samples per hit (direct).
     #[arg(long, help_heading = "Integrator")]
     pub emitter_samples: Option<u32>,
@@ -89,6 +94,7 @@ impl IntegratorArgs {
         push("hemisphere", self.hemisphere.clone());
         push("nee", self.nee.clone());
         push("mis", self.mis.clone());
+        push("light_sampler", self.light_sampler.clone());
         push(
             "emitter_samples",
             self.emitter_samples.map(|x| x.to_string()),

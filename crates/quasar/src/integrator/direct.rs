@@ -12,6 +12,7 @@
 //! | `hide_emitters` | boolean | false |
 //! | `mis` | string | `power`, `balance` (multi-sample heuristics, Veach eq. 9.13) or `off` |
 //! | `hemisphere` | string | `cosine` or `uniform` at diffuse surfaces |
+//! | `light_sampler` | string | `uniform` or `power` ([`LightSampler`]) |
 //!
 //! Dimensions: sample j of either strategy uses bounce block j
 //! (`dims::bounce(j)`: light choice and point for the j-th light sample,
@@ -25,7 +26,7 @@ use crate::geometry::ray::{spawn_ray, spawn_ray_to};
 use crate::geometry::Ray;
 use crate::sampling::{dims, SampleStream};
 use crate::scene::bsdf::BsdfContext;
-use crate::scene::light::LightContext;
+use crate::scene::light::{LightContext, LightSampler};
 use crate::scene::Scene;
 use glam::Vec3;
 
@@ -42,6 +43,8 @@ pub struct DirectIntegrator {
     pub mis: Mis,
     /// Direction sampling at diffuse surfaces.
     pub hemisphere: Hemisphere,
+    /// How light samples pick a light.
+    pub light_sampler: LightSampler,
 }
 
 impl Default for DirectIntegrator {
@@ -52,6 +55,7 @@ impl Default for DirectIntegrator {
             hide_emitters: false,
             mis: Mis::Power,
             hemisphere: Hemisphere::Cosine,
+            light_sampler: LightSampler::Uniform,
         }
     }
 }
@@ -66,7 +70,7 @@ impl DirectIntegrator {
         stream: &mut SampleStream,
         counters: &mut Counters,
     ) -> Vec3 {
-        let dist = &scene.light_distribution;
+        let dist = scene.light_selection(self.light_sampler);
         let (ne, nb) = (self.emitter_samples, self.bsdf_samples);
         counters.rays += 1;
         let Some(its) = scene.intersect(&ray) else {

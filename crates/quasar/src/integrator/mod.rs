@@ -37,7 +37,7 @@ pub use stochastic::StochasticIntegrator;
 
 use crate::geometry::Ray;
 use crate::sampling::SampleStream;
-use crate::scene::light::LightContext;
+use crate::scene::light::{LightContext, LightSampler};
 use crate::scene::Scene;
 use glam::Vec3;
 use hemisphere::Hemisphere;
@@ -64,6 +64,7 @@ pub const OPTION_NAMES: &[&str] = &[
     "hemisphere",
     "nee",
     "mis",
+    "light_sampler",
     "hide_emitters",
     "branching",
     "branch_depth",
@@ -145,6 +146,7 @@ impl Integrator {
                 hide_emitters: d.hide_emitters,
                 mis: d.mis,
                 hemisphere: d.hemisphere,
+                light_sampler: d.light_sampler,
                 nee: d.emitter_samples > 0,
                 ..Default::default()
             },
@@ -168,6 +170,7 @@ impl Integrator {
                     hide_emitters: path.hide_emitters,
                     mis: path.mis,
                     hemisphere: path.hemisphere,
+                    light_sampler: path.light_sampler,
                     emitter_samples: path.nee as u32,
                     ..Default::default()
                 },
@@ -253,6 +256,10 @@ impl Integrator {
                     d.hemisphere = parse_hemisphere(v)?;
                     Ok(())
                 }
+                "light_sampler" => {
+                    d.light_sampler = parse_light_sampler(v)?;
+                    Ok(())
+                }
                 "hide_emitters" => {
                     d.hide_emitters = parse_bool(v)?;
                     Ok(())
@@ -314,6 +321,10 @@ fn parse_mis(v: &str) -> Result<Mis, String> {
     Mis::parse(v).ok_or_else(|| format!("expected power, balance or off, got '{v}'"))
 }
 
+fn parse_light_sampler(v: &str) -> Result<LightSampler, String> {
+    LightSampler::parse(v).ok_or_else(|| format!("expected uniform or power, got '{v}'"))
+}
+
 fn parse_hemisphere(v: &str) -> Result<Hemisphere, String> {
     Hemisphere::parse(v).ok_or_else(|| format!("expected cosine or uniform, got '{v}'"))
 }
@@ -344,6 +355,7 @@ fn set_path(p: &mut PathIntegrator, key: &str, v: &str) -> Option<Result<(), Str
             "hemisphere" => p.hemisphere = parse_hemisphere(v)?,
             "nee" => p.nee = parse_bool(v)?,
             "mis" => p.mis = parse_mis(v)?,
+            "light_sampler" => p.light_sampler = parse_light_sampler(v)?,
             "hide_emitters" => p.hide_emitters = parse_bool(v)?,
             _ => return Err(String::new()),
         }

@@ -12,6 +12,7 @@
 //! | `hemisphere` | string | `cosine` or `uniform` at diffuse surfaces ([`Hemisphere`]) |
 //! | `nee` | boolean | true: next-event estimation (light sampling) |
 //! | `mis` | string | `power`, `balance` or `off` ([`Mis`]) |
+//! | `light_sampler` | string | `uniform` or `power`: how NEE picks a light ([`LightSampler`]) |
 //!
 //! With `nee` off, emitters count only when a BSDF-sampled ray hits them
 //! (delta lights are then invisible). With `mis` off, light sampling
@@ -30,7 +31,7 @@ use crate::geometry::ray::{spawn_ray, spawn_ray_to};
 use crate::geometry::Ray;
 use crate::sampling::SampleStream;
 use crate::scene::bsdf::{Bsdf, BsdfContext};
-use crate::scene::light::{Light, LightContext};
+use crate::scene::light::{Light, LightContext, LightSampler};
 use crate::scene::Scene;
 use glam::Vec3;
 
@@ -54,6 +55,8 @@ pub struct PathIntegrator {
     pub nee: bool,
     /// How light and BSDF sampling are combined.
     pub mis: Mis,
+    /// How next-event estimation picks a light.
+    pub light_sampler: LightSampler,
 }
 
 impl Default for PathIntegrator {
@@ -67,6 +70,7 @@ impl Default for PathIntegrator {
             hemisphere: Hemisphere::Cosine,
             nee: true,
             mis: Mis::Power,
+            light_sampler: LightSampler::Uniform,
         }
     }
 }
@@ -163,7 +167,7 @@ impl Tracer<'_, '_, '_> {
         let scene = self.scene;
         let lights = self.lights;
         let it = self.it;
-        let dist = &scene.light_distribution;
+        let dist = scene.light_selection(it.light_sampler);
         loop {
             self.counters.rays += 1;
             let visible = !(st.depth == 0 && it.hide_emitters);
@@ -265,7 +269,7 @@ impl Tracer<'_, '_, '_> {
     ) -> Option<(Ray, PathState)> {
         let scene = self.scene;
         let it = self.it;
-        let dist = &scene.light_distribution;
+        let dist = scene.light_selection(it.light_sampler);
         let hit = &its.hit;
         let ctx = BsdfContext {
             uv: hit.uv,

@@ -15,7 +15,7 @@ use crate::geometry::triangle_packet::LANES;
 use crate::geometry::{Aabb, Bvh, Ray, Shape, ShapeGeometry, SurfaceHit, WideBvh};
 use bsdf::Bsdf;
 use glam::{Vec2, Vec3};
-use light::{Light, LightContext, LightDistribution};
+use light::{Light, LightContext, LightDistribution, LightSampler};
 use std::sync::Arc;
 
 /// A ray's closest hit.
@@ -38,8 +38,11 @@ pub struct Scene {
     pub bsdfs: Vec<Arc<dyn Bsdf>>,
     /// Emitters.
     pub lights: Vec<Box<dyn Light>>,
-    /// Light selection probabilities (proportional to power).
+    /// Light selection probabilities proportional to power
+    /// ([`LightSampler::Power`]).
     pub light_distribution: LightDistribution,
+    /// Every light with the same probability ([`LightSampler::Uniform`]).
+    pub uniform_light_distribution: LightDistribution,
     /// Indices of lights at infinity.
     pub infinite_lights: Vec<u32>,
     /// (shape, primitive) per BVH slot; `NO_PRIM` pads a leaf to whole
@@ -171,6 +174,7 @@ impl Scene {
             bsdfs,
             lights,
             light_distribution: LightDistribution::default(),
+            uniform_light_distribution: LightDistribution::default(),
             infinite_lights,
             prims,
             bvh,
@@ -181,8 +185,18 @@ impl Scene {
         };
         let ctx = scene.light_context();
         let powers: Vec<f32> = scene.lights.iter().map(|l| l.power(&ctx)).collect();
-        scene.light_distribution = LightDistribution::new(&powers);
+        scene.light_distribution = LightSampler::Power.distribution(&powers);
+        scene.uniform_light_distribution = LightSampler::Uniform.distribution(&powers);
         scene
+    }
+
+    /// The light choice of `sampler`.
+    #[inline]
+    pub fn light_selection(&self, sampler: LightSampler) -> &LightDistribution {
+        match sampler {
+            LightSampler::Uniform => &self.uniform_light_distribution,
+            LightSampler::Power => &self.light_distribution,
+        }
     }
 
     /// Bounds of all finite geometry.

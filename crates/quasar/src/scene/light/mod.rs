@@ -1,11 +1,13 @@
 //! Emitters: `area` lights on shapes, `point` and `spot` lights, the
 //! `constant` and `envmap` environments and the `directional` light, behind
-//! one interface; and the choice of a light proportional to its power.
+//! one interface; and the choice of a light for next-event estimation
+//! ([`LightSampler`]: uniform or proportional to power).
 
 mod area;
 mod constant;
 mod directional;
 mod envmap;
+mod light_sampler;
 mod point;
 mod spot;
 
@@ -13,6 +15,7 @@ pub use area::AreaLight;
 pub use constant::ConstantEnvironment;
 pub use directional::DirectionalLight;
 pub use envmap::EnvironmentMap;
+pub use light_sampler::LightSampler;
 pub use point::PointLight;
 pub use spot::SpotLight;
 
@@ -93,8 +96,9 @@ pub fn luminance(c: Vec3) -> f32 {
     0.212_671 * c.x + 0.715_160 * c.y + 0.072_169 * c.z
 }
 
-/// A discrete distribution over lights proportional to their power (lights
-/// of zero power get none; all zero: uniform).
+/// A discrete distribution over lights proportional to weights (lights of
+/// zero weight get none; all zero: uniform); [`LightSampler::distribution`]
+/// makes the one a light sampler uses.
 #[derive(Clone, Debug, Default)]
 pub struct LightDistribution {
     cdf: Vec<f32>,

@@ -1,0 +1,170 @@
+//! The light sampler (`light_sampler = uniform | power`): both choices are
+//! unbiased, and uniform choice does not starve a weak light close to what
+//! it lights (the failure of choosing by power that Veach's MIS scene
+//! shows). The scene: a floor lit from far above by a large rectangle
+//! (3,000× the power of the other light, but a tenth of its irradiance
+//! below it) and, close to the floor, a small sphere, which is what lights
+//! most of the pixels.
+//!
+//! "Unbiased": the two images agree, whole-image mean within 3 standard
+//! errors and every 8×8 block within 4 (independent seeds, standard errors
+//! from the films' per-pixel variance). "Not starved": the summed
+//! per-pixel variance of the floor by power is more than 10× that of
+//! uniform choice (measured: about 350×).
+
+use quasar::film::Film;
+use quasar::load::{load_scene_str, LoadOptions, LoadedScene};
+use quasar::render::{render, RenderOptions};
+use std::sync::atomic::AtomicBool;
+
+const RES: u32 = 32;
+const BLOCK: usize = 8;
+
+const SCENE: &str = r#"<scene version="3.0.0">
+    <integrator type="path"><integer name="max_depth" value="3"/></integrator>
+    <sensor type="perspective">
+        <float name="fov" value="50"/>
+        <transform name="to_world">
+            <lookat origin="0, 3, 3" target="0, 0, 0" up="0, 1, 0"/>
+        </transform>
+        <sampler type="independent"><integer name="sample_count" value="16"/></sampler>
+        <film type="hdrfilm">
+            <integer name="width" value="32"/>
+            <integer name="height" value="32"/>
+            <rfilter type="box"/>
+        </film>
+    </sensor>
+    <shape type="rectangle">
+        <transform name="to_world">
+            <scale value="3"/>
+            <rotate x="1" angle="-90"/>
+        </transform>
+        <bsdf type="diffuse"><rgb name="reflectance" value="0.5"/></bsdf>
+    </shape>
+    <shape type="rectangle">
+        <transform name="to_world">
+            <scale value="10"/>
+            <rotate x="1" angle="90"/>
+            <translate y="400"/>
+        </transform>
+        <emitter type="area"><rgb name="radiance" value="100"/></emitter>
+    </shape>
+    <shape type="sphere">
+        <point name="center" x="0" y="1" z="0"/>
+        <float name="radius" value="0.1"/>
+        <emitter type="area"><rgb name="radiance" value="100"/></emitter>
+    </shape>
+</scene>"#;
+
+fn scene() -> LoadedScene {
+    load_scene_str(SCENE, "light_sampler.xml".as_ref(), &LoadOptions::default()).unwrap()
+}
+
+fn run(scene: &mut LoadedScene, sampler: &str, integrator: &str, spp: u32, seed: u64) -> Film {
+    let mut it = quasar::integrator::Integrator::with_name(integrator, &scene.integrator).unwrap();
+    it.set("light_sampler", sampler).unwrap();
+    scene.integrator = it;
+    let mut spec = scene.sampler_spec.clone();
+    spec.spp = spp;
+    spec.seed = seed;
+    scene.set_sampler(spec).unwrap();
+    let options = RenderOptions {
+        sample_range: (0, spp),
+        tile_size: 8,
+        time_limit: None,
+    };
+    let job = scene.job();
+    let (film, stats) = render(&job, &options, &|_| {}, &AtomicBool::new(false));
+    assert_eq!(stats.dropped, 0);
+    film
+}
+
+/// Mean and standard error of the channel average over a region (the
+/// channels' standard errors added: an upper bound).
+fn region(film: &Film, x0: usize, y0: usize, w: usize, h: usize) -> (f64, f64) {
+    let (mut m, mut v) = (0.0f64, 0.0f64);
+    for y in y0..y0 + h {
+        for x in x0..x0 + w {
+            let p = &film.pixels[y * film.width + x];
+            let (mean, var) = (p.mean(), p.variance_of_mean());
+            m += (mean.x + mean.y + mean.z) as f64 / 3.0;
+            let sd = (var.x.sqrt() + var.y.sqrt() + var.z.sqrt()) as f64 / 3.0;
+            v += sd * sd;
+        }
+    }
+    let n = (w * h) as f64;
+    (m / n, v.sqrt() / n)
+}
+
+/// (whole-image deviation, worst block deviation) in standard errors.
+fn deviation(a: &Film, b: &Film) -> (f64, f64) {
+    let z = |a: (f64, f64), b: (f64, f64)| (a.0 - b.0) / (a.1 * a.1 + b.1 * b.1).sqrt().max(1e-12);
+    let n = RES as usize;
+    let whole = z(region(a, 0, 0, n, n), region(b, 0, 0, n, n));
+    let mut worst = 0.0f64;
+    for by in (0..n).step_by(BLOCK) {
+        for bx in (0..n).step_by(BLOCK) {
+            let d = z(
+                region(a, bx, by, BLOCK, BLOCK),
+                region(b, bx, by, BLOCK, BLOCK),
+            );
+            worst = worst.max(d.abs());
+        }
+    }
+    (whole, worst)
+}
+
+/// Σ of the channel-mean variance of the pixel mean over the pixels where
+/// the camera sees the floor (mean below 1 in `uniform`): a pixel the
+/// sphere covers in part has the variance of its coverage, which no light
+/// sampler changes.
+fn floor_variance(film: &Film, uniform: &Film) -> f64 {
+    film.pixels
+        .iter()
+        .zip(&uniform.pixels)
+        .filter(|(_, u)| u.mean().max_element() < 1.0)
+        .map(|(p, _)| {
+            let v = p.variance_of_mean();
+            (v.x + v.y + v.z) as f64 / 3.0
+        })
+        .sum()
+}
+
+#[test]
+fn uniform_and_power_agree_and_uniform_does_not_starve_the_weak_light() {
+    let mut s = scene();
+    for integrator in ["path", "direct"] {
+        let uniform = run(&mut s, "uniform", integrator, 1024, 1);
+        let power = run(&mut s, "power", integrator, 1024, 2);
+        let (whole, block) = deviation(&power, &uniform);
+        let ratio = floor_variance(&power, &uniform) / floor_variance(&uniform, &uniform);
+        eprintln!(
+            "{integrator}: power - uniform {whole:+.2} SE, worst block {block:.2} SE; \
+             variance power / uniform {ratio:.1}"
+        );
+        assert!(
+            whole.abs() < 3.0 && block < 4.0,
+            "{integrator}: the light samplers disagree: {whole:+.2} SE, block {block:.2} SE"
+        );
+        assert!(
+            ratio > 10.0,
+            "{integrator}: power choice should starve the near light: variance ratio {ratio:.2}"
+        );
+    }
+}
+
+#[test]
+fn the_default_is_uniform_and_bad_names_are_errors() {
+    let s = scene();
+    let p = s
+        .scene
+        .light_selection(quasar::scene::light::LightSampler::Power);
+    let u = s
+        .scene
+        .light_selection(quasar::scene::light::LightSampler::default());
+    // Far rectangle: 100 · 400 m² · π; sphere: 100 · 4π 0.1² · π.
+    assert!(p.pmf(0) > 0.999 && (u.pmf(0) - 0.5).abs() < 1e-6);
+    let mut it = quasar::integrator::Integrator::default();
+    let err = it.set("light_sampler", "bvh").unwrap_err();
+    assert!(err.contains("uniform or power"), "{err}");
+}
