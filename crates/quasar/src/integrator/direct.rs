@@ -163,9 +163,9 @@ impl DirectIntegrator {
                     let mut pdf = 0.0;
                     for &li in &scene.infinite_lights {
                         let light = &scene.lights[li as usize];
-                        le += light.environment(wo_world);
-                        pdf += dist.pmf(li as usize)
-                            * light.pdf_li(lights, hit.p, wo_world, Vec3::ZERO);
+                        let (l, p) = light.environment_pdf(lights, hit.p, wo_world);
+                        le += l;
+                        pdf += dist.pmf(li as usize) * p;
                     }
                     (le, pdf)
                 }

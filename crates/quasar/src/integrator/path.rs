@@ -175,13 +175,12 @@ impl Tracer<'_, '_, '_> {
                 if visible {
                     for &li in &scene.infinite_lights {
                         let light = &scene.lights[li as usize];
-                        let le = light.environment(ray.d);
-                        let w = if st.prev_delta || !it.nee {
-                            1.0
+                        let (le, w) = if st.prev_delta || !it.nee {
+                            (light.environment(ray.d), 1.0)
                         } else {
-                            let pdf = dist.pmf(li as usize)
-                                * light.pdf_li(lights, st.prev_p, ray.d, Vec3::ZERO);
-                            it.mis.bsdf_weight(st.prev_pdf, pdf)
+                            let (le, pdf) = light.environment_pdf(lights, st.prev_p, ray.d);
+                            let pdf = dist.pmf(li as usize) * pdf;
+                            (le, it.mis.bsdf_weight(st.prev_pdf, pdf))
                         };
                         *l += st.beta * le * (w * st.split);
                     }

@@ -140,6 +140,20 @@ impl EnvironmentMap {
     /// environment).
     pub fn eval(&self, d: Vec3) -> Vec3 {
         let (us, t) = self.coords(d);
+        self.eval_at(us, t)
+    }
+
+    /// [`EnvironmentMap::eval`] and [`EnvironmentMap::pdf`] of `d` from one
+    /// lookup of its coordinates (the `atan2` and `acos` are most of the
+    /// cost of either).
+    pub fn eval_pdf(&self, d: Vec3) -> (Vec3, f32) {
+        let (us, t) = self.coords(d);
+        let (i, j) = self.patch(us, t);
+        (self.eval_at(us, t), self.pdf_patch(i, j))
+    }
+
+    /// The bilinear radiance at shifted coordinates.
+    fn eval_at(&self, us: f32, t: f32) -> Vec3 {
         let x = us * self.width as f32;
         let y = t * (self.height - 1) as f32;
         let i = (x as usize).min(self.width - 1);
@@ -160,6 +174,12 @@ impl EnvironmentMap {
 
     /// A direction (world) sampled from `u`, with its density.
     pub fn sample(&self, u: Vec2) -> Option<(Vec3, f32)> {
+        self.sample_eval(u).map(|(d, _, pdf)| (d, pdf))
+    }
+
+    /// [`EnvironmentMap::sample`] with the radiance from the sampled
+    /// direction: `(direction, radiance, density)`.
+    pub fn sample_eval(&self, u: Vec2) -> Option<(Vec3, Vec3, f32)> {
         let ((i, j), f, p) = self.distribution.sample(u);
         if !(p > 0.0) {
             return None;
@@ -178,9 +198,10 @@ impl EnvironmentMap {
         let local = Vec3::new(s * sin_theta, cos_theta, -c * sin_theta);
         let d = (self.to_world * local).normalize();
         // The density of the patch the direction lands in (rounding may
-        // move it across a boundary: report what pdf() reports).
-        let pdf = self.pdf(d);
-        (pdf > 0.0).then_some((d, pdf))
+        // move it across a boundary: report what pdf() reports), and the
+        // radiance eval() gives, from the same lookup.
+        let (radiance, pdf) = self.eval_pdf(d);
+        (pdf > 0.0).then_some((d, radiance, pdf))
     }
 }
 
@@ -192,13 +213,13 @@ fn band(j: usize, rows: usize) -> f64 {
 
 impl Light for EnvironmentMap {
     fn sample_li(&self, ctx: &LightContext, r: Vec3, u: Vec2) -> Option<LightSample> {
-        let (wi, pdf) = self.sample(u)?;
+        let (wi, radiance, pdf) = self.sample_eval(u)?;
         let far = 2.0 * ctx.scene_radius + (r - ctx.scene_center).length();
         Some(LightSample {
             wi,
             p: r + wi * far,
             n: -wi,
-            radiance: self.eval(wi),
+            radiance,
             pdf,
             delta: false,
             infinite: true,
@@ -211,6 +232,10 @@ impl Light for EnvironmentMap {
 
     fn environment(&self, d: Vec3) -> Vec3 {
         self.eval(d)
+    }
+
+    fn environment_pdf(&self, _: &LightContext, _: Vec3, d: Vec3) -> (Vec3, f32) {
+        self.eval_pdf(d)
     }
 
     fn power(&self, ctx: &LightContext) -> f32 {

@@ -77,6 +77,12 @@ pub trait Light: Send + Sync + std::fmt::Debug {
         let _ = d;
         Vec3::ZERO
     }
+    /// [`Light::environment`] of `d` and [`Light::pdf_li`] of the direction
+    /// `d` seen from `r`, together (an environment map shares the lookup
+    /// of `d`'s texel between the two).
+    fn environment_pdf(&self, ctx: &LightContext, r: Vec3, d: Vec3) -> (Vec3, f32) {
+        (self.environment(d), self.pdf_li(ctx, r, d, Vec3::ZERO))
+    }
     /// Emitted power (luminance-weighted watts) for light selection.
     fn power(&self, ctx: &LightContext) -> f32;
     /// True for point-like lights no ray can hit.
