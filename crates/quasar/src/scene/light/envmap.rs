@@ -48,6 +48,12 @@ pub struct EnvironmentMap {
     to_local: Mat3,
     /// Over the `width × (height − 1)` bilinear patches.
     distribution: Distribution2D,
+    /// Solid angle of a patch in each row (the two `cos` of [`band`] are
+    /// most of a density lookup's cost otherwise).
+    patch_omega: Vec<f64>,
+    /// `cos(π j / rows)` for the `rows + 1` row boundaries (f32, as the
+    /// sampling computed them).
+    boundary_cos: Vec<f32>,
     /// ∫ luminance dω (per patch mean luminance × solid angle, summed).
     integral: f64,
 }
@@ -84,6 +90,10 @@ impl EnvironmentMap {
             }
         }
         let to_world = Mat3::from(to_world.matrix3);
+        let patch_omega = (0..rows).map(|j| dphi * band(j, rows)).collect();
+        let boundary_cos = (0..=rows)
+            .map(|j| (PI * j as f32 / rows as f32).cos())
+            .collect();
         EnvironmentMap {
             width,
             height,
@@ -91,6 +101,8 @@ impl EnvironmentMap {
             to_world,
             to_local: to_world.inverse(),
             distribution: Distribution2D::new(&weights, width, rows),
+            patch_omega,
+            boundary_cos,
             integral,
         }
     }
@@ -123,8 +135,9 @@ impl EnvironmentMap {
     }
 
     /// Solid angle of a patch in row `j`.
+    #[inline]
     fn patch_solid_angle(&self, j: usize) -> f64 {
-        2.0 * std::f64::consts::PI / self.width as f64 * band(j, self.height - 1)
+        self.patch_omega[j]
     }
 
     fn pdf_patch(&self, i: usize, j: usize) -> f32 {
@@ -184,13 +197,9 @@ impl EnvironmentMap {
         if !(p > 0.0) {
             return None;
         }
-        let rows = (self.height - 1) as f32;
         let us = (i as f32 + f.x) / self.width as f32;
         // Uniform in solid angle within the patch: cos θ uniform.
-        let (c0, c1) = (
-            (PI * j as f32 / rows).cos(),
-            (PI * (j + 1) as f32 / rows).cos(),
-        );
+        let (c0, c1) = (self.boundary_cos[j], self.boundary_cos[j + 1]);
         let cos_theta = (c0 + f.y * (c1 - c0)).clamp(-1.0, 1.0);
         let sin_theta = (1.0 - cos_theta * cos_theta).max(0.0).sqrt();
         let phi = 2.0 * PI * (us + 0.5 / self.width as f32);
