@@ -38,12 +38,17 @@ pub struct IntegratorArgs {
     /// off (light sampling for direct light, BSDF sampling for the rest).
     #[arg(long, help_heading = "Integrator")]
     pub mis: Option<String>,
-    /// Sampling of triangle-mesh emitters (up to 8 triangles: rectangles,
+    /// How next-event estimation picks a light: uniform (default; every
+    /// light with probability 1/N, as Mitsuba 3) or power (proportional
+    /// to the lights' power).
+    #[arg(long, help_heading = "Integrator")]
+    pub light_sampler: Option<String>,
+    /// How a point on a triangle-mesh emitter is sampled (up to 8 triangles: rectangles,
     /// quads): auto (default; by solid angle where the light subtends at
     /// least 0.2 sr, by area elsewhere), solid-angle (wherever it is well
     /// conditioned), area (Mitsuba 3's way).
-    #[arg(long, help_heading = "Integrator", value_name = "MODE", value_parser = parse_light_sampling)]
-    pub light_sampling: Option<EmitterSampling>,
+    #[arg(long, help_heading = "Integrator", value_name = "MODE", value_parser = parse_emitter_sampling)]
+    pub emitter_sampling: Option<EmitterSampling>,
     /// Light samples per hit (direct).
     #[arg(long, help_heading = "Integrator")]
     pub emitter_samples: Option<u32>,
@@ -73,7 +78,7 @@ pub struct IntegratorArgs {
     pub filter_mode: Option<Reconstruction>,
 }
 
-fn parse_light_sampling(s: &str) -> Result<EmitterSampling, String> {
+fn parse_emitter_sampling(s: &str) -> Result<EmitterSampling, String> {
     EmitterSampling::parse(s)
 }
 
@@ -100,6 +105,7 @@ impl IntegratorArgs {
         push("hemisphere", self.hemisphere.clone());
         push("nee", self.nee.clone());
         push("mis", self.mis.clone());
+        push("light_sampler", self.light_sampler.clone());
         push(
             "emitter_samples",
             self.emitter_samples.map(|x| x.to_string()),

@@ -238,7 +238,7 @@ fn apply_overrides(loaded: &mut LoadedScene, args: &RenderArgs) -> Result<(), Fa
     if let Some(mode) = args.integrator_args.filter_mode {
         loaded.film.reconstruction = mode;
     }
-    if let Some(mode) = args.integrator_args.light_sampling {
+    if let Some(mode) = args.integrator_args.emitter_sampling {
         for shape in &mut loaded.scene.shapes {
             if let quasar::geometry::ShapeGeometry::Mesh(m) = &mut shape.geometry {
                 m.sampling = mode;

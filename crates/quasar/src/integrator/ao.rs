@@ -52,7 +52,7 @@ impl AoIntegrator {
         counters: &mut Counters,
     ) -> Vec3 {
         counters.rays += 1;
-        let Some(its) = scene.intersect(&ray) else {
+        let Some(its) = scene.intersect_shading(&ray) else {
             return Vec3::ZERO;
         };
         let hit = &its.hit;

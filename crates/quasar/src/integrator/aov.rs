@@ -98,7 +98,7 @@ pub fn render_aovs(
                         }
                         wsum += weight as f64;
                         let ray = job.camera.generate_ray(film_pos, lens);
-                        if let Some(its) = job.scene.intersect(&ray) {
+                        if let Some(its) = job.scene.intersect_shading(&ray) {
                             let len = ray.d.length();
                             for (s, a) in sums.iter_mut().zip(aovs) {
                                 *s += a.value(job, &its, len).as_dvec3() * weight as f64;

@@ -15,7 +15,7 @@ use crate::geometry::triangle_packet::LANES;
 use crate::geometry::{Aabb, Bvh, Ray, Shape, ShapeGeometry, SurfaceHit, WideBvh};
 use bsdf::Bsdf;
 use glam::{Vec2, Vec3};
-use light::{Light, LightContext, LightDistribution};
+use light::{Light, LightContext, LightDistribution, LightSampler};
 use std::sync::Arc;
 
 /// A ray's closest hit.
@@ -38,8 +38,11 @@ pub struct Scene {
     pub bsdfs: Vec<Arc<dyn Bsdf>>,
     /// Emitters.
     pub lights: Vec<Box<dyn Light>>,
-    /// Light selection probabilities (proportional to power).
+    /// Light selection probabilities proportional to power
+    /// ([`LightSampler::Power`]).
     pub light_distribution: LightDistribution,
+    /// Every light with the same probability ([`LightSampler::Uniform`]).
+    pub uniform_light_distribution: LightDistribution,
     /// Indices of lights at infinity.
     pub infinite_lights: Vec<u32>,
     /// (shape, primitive) per BVH slot; `NO_PRIM` pads a leaf to whole
@@ -53,6 +56,8 @@ pub struct Scene {
     /// primitive: the leaves that hold some are mostly triangles, and
     /// testing each lane for a triangle cost more than the sphere tests.
     analytic_lanes: Vec<u8>,
+    /// Per shape: its BSDF reads uv ([`Bsdf::reads_uv`]), so a hit needs it.
+    uv_needed: Vec<bool>,
     prim_count: usize,
     bounds: Aabb,
 }
@@ -160,22 +165,38 @@ impl Scene {
         let infinite_lights = (0..lights.len() as u32)
             .filter(|&i| lights[i as usize].is_infinite())
             .collect();
+        let uv_needed = shapes
+            .iter()
+            .map(|sh| bsdfs.get(sh.bsdf as usize).is_none_or(|b| b.reads_uv()))
+            .collect();
         let mut scene = Scene {
             shapes,
             bsdfs,
             lights,
             light_distribution: LightDistribution::default(),
+            uniform_light_distribution: LightDistribution::default(),
             infinite_lights,
             prims,
             bvh,
             analytic_lanes,
+            uv_needed,
             prim_count,
             bounds,
         };
         let ctx = scene.light_context();
         let powers: Vec<f32> = scene.lights.iter().map(|l| l.power(&ctx)).collect();
-        scene.light_distribution = LightDistribution::new(&powers);
+        scene.light_distribution = LightSampler::Power.distribution(&powers);
+        scene.uniform_light_distribution = LightSampler::Uniform.distribution(&powers);
         scene
+    }
+
+    /// The light choice of `sampler`.
+    #[inline]
+    pub fn light_selection(&self, sampler: LightSampler) -> &LightDistribution {
+        match sampler {
+            LightSampler::Uniform => &self.uniform_light_distribution,
+            LightSampler::Power => &self.light_distribution,
+        }
     }
 
     /// Bounds of all finite geometry.
@@ -211,11 +232,25 @@ impl Scene {
         }
     }
 
-    /// The closest hit along the ray.
+    /// The closest hit along the ray, with its whole surface geometry.
     #[inline]
     pub fn intersect(&self, ray: &Ray) -> Option<Intersection> {
+        self.intersect_with(ray, |_| true)
+    }
+
+    /// [`Scene::intersect`] for shading: the uv of a sphere or disk is left
+    /// at zero where the shape's BSDF reads no texture ([`Bsdf::reads_uv`];
+    /// an `atan2` and an `acos` a hit saved). What the integrators use.
+    #[inline]
+    pub fn intersect_shading(&self, ray: &Ray) -> Option<Intersection> {
+        self.intersect_with(ray, |s| self.uv_needed[s])
+    }
+
+    #[inline(always)]
+    fn intersect_with(&self, ray: &Ray, uv: impl Fn(usize) -> bool) -> Option<Intersection> {
         let h = self.closest_hit(ray)?;
-        let hit = self.shapes[h.shape as usize].surface(h.prim, ray, h.t, h.coords);
+        let s = h.shape as usize;
+        let hit = self.shapes[s].surface_with(h.prim, ray, h.t, h.coords, uv(s));
         Some(Intersection {
             t: h.t,
             shape: h.shape,

@@ -48,6 +48,12 @@ pub struct EnvironmentMap {
     to_local: Mat3,
     /// Over the `width × (height − 1)` bilinear patches.
     distribution: Distribution2D,
+    /// Solid angle of a patch in each row (the two `cos` of [`band`] are
+    /// most of a density lookup's cost otherwise).
+    patch_omega: Vec<f64>,
+    /// `cos(π j / rows)` for the `rows + 1` row boundaries (f32, as the
+    /// sampling computed them).
+    boundary_cos: Vec<f32>,
     /// ∫ luminance dω (per patch mean luminance × solid angle, summed).
     integral: f64,
 }
@@ -84,6 +90,10 @@ impl EnvironmentMap {
             }
         }
         let to_world = Mat3::from(to_world.matrix3);
+        let patch_omega = (0..rows).map(|j| dphi * band(j, rows)).collect();
+        let boundary_cos = (0..=rows)
+            .map(|j| (PI * j as f32 / rows as f32).cos())
+            .collect();
         EnvironmentMap {
             width,
             height,
@@ -91,6 +101,8 @@ impl EnvironmentMap {
             to_world,
             to_local: to_world.inverse(),
             distribution: Distribution2D::new(&weights, width, rows),
+            patch_omega,
+            boundary_cos,
             integral,
         }
     }
@@ -123,8 +135,9 @@ impl EnvironmentMap {
     }
 
     /// Solid angle of a patch in row `j`.
+    #[inline]
     fn patch_solid_angle(&self, j: usize) -> f64 {
-        2.0 * std::f64::consts::PI / self.width as f64 * band(j, self.height - 1)
+        self.patch_omega[j]
     }
 
     fn pdf_patch(&self, i: usize, j: usize) -> f32 {
@@ -140,6 +153,20 @@ impl EnvironmentMap {
     /// environment).
     pub fn eval(&self, d: Vec3) -> Vec3 {
         let (us, t) = self.coords(d);
+        self.eval_at(us, t)
+    }
+
+    /// [`EnvironmentMap::eval`] and [`EnvironmentMap::pdf`] of `d` from one
+    /// lookup of its coordinates (the `atan2` and `acos` are most of the
+    /// cost of either).
+    pub fn eval_pdf(&self, d: Vec3) -> (Vec3, f32) {
+        let (us, t) = self.coords(d);
+        let (i, j) = self.patch(us, t);
+        (self.eval_at(us, t), self.pdf_patch(i, j))
+    }
+
+    /// The bilinear radiance at shifted coordinates.
+    fn eval_at(&self, us: f32, t: f32) -> Vec3 {
         let x = us * self.width as f32;
         let y = t * (self.height - 1) as f32;
         let i = (x as usize).min(self.width - 1);
@@ -160,17 +187,19 @@ impl EnvironmentMap {
 
     /// A direction (world) sampled from `u`, with its density.
     pub fn sample(&self, u: Vec2) -> Option<(Vec3, f32)> {
+        self.sample_eval(u).map(|(d, _, pdf)| (d, pdf))
+    }
+
+    /// [`EnvironmentMap::sample`] with the radiance from the sampled
+    /// direction: `(direction, radiance, density)`.
+    pub fn sample_eval(&self, u: Vec2) -> Option<(Vec3, Vec3, f32)> {
         let ((i, j), f, p) = self.distribution.sample(u);
         if !(p > 0.0) {
             return None;
         }
-        let rows = (self.height - 1) as f32;
         let us = (i as f32 + f.x) / self.width as f32;
         // Uniform in solid angle within the patch: cos θ uniform.
-        let (c0, c1) = (
-            (PI * j as f32 / rows).cos(),
-            (PI * (j + 1) as f32 / rows).cos(),
-        );
+        let (c0, c1) = (self.boundary_cos[j], self.boundary_cos[j + 1]);
         let cos_theta = (c0 + f.y * (c1 - c0)).clamp(-1.0, 1.0);
         let sin_theta = (1.0 - cos_theta * cos_theta).max(0.0).sqrt();
         let phi = 2.0 * PI * (us + 0.5 / self.width as f32);
@@ -178,9 +207,10 @@ impl EnvironmentMap {
         let local = Vec3::new(s * sin_theta, cos_theta, -c * sin_theta);
         let d = (self.to_world * local).normalize();
         // The density of the patch the direction lands in (rounding may
-        // move it across a boundary: report what pdf() reports).
-        let pdf = self.pdf(d);
-        (pdf > 0.0).then_some((d, pdf))
+        // move it across a boundary: report what pdf() reports), and the
+        // radiance eval() gives, from the same lookup.
+        let (radiance, pdf) = self.eval_pdf(d);
+        (pdf > 0.0).then_some((d, radiance, pdf))
     }
 }
 
@@ -192,13 +222,13 @@ fn band(j: usize, rows: usize) -> f64 {
 
 impl Light for EnvironmentMap {
     fn sample_li(&self, ctx: &LightContext, r: Vec3, u: Vec2) -> Option<LightSample> {
-        let (wi, pdf) = self.sample(u)?;
+        let (wi, radiance, pdf) = self.sample_eval(u)?;
         let far = 2.0 * ctx.scene_radius + (r - ctx.scene_center).length();
         Some(LightSample {
             wi,
             p: r + wi * far,
             n: -wi,
-            radiance: self.eval(wi),
+            radiance,
             pdf,
             delta: false,
             infinite: true,
@@ -211,6 +241,10 @@ impl Light for EnvironmentMap {
 
     fn environment(&self, d: Vec3) -> Vec3 {
         self.eval(d)
+    }
+
+    fn environment_pdf(&self, _: &LightContext, _: Vec3, d: Vec3) -> (Vec3, f32) {
+        self.eval_pdf(d)
     }
 
     fn power(&self, ctx: &LightContext) -> f32 {
