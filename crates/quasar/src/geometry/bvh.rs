@@ -23,19 +23,14 @@ const BINS: usize = 32;
 pub(crate) const MAX_LEAF: usize = 16;
 /// Primitives per SIMD block (a triangle packet).
 pub(crate) const BLOCK: usize = 4;
-/// Cost of a traversal step relative to one block test: a quarter. The
-/// binary tree is only the input of the wide collapse (`wide_collapse.rs`),
-/// whose node tests cover up to eight children at once and whose dynamic
-/// program merges subtrees back into leaves where that is cheaper, while a
-/// binary leaf is an atom it cannot split. With a cost of 1 two walls of a
-/// room (four triangles, one block, but a box spanning the room) stayed one
-/// leaf, and every ray reaching either wall tested both. Callgrind, rays
-/// from random points in the scene's bounds, closest-hit instructions a
-/// ray: Cornell box 837 (cost 1), 723 (¼), 685 (0); whole renders at ¼:
-/// Cornell box −5.6 %, bunny box −2.0 %. A cost of 0 also gave −8.1 % on
-/// the Cornell box but nothing on the bunny box, 56.6 bytes a bunny
-/// triangle instead of 53.4 (53.0 at 1) and a 14 % longer build.
-const TRAVERSAL_COST: f32 = 0.25;
+/// Cost of a traversal step relative to one block test. A lower cost
+/// gives the wide collapse smaller binary leaves to work with (it cannot
+/// split one): at ¼, two walls of a room no longer share a leaf whose box
+/// spans the room, and the Cornell box renders with 5.6 % fewer
+/// instructions (bunny box 2.0 %), but the bunny's build took 33.4 ms
+/// instead of 26.3 (the target is 30): the binned split search is costly
+/// for the many small nodes it adds. Kept at 1 until that search is cheaper.
+const TRAVERSAL_COST: f32 = 1.0;
 /// Subtrees at least this large are built in parallel.
 const PARALLEL_MIN: usize = 4096;
 /// Depth below which splits are object medians.

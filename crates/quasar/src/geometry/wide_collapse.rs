@@ -233,12 +233,8 @@ mod tests {
                 let mean = fill.1 as f64 / fill.0 as f64;
                 let greedy = greedy_fill(&bvh, 0);
                 let greedy = greedy.1 as f64 / greedy.0 as f64;
-                // Random boxes overlap heavily: the binary build (traversal
-                // cost ¼) splits them into small leaves, and the program
-                // keeps more of them apart (fill 5.1 here; 6.7 when the
-                // binary leaves were larger), still well above greedy's 4.3.
                 assert!(
-                    mean > 4.8 && mean > greedy + 0.6,
+                    mean > 6.5 && mean > greedy + 1.0,
                     "fill {mean}, greedy {greedy}"
                 );
             }
