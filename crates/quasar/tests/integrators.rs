@@ -16,6 +16,9 @@ use quasar::load::{load_cornell_box, load_scene_file, LoadOptions, LoadedScene};
 use quasar::render::{render, RenderOptions};
 use std::sync::atomic::AtomicBool;
 
+mod film_stats;
+use film_stats::{deviation, region};
+
 const RES: u32 = 32;
 const BLOCK: usize = 8;
 
@@ -67,44 +70,6 @@ fn run(scene: &mut LoadedScene, integrator: &Integrator, spp: u32, seed: u64) ->
     let (film, stats) = render(&job, &options, &|_| {}, &AtomicBool::new(false));
     assert_eq!(stats.dropped, 0);
     film
-}
-
-/// Mean of the channel average over the pixels of a region and its
-/// standard error; the channels of a pixel are correlated, so their
-/// standard errors are added (an upper bound), pixels are independent.
-fn region(film: &Film, x0: usize, y0: usize, w: usize, h: usize) -> (f64, f64) {
-    let (mut m, mut v) = (0.0f64, 0.0f64);
-    for y in y0..y0 + h {
-        for x in x0..x0 + w {
-            let p = &film.pixels[y * film.width + x];
-            let mean = p.mean();
-            let var = p.variance_of_mean();
-            m += (mean.x + mean.y + mean.z) as f64 / 3.0;
-            let sd = (var.x.sqrt() + var.y.sqrt() + var.z.sqrt()) as f64 / 3.0;
-            v += sd * sd;
-        }
-    }
-    let n = (w * h) as f64;
-    (m / n, v.sqrt() / n)
-}
-
-/// (whole-image deviation, largest block deviation), in standard errors,
-/// signed for the whole image (test − reference).
-fn deviation(test: &Film, reference: &Film) -> (f64, f64) {
-    let z = |a: (f64, f64), b: (f64, f64)| (a.0 - b.0) / (a.1 * a.1 + b.1 * b.1).sqrt().max(1e-12);
-    let (w, h) = (test.width, test.height);
-    let whole = z(region(test, 0, 0, w, h), region(reference, 0, 0, w, h));
-    let mut worst = 0.0f64;
-    for by in (0..h).step_by(BLOCK) {
-        for bx in (0..w).step_by(BLOCK) {
-            let d = z(
-                region(test, bx, by, BLOCK, BLOCK),
-                region(reference, bx, by, BLOCK, BLOCK),
-            );
-            worst = worst.max(d.abs());
-        }
-    }
-    (whole, worst)
 }
 
 fn with(base: &Integrator, name: &str, opts: &[(&str, &str)]) -> Integrator {
@@ -175,7 +140,7 @@ fn check_unbiased(mut scene: LoadedScene, spp_ref: u32, spp: u32, what: &str) {
             _ => spp,
         };
         let film = run(&mut scene, &it, n, 2);
-        let (whole, block) = deviation(&film, &reference);
+        let (whole, block) = deviation(&film, &reference, BLOCK);
         eprintln!("{what}: {label}: image {whole:+.2} SE, worst block {block:.2} SE");
         if whole.abs() > 3.0 || block > 4.0 {
             failures.push(format!(
@@ -243,7 +208,7 @@ fn direct_strategies_match_depth_two_paths() {
         ] {
             let it = with(&base, "direct", &opts);
             let film = run(&mut scene, &it, 128, 2);
-            let (whole, block) = deviation(&film, &reference);
+            let (whole, block) = deviation(&film, &reference, BLOCK);
             eprintln!("direct {label}: image {whole:+.2} SE, block {block:.2} SE");
             if k == 1 && label == "light only" {
                 assert!(
@@ -278,7 +243,7 @@ fn biased_switches_are_darker() {
         ),
     ] {
         let film = run(&mut scene, &with(&base, "path", &opts), 128, 2);
-        let (whole, _) = deviation(&film, &reference);
+        let (whole, _) = deviation(&film, &reference, BLOCK);
         eprintln!("{label}: image {whole:+.2} SE");
         assert!(
             whole < -6.0,
@@ -323,7 +288,7 @@ fn ambient_occlusion() {
         64,
         2,
     );
-    let (whole, block) = deviation(&uni, &cos);
+    let (whole, block) = deviation(&uni, &cos, BLOCK);
     assert!(
         whole.abs() <= 3.0 && block <= 4.0,
         "ao uniform vs cosine: {whole} {block}"

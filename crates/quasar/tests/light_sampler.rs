@@ -17,7 +17,9 @@ use quasar::load::{load_scene_str, LoadOptions, LoadedScene};
 use quasar::render::{render, RenderOptions};
 use std::sync::atomic::AtomicBool;
 
-const RES: u32 = 32;
+mod film_stats;
+use film_stats::deviation;
+
 const BLOCK: usize = 8;
 
 const SCENE: &str = r#"<scene version="3.0.0">
@@ -79,41 +81,6 @@ fn run(scene: &mut LoadedScene, sampler: &str, integrator: &str, spp: u32, seed:
     film
 }
 
-/// Mean and standard error of the channel average over a region (the
-/// channels' standard errors added: an upper bound).
-fn region(film: &Film, x0: usize, y0: usize, w: usize, h: usize) -> (f64, f64) {
-    let (mut m, mut v) = (0.0f64, 0.0f64);
-    for y in y0..y0 + h {
-        for x in x0..x0 + w {
-            let p = &film.pixels[y * film.width + x];
-            let (mean, var) = (p.mean(), p.variance_of_mean());
-            m += (mean.x + mean.y + mean.z) as f64 / 3.0;
-            let sd = (var.x.sqrt() + var.y.sqrt() + var.z.sqrt()) as f64 / 3.0;
-            v += sd * sd;
-        }
-    }
-    let n = (w * h) as f64;
-    (m / n, v.sqrt() / n)
-}
-
-/// (whole-image deviation, worst block deviation) in standard errors.
-fn deviation(a: &Film, b: &Film) -> (f64, f64) {
-    let z = |a: (f64, f64), b: (f64, f64)| (a.0 - b.0) / (a.1 * a.1 + b.1 * b.1).sqrt().max(1e-12);
-    let n = RES as usize;
-    let whole = z(region(a, 0, 0, n, n), region(b, 0, 0, n, n));
-    let mut worst = 0.0f64;
-    for by in (0..n).step_by(BLOCK) {
-        for bx in (0..n).step_by(BLOCK) {
-            let d = z(
-                region(a, bx, by, BLOCK, BLOCK),
-                region(b, bx, by, BLOCK, BLOCK),
-            );
-            worst = worst.max(d.abs());
-        }
-    }
-    (whole, worst)
-}
-
 /// Σ of the channel-mean variance of the pixel mean over the pixels where
 /// the camera sees the floor (mean below 1 in `uniform`): a pixel the
 /// sphere covers in part has the variance of its coverage, which no light
@@ -136,7 +103,7 @@ fn uniform_and_power_agree_and_uniform_does_not_starve_the_weak_light() {
     for integrator in ["path", "direct"] {
         let uniform = run(&mut s, "uniform", integrator, 1024, 1);
         let power = run(&mut s, "power", integrator, 1024, 2);
-        let (whole, block) = deviation(&power, &uniform);
+        let (whole, block) = deviation(&power, &uniform, BLOCK);
         let ratio = floor_variance(&power, &uniform) / floor_variance(&uniform, &uniform);
         eprintln!(
             "{integrator}: power - uniform {whole:+.2} SE, worst block {block:.2} SE; \
