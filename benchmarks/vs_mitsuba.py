@@ -25,8 +25,8 @@ correlation between pixels does not lower. Since relMSE ~ 1/spp, time x relMSE d
 ratio Quasar / Mitsuba is the ratio of the times to reach equal error (lower is
 better for Quasar). Mitsuba splats samples into neighbouring pixels, which lowers
 its per-pixel variance (by about the ref_inflation factor, ~3 for the gaussian
-filter) without lowering that of block means; Quasar's filter importance sampling
-keeps pixels independent. Hence the two relMSEs. JIT s is ~0 when Dr.Jit's
+filter) without lowering that of block means; Quasar splats too by default
+(--filter-mode importance keeps its pixels independent). Hence the two relMSEs. JIT s is ~0 when Dr.Jit's
 on-disk kernel cache (~/.drjit) already holds the kernels ("disk cache").
 
 References. For each scene a high-spp Mitsuba render is made once and cached in
@@ -42,8 +42,11 @@ Comparison, per 32x32-pixel block (partial blocks at the right/bottom edges coun
 too) and per channel:
   diff = block mean of the test image - block mean of the reference
   SE^2 = SE_test^2 + SE_ref^2
-    SE_test^2 = sum over the block of variance.C / npix^2  (Quasar's pixels are
-                independent: it uses filter importance sampling, no splatting)
+    SE_test^2 = sum over the block of variance.C / npix^2  (exact where Quasar's
+                pixels are independent, --filter-mode importance; with the
+                default splatting neighbouring pixels are correlated and this
+                underestimates the block's variance, so a few blocks at sharp
+                edges, the Cornell box's light, can be reported as missed)
     SE_ref^2  = estimated from the K reference parts. Mitsuba splats each sample
                 into neighbouring pixels (tent, gaussian filters), so its pixels are
                 positively correlated and sum(pixel variance)/npix^2 underestimates
