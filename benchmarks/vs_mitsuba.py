@@ -46,7 +46,7 @@ too) and per channel:
                 pixels are independent, --filter-mode importance; with the
                 default splatting neighbouring pixels are correlated and this
                 underestimates the block's variance, so a few blocks at sharp
-                edges, the Cornell box's light, can be reported as missed)
+                edges, the Cornell box's light, may be reported as missed)
     SE_ref^2  = estimated from the K reference parts. Mitsuba splats each sample
                 into neighbouring pixels (tent, gaussian filters), so its pixels are
                 positively correlated and sum(pixel variance)/npix^2 underestimates
