@@ -13,11 +13,9 @@
 use quasar::film::Film;
 use quasar::integrator::Integrator;
 use quasar::load::{load_cornell_box, load_scene_file, LoadOptions, LoadedScene};
-use quasar::render::{render, RenderOptions};
-use std::sync::atomic::AtomicBool;
 
 mod film_stats;
-use film_stats::{deviation, region};
+use film_stats::{deviation, region, render_independent};
 
 const RES: u32 = 32;
 const BLOCK: usize = 8;
@@ -55,21 +53,8 @@ fn glossy() -> Option<LoadedScene> {
 
 /// Renders `scene` with `integrator`, `spp` independent samples, `seed`.
 fn run(scene: &mut LoadedScene, integrator: &Integrator, spp: u32, seed: u64) -> Film {
-    let mut spec = scene.sampler_spec.clone();
-    spec.name = "independent".into();
-    spec.spp = spp;
-    spec.seed = seed;
-    scene.set_sampler(spec).unwrap();
     scene.integrator = integrator.clone();
-    let options = RenderOptions {
-        sample_range: (0, spp),
-        tile_size: 8,
-        time_limit: None,
-    };
-    let job = scene.job();
-    let (film, stats) = render(&job, &options, &|_| {}, &AtomicBool::new(false));
-    assert_eq!(stats.dropped, 0);
-    film
+    render_independent(scene, spp, seed)
 }
 
 fn with(base: &Integrator, name: &str, opts: &[(&str, &str)]) -> Integrator {

@@ -14,11 +14,9 @@
 
 use quasar::film::Film;
 use quasar::load::{load_scene_str, LoadOptions, LoadedScene};
-use quasar::render::{render, RenderOptions};
-use std::sync::atomic::AtomicBool;
 
 mod film_stats;
-use film_stats::deviation;
+use film_stats::{deviation, render_independent};
 
 const BLOCK: usize = 8;
 
@@ -66,19 +64,7 @@ fn run(scene: &mut LoadedScene, sampler: &str, integrator: &str, spp: u32, seed:
     let mut it = quasar::integrator::Integrator::with_name(integrator, &scene.integrator).unwrap();
     it.set("light_sampler", sampler).unwrap();
     scene.integrator = it;
-    let mut spec = scene.sampler_spec.clone();
-    spec.spp = spp;
-    spec.seed = seed;
-    scene.set_sampler(spec).unwrap();
-    let options = RenderOptions {
-        sample_range: (0, spp),
-        tile_size: 8,
-        time_limit: None,
-    };
-    let job = scene.job();
-    let (film, stats) = render(&job, &options, &|_| {}, &AtomicBool::new(false));
-    assert_eq!(stats.dropped, 0);
-    film
+    render_independent(scene, spp, seed)
 }
 
 /// Σ of the channel-mean variance of the pixel mean over the pixels where

@@ -232,10 +232,6 @@ unsafe fn descend(
     stack.get_unchecked(*sp).assume_init() as u32
 }
 
-/// Most packets of a leaf prefetched when its parent is tested (the
-/// collapse's leaves hold at most [`COSTS`]`.max_packets`).
-const PREFETCH_PACKETS: usize = 8;
-
 /// Asks the cache for the cache lines holding the `bytes` bytes at `p` (a
 /// hint: it never faults, whatever the address).
 #[inline(always)]
@@ -256,7 +252,7 @@ fn prefetch<T>(p: *const T, bytes: usize) {
 
 impl Bvh8 {
     /// Prefetches what the children of `node` in mask `m` reference: the
-    /// node, or the leaf's packets.
+    /// node, or the leaf's packets (at most `COSTS.max_packets`).
     #[inline(always)]
     fn prefetch_children(&self, node: &Node8, mut m: u32, packets: &[TrianglePacket]) {
         while m != 0 {
@@ -271,7 +267,7 @@ impl Bvh8 {
                 let r = Leaf(c).packets();
                 prefetch(
                     packets.as_ptr().wrapping_add(r.start),
-                    r.len().min(PREFETCH_PACKETS) * std::mem::size_of::<TrianglePacket>(),
+                    r.len() * std::mem::size_of::<TrianglePacket>(),
                 );
             }
         }

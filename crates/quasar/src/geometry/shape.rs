@@ -31,7 +31,8 @@ pub struct TriangleMesh {
     /// How the mesh is sampled as an emitter ([`mesh_solid_angle`]).
     pub sampling: EmitterSampling,
     /// Area-weighted centroid and Σ (area × unit normal) of the triangles:
-    /// the cheap solid-angle estimate of [`mesh_solid_angle`].
+    /// the cheap solid-angle estimate of [`mesh_solid_angle`] (zero for
+    /// meshes above its `MAX_TRIANGLES`, which it samples by area).
     pub(super) centroid: Vec3,
     pub(super) area_normal: Vec3,
 }
@@ -90,15 +91,18 @@ impl TriangleMesh {
             centroid: Vec3::ZERO,
             area_normal: Vec3::ZERO,
         };
-        let (mut c, mut an) = (glam::DVec3::ZERO, glam::DVec3::ZERO);
-        for i in 0..mesh.indices.len() as u32 {
-            let (p0, p1, p2) = mesh.vertices(i);
-            let n = 0.5 * (p1 - p0).cross(p2 - p0).as_dvec3();
-            an += n;
-            c += (p0 + p1 + p2).as_dvec3() / 3.0 * n.length();
+        // Only meshes small enough to be sampled by solid angle read them.
+        if mesh.indices.len() <= mesh_solid_angle::MAX_TRIANGLES {
+            let (mut c, mut an) = (glam::DVec3::ZERO, glam::DVec3::ZERO);
+            for i in 0..mesh.indices.len() as u32 {
+                let (p0, p1, p2) = mesh.vertices(i);
+                let n = 0.5 * (p1 - p0).cross(p2 - p0).as_dvec3();
+                an += n;
+                c += (p0 + p1 + p2).as_dvec3() / 3.0 * n.length();
+            }
+            mesh.area_normal = an.as_vec3();
+            mesh.centroid = (c / mesh.area().max(f32::MIN_POSITIVE) as f64).as_vec3();
         }
-        mesh.area_normal = an.as_vec3();
-        mesh.centroid = (c / mesh.area().max(f32::MIN_POSITIVE) as f64).as_vec3();
         mesh.inv_area = 1.0 / mesh.area();
         if mesh.indices.len() <= MAX_CACHED_TRIANGLES {
             let n = mesh.indices.len() as u32;

@@ -1,11 +1,34 @@
-//! Comparing two renders by their block means in standard errors, shared
-//! by the test files that check an estimator for bias (`integrators.rs`,
-//! `light_sampler.rs`): the standard errors come from the films' per-pixel
-//! variance, and the two renders must use different seeds (independent).
+//! Rendering a scene with independent samples and comparing two renders by
+//! their block means in standard errors, shared by the test files that
+//! check an estimator for bias (`integrators.rs`, `light_sampler.rs`): the
+//! standard errors come from the films' per-pixel variance, and the two
+//! renders must use different seeds (independent).
 
 #![allow(dead_code)]
 
 use quasar::film::Film;
+use quasar::load::LoadedScene;
+use quasar::render::{render, RenderOptions};
+use std::sync::atomic::AtomicBool;
+
+/// Renders `scene` with its integrator, `spp` independent samples a pixel
+/// and `seed`; no sample may be dropped.
+pub fn render_independent(scene: &mut LoadedScene, spp: u32, seed: u64) -> Film {
+    let mut spec = scene.sampler_spec.clone();
+    spec.name = "independent".into();
+    spec.spp = spp;
+    spec.seed = seed;
+    scene.set_sampler(spec).unwrap();
+    let options = RenderOptions {
+        sample_range: (0, spp),
+        tile_size: 8,
+        time_limit: None,
+    };
+    let job = scene.job();
+    let (film, stats) = render(&job, &options, &|_| {}, &AtomicBool::new(false));
+    assert_eq!(stats.dropped, 0);
+    film
+}
 
 /// Mean of the channel average over the pixels of a region and its
 /// standard error; the channels of a pixel are correlated, so their

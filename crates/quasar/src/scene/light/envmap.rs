@@ -74,10 +74,10 @@ impl EnvironmentMap {
         let lum: Vec<f32> = texels.iter().map(|&t| luminance(t).max(0.0)).collect();
         let rows = height - 1;
         let dphi = 2.0 * std::f64::consts::PI / width as f64;
+        let patch_omega: Vec<f64> = (0..rows).map(|j| dphi * band(j, rows)).collect();
         let mut weights = vec![0.0f32; width * rows];
         let mut integral = 0.0f64;
-        for j in 0..rows {
-            let omega = dphi * band(j, rows);
+        for (j, &omega) in patch_omega.iter().enumerate() {
             for i in 0..width {
                 let i1 = (i + 1) % width;
                 let m = 0.25
@@ -90,7 +90,6 @@ impl EnvironmentMap {
             }
         }
         let to_world = Mat3::from(to_world.matrix3);
-        let patch_omega = (0..rows).map(|j| dphi * band(j, rows)).collect();
         let boundary_cos = (0..=rows)
             .map(|j| (PI * j as f32 / rows as f32).cos())
             .collect();
