@@ -39,19 +39,30 @@ const FIX_SCALE: f64 = (1u64 << 40) as f64;
 
 /// `(v · 2^40).round() as i128`, without the library calls for `round`
 /// and the i128 conversion where the value fits an i64 (every sample):
-/// truncate, then step away from zero on a fraction of ½ or more, which
-/// is `round`'s rule. The subtraction is exact, so results are identical.
+/// adding ½ − 2⁻⁵⁴ with the sign of y and truncating is `round`'s rule
+/// (half away from zero) for every double: the sum's own rounding carries
+/// exactly the ties and nothing below them across the next integer.
 #[inline]
 pub(crate) fn to_fixed(v: f64) -> i128 {
     let y = v * FIX_SCALE;
     if y.abs() < 9.0e18 {
-        let i = y as i64;
-        let f = y - i as f64;
-        (i + (f >= 0.5) as i64 - (f <= -0.5) as i64) as i128
+        // SAFETY: |y + ½| < 9e18 + 1 < 2^63, finite (NaN fails the test
+        // above): in i64's range, where the saturating `as` checks nothing.
+        unsafe { (y + HALF_BELOW.copysign(y)).to_int_unchecked::<i64>() as i128 }
     } else {
-        y.round() as i128
+        to_fixed_wide(y)
     }
 }
+
+/// [`to_fixed`] beyond an i64 (saturating, NaN to 0), out of the hot path.
+#[cold]
+#[inline(never)]
+fn to_fixed_wide(y: f64) -> i128 {
+    y.round() as i128
+}
+
+/// The largest double below ½.
+const HALF_BELOW: f64 = 0.5 - 1.0 / (1u64 << 54) as f64;
 
 #[inline]
 pub(crate) fn from_fixed(v: i128) -> f64 {
@@ -370,5 +381,46 @@ impl Film {
             film.splat = Some(splat);
         }
         Ok(film)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The reference rule `to_fixed` must reproduce bit for bit.
+    fn reference(v: f64) -> i128 {
+        (v * FIX_SCALE).round() as i128
+    }
+
+    #[test]
+    fn to_fixed_rounds_half_away_from_zero_like_round() {
+        let mut ys = vec![
+            0.0f64, -0.0, 0.5, -0.5, 1.5, -1.5, 2.5, 1e-300, 9.0e18, 8.99e18,
+        ];
+        // Integers, ties and their neighbours at every magnitude.
+        for e in 0..63 {
+            let k = (1u64 << e) as f64;
+            for y in [k, k + 0.5, k - 0.5, k + 1.0, k + 1.5] {
+                for z in [y, y.next_up(), y.next_down()] {
+                    ys.extend([z, -z]);
+                }
+            }
+        }
+        let mut rng = crate::sampling::pcg32::Pcg32::new(7, 3);
+        for _ in 0..200_000 {
+            // f32 radiance, its f64 square, and raw doubles of any exponent.
+            let x = f32::from_bits(rng.next_u32() & 0x7fff_ffff);
+            if x.is_finite() {
+                let x = x as f64 * if rng.next_f32() < 0.5 { -1.0 } else { 1.0 };
+                ys.extend([x * FIX_SCALE, x * x * FIX_SCALE]);
+            }
+            let k = (rng.next_u32() as u64) << (rng.next_u32() % 31);
+            ys.push(k as f64 + 0.5 * (rng.next_u32() % 3) as f64);
+        }
+        for y in ys {
+            let v = y / FIX_SCALE;
+            assert_eq!(to_fixed(v), reference(v), "v = {v:e}");
+        }
     }
 }

@@ -91,7 +91,11 @@ const KNOTS_PER_PIXEL: f32 = 256.0;
 pub struct SplatKernel {
     radius: f32,
     is_box: bool,
-    table: Vec<f32>,
+    /// Intervals of the table on [0, r].
+    n: u32,
+    /// Knot `i`'s value and the step to knot `i + 1` (the f32 difference
+    /// the interpolation takes), `n + 1` of them: one load per lookup.
+    knots: Vec<[f32; 2]>,
 }
 
 impl SplatKernel {
@@ -99,13 +103,14 @@ impl SplatKernel {
     pub fn new(filter: &Filter) -> SplatKernel {
         let radius = filter.radius();
         let n = (radius * KNOTS_PER_PIXEL).ceil().max(1.0) as usize;
-        let table = (0..=n + 1)
+        let table: Vec<f32> = (0..=n + 1)
             .map(|i| filter.eval_1d((i as f32 / n as f32 * radius).min(radius)))
             .collect();
         SplatKernel {
             radius,
             is_box: matches!(filter, Filter::Box { .. }),
-            table,
+            n: n as u32,
+            knots: table.windows(2).map(|k| [k[0], k[1] - k[0]]).collect(),
         }
     }
 
@@ -124,12 +129,12 @@ impl SplatKernel {
         if a >= self.radius {
             return 0.0;
         }
-        let n = self.table.len() - 2;
-        let t = a / self.radius * n as f32;
+        let t = a / self.radius * self.n as f32;
         // t ∈ [0, n]: the u32 conversion is cheaper than usize's.
-        let i = (t as u32 as usize).min(n);
+        let i = (t as u32).min(self.n);
         let f = t - i as f32;
-        self.table[i] + (self.table[i + 1] - self.table[i]) * f
+        let [v, dv] = self.knots[i as usize];
+        v + dv * f
     }
 }
 
@@ -214,21 +219,33 @@ impl SplatTile {
     /// pixel of the film within the filter's support.
     #[inline]
     pub fn splat(&mut self, kernel: &SplatKernel, pos: Vec2, l: Vec3) {
+        // A sample of pixel p reaches p ± margin, at most 2m + 1 pixels on
+        // an axis: 8-wide weights (no memset of the 34-wide ones) up to m = 3.
+        if margin_of_radius(kernel.radius) <= 3 {
+            self.splat_n::<8>(kernel, pos, l);
+        } else {
+            self.splat_n::<MAX_FOOTPRINT>(kernel, pos, l);
+        }
+    }
+
+    /// [`SplatTile::splat`] with footprints of at most `N` pixels an axis.
+    #[inline]
+    fn splat_n<const N: usize>(&mut self, kernel: &SplatKernel, pos: Vec2, l: Vec3) {
         let r = kernel.radius;
-        let axis = |p: f32, n: u32, lo_buf: i64, len: usize, w: &mut [f32; MAX_FOOTPRINT]| {
+        let axis = |p: f32, n: u32, lo_buf: i64, len: usize, w: &mut [f32; N]| {
             // Pixels q with p − r − ½ < q < p + r − ½, on the film and in the buffer.
             let lo = (floor_i64(p - r - 0.5) + 1).max(0).max(lo_buf);
             let hi = (ceil_i64(p + r - 0.5) - 1)
                 .min(n as i64 - 1)
                 .min(lo_buf + len as i64 - 1);
-            let count = (hi - lo + 1).clamp(0, MAX_FOOTPRINT as i64) as usize;
+            let count = (hi - lo + 1).clamp(0, N as i64) as usize;
             for (k, wk) in w.iter_mut().enumerate().take(count) {
                 *wk = kernel.eval_1d((lo + k as i64) as f32 + 0.5 - p);
             }
             (lo, count)
         };
-        let mut wx = [0f32; MAX_FOOTPRINT];
-        let mut wy = [0f32; MAX_FOOTPRINT];
+        let mut wx = [0f32; N];
+        let mut wy = [0f32; N];
         let (qx, nx) = axis(pos.x, self.film.0, self.x0, self.w, &mut wx);
         let (qy, ny) = axis(pos.y, self.film.1, self.y0, self.h, &mut wy);
         // (f L, f) per cell: the f32 products, widened and added in f64.
