@@ -339,7 +339,7 @@ fn render_tile(
                         let (px, py) = (tile.x0 + x, tile.y0 + y);
                         match sample_splat(job, lights, (px, py), index, counters) {
                             Some((pos, l)) => {
-                                own[(y * tile.w + x) as usize].add(l, 1.0);
+                                own[(y * tile.w + x) as usize].add_unit_weight(l);
                                 buf.splat(k, pos, l);
                             }
                             None => *dropped += 1,

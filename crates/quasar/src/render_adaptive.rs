@@ -503,9 +503,9 @@ impl RoundContext<'_, '_> {
                                 SampleSource::Splat(sample, kernel) => {
                                     match sample((x, y), index, &mut counters) {
                                         Some((pos, l)) => {
-                                            all.add(l, 1.0);
+                                            all.add_unit_weight(l);
                                             if is_class_a(index) {
-                                                a.add(l, 1.0);
+                                                a.add_unit_weight(l);
                                             }
                                             if let Some(sp) = splats_ref {
                                                 let b =

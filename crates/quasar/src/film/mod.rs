@@ -37,6 +37,9 @@ use std::path::Path;
 
 const FIX_SCALE: f64 = (1u64 << 40) as f64;
 
+/// 1 in fixed point: `to_fixed(1.0)`.
+const FIX_ONE: i128 = 1 << 40;
+
 /// `(v · 2^40).round() as i128`, without the library calls for `round`
 /// and the i128 conversion where the value fits an i64 (every sample):
 /// adding ½ − 2⁻⁵⁴ with the sign of y and truncating is `round`'s rule
@@ -64,9 +67,15 @@ fn to_fixed_wide(y: f64) -> i128 {
 /// The largest double below ½.
 const HALF_BELOW: f64 = 0.5 - 1.0 / (1u64 << 54) as f64;
 
+/// `v / 2^40` as f64. Where v fits an i64 (nearly always) its conversion
+/// rounds the same integer the same way as i128's, without the library
+/// call.
 #[inline]
 pub(crate) fn from_fixed(v: i128) -> f64 {
-    v as f64 / FIX_SCALE
+    match i64::try_from(v) {
+        Ok(v) => v as f64 / FIX_SCALE,
+        Err(_) => v as f64 / FIX_SCALE,
+    }
 }
 
 /// The statistics of one pixel.
@@ -92,6 +101,20 @@ impl PixelStats {
             self.sum_sq[c] = self.sum_sq[c].saturating_add(to_fixed(x * x));
         }
         self.weight += to_fixed(w as f64);
+        self.count += 1;
+    }
+
+    /// [`PixelStats::add`] with weight 1 (a splatted sample's own
+    /// statistics): the same sums, without the products by 1 and with the
+    /// weight's fixed-point 1 as a constant.
+    #[inline]
+    pub fn add_unit_weight(&mut self, l: Vec3) {
+        for c in 0..3 {
+            let x = l[c] as f64;
+            self.sum[c] += to_fixed(x);
+            self.sum_sq[c] = self.sum_sq[c].saturating_add(to_fixed(x * x));
+        }
+        self.weight += FIX_ONE;
         self.count += 1;
     }
 
@@ -421,6 +444,51 @@ mod tests {
         for y in ys {
             let v = y / FIX_SCALE;
             assert_eq!(to_fixed(v), reference(v), "v = {v:e}");
+        }
+    }
+
+    #[test]
+    fn from_fixed_matches_the_i128_conversion() {
+        let mut rng = crate::sampling::pcg32::Pcg32::new(11, 4);
+        let mut vs = vec![
+            0i128,
+            1,
+            -1,
+            i64::MAX as i128,
+            i64::MIN as i128,
+            i128::MAX,
+            i128::MIN,
+        ];
+        for _ in 0..100_000 {
+            let wide = ((rng.next_u32() as u128) << 96 | (rng.next_u32() as u128) << 64) as i128;
+            let v = ((rng.next_u32() as u64) << 32 | rng.next_u32() as u64) as i64 as i128;
+            vs.extend([
+                v,
+                v >> (rng.next_u32() % 64),
+                wide,
+                wide >> (rng.next_u32() % 64),
+            ]);
+        }
+        for v in vs {
+            assert_eq!(
+                from_fixed(v).to_bits(),
+                (v as f64 / FIX_SCALE).to_bits(),
+                "{v}"
+            );
+        }
+    }
+
+    #[test]
+    fn unit_weight_add_equals_add_with_weight_one() {
+        assert_eq!(to_fixed(1.0), FIX_ONE);
+        let mut rng = crate::sampling::pcg32::Pcg32::new(5, 9);
+        let (mut a, mut b) = (PixelStats::default(), PixelStats::default());
+        for k in 0..10_000 {
+            let mut c = || f32::from_bits(rng.next_u32() % 0x7f80_0000);
+            let l = Vec3::new(c(), c(), if k % 7 == 0 { 0.0 } else { c() });
+            a.add(l, 1.0);
+            b.add_unit_weight(l);
+            assert_eq!(a, b, "sample {k}: {l}");
         }
     }
 }

@@ -90,6 +90,8 @@ const KNOTS_PER_PIXEL: f32 = 256.0;
 #[derive(Clone, Debug)]
 pub struct SplatKernel {
     radius: f32,
+    /// [`margin_of_radius`] of the radius.
+    margin: u32,
     is_box: bool,
     /// Intervals of the table on [0, r].
     n: u32,
@@ -108,6 +110,7 @@ impl SplatKernel {
             .collect();
         SplatKernel {
             radius,
+            margin: margin_of_radius(radius),
             is_box: matches!(filter, Filter::Box { .. }),
             n: n as u32,
             knots: table.windows(2).map(|k| [k[0], k[1] - k[0]]).collect(),
@@ -126,12 +129,13 @@ impl SplatKernel {
         if self.is_box {
             return (a <= self.radius) as u8 as f32;
         }
-        if a >= self.radius {
+        if !(a < self.radius) {
+            // Outside the support (or NaN).
             return 0.0;
         }
         let t = a / self.radius * self.n as f32;
-        // t ∈ [0, n]: the u32 conversion is cheaper than usize's.
-        let i = (t as u32).min(self.n);
+        // SAFETY: 0 ≤ a < r, so t ∈ [0, n] is finite and in u32's range.
+        let i = unsafe { t.to_int_unchecked::<u32>() }.min(self.n);
         let f = t - i as f32;
         let [v, dv] = self.knots[i as usize];
         v + dv * f
@@ -153,6 +157,31 @@ fn floor_i64(x: f32) -> i64 {
 fn ceil_i64(x: f32) -> i64 {
     let i = x as i64;
     i + ((i as f32) < x) as i64
+}
+
+/// The pixels of one axis that a sample at `p` reaches (p − r − ½ < q <
+/// p + r − ½, on a film of `n` pixels and in the buffer's `len` pixels
+/// from `lo_buf`): the first one and how many, with their filter weights
+/// in `w`.
+#[inline(always)]
+fn footprint<const N: usize>(
+    kernel: &SplatKernel,
+    p: f32,
+    n: u32,
+    lo_buf: i64,
+    len: usize,
+    w: &mut [f32; N],
+) -> (i64, usize) {
+    let r = kernel.radius;
+    let lo = (floor_i64(p - r - 0.5) + 1).max(0).max(lo_buf);
+    let hi = (ceil_i64(p + r - 0.5) - 1)
+        .min(n as i64 - 1)
+        .min(lo_buf + len as i64 - 1);
+    let count = (hi - lo + 1).clamp(0, N as i64) as usize;
+    for (k, wk) in w.iter_mut().enumerate().take(count) {
+        *wk = kernel.eval_1d((lo + k as i64) as f32 + 0.5 - p);
+    }
+    (lo, count)
 }
 
 /// The longest footprint on one axis (radius ≤ 16).
@@ -221,7 +250,7 @@ impl SplatTile {
     pub fn splat(&mut self, kernel: &SplatKernel, pos: Vec2, l: Vec3) {
         // A sample of pixel p reaches p ± margin, at most 2m + 1 pixels on
         // an axis: 8-wide weights (no memset of the 34-wide ones) up to m = 3.
-        if margin_of_radius(kernel.radius) <= 3 {
+        if kernel.margin <= 3 {
             self.splat_n::<8>(kernel, pos, l);
         } else {
             self.splat_n::<MAX_FOOTPRINT>(kernel, pos, l);
@@ -231,23 +260,10 @@ impl SplatTile {
     /// [`SplatTile::splat`] with footprints of at most `N` pixels an axis.
     #[inline]
     fn splat_n<const N: usize>(&mut self, kernel: &SplatKernel, pos: Vec2, l: Vec3) {
-        let r = kernel.radius;
-        let axis = |p: f32, n: u32, lo_buf: i64, len: usize, w: &mut [f32; N]| {
-            // Pixels q with p − r − ½ < q < p + r − ½, on the film and in the buffer.
-            let lo = (floor_i64(p - r - 0.5) + 1).max(0).max(lo_buf);
-            let hi = (ceil_i64(p + r - 0.5) - 1)
-                .min(n as i64 - 1)
-                .min(lo_buf + len as i64 - 1);
-            let count = (hi - lo + 1).clamp(0, N as i64) as usize;
-            for (k, wk) in w.iter_mut().enumerate().take(count) {
-                *wk = kernel.eval_1d((lo + k as i64) as f32 + 0.5 - p);
-            }
-            (lo, count)
-        };
         let mut wx = [0f32; N];
         let mut wy = [0f32; N];
-        let (qx, nx) = axis(pos.x, self.film.0, self.x0, self.w, &mut wx);
-        let (qy, ny) = axis(pos.y, self.film.1, self.y0, self.h, &mut wy);
+        let (qx, nx) = footprint(kernel, pos.x, self.film.0, self.x0, self.w, &mut wx);
+        let (qy, ny) = footprint(kernel, pos.y, self.film.1, self.y0, self.h, &mut wy);
         // (f L, f) per cell: the f32 products, widened and added in f64.
         let l1 = Vec4::new(l.x, l.y, l.z, 1.0);
         for (j, &fy) in wy.iter().enumerate().take(ny) {
