@@ -178,10 +178,52 @@ fn footprint<const N: usize>(
         .min(n as i64 - 1)
         .min(lo_buf + len as i64 - 1);
     let count = (hi - lo + 1).clamp(0, N as i64) as usize;
+    // Four at a time where (lo + k) as f32 = lo as f32 + k (exact below 2^24).
+    #[cfg(target_arch = "x86_64")]
+    if N % 4 == 0 && (0..1 << 23).contains(&lo) {
+        for c in (0..count).step_by(4) {
+            w[c..c + 4].copy_from_slice(&eval_4(kernel, (lo + c as i64) as f32, p));
+        }
+        return (lo, count);
+    }
     for (k, wk) in w.iter_mut().enumerate().take(count) {
         *wk = kernel.eval_1d((lo + k as i64) as f32 + 0.5 - p);
     }
     (lo, count)
+}
+
+/// [`SplatKernel::eval_1d`] at the centres of pixels `q0 + k`, k = 0‥3,
+/// from a sample at `p`: lane for lane the same f32 operations (SSE2).
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn eval_4(kernel: &SplatKernel, q0: f32, p: f32) -> [f32; 4] {
+    use std::arch::x86_64::*;
+    let mut w = [0f32; 4];
+    // SAFETY: SSE2 is part of x86-64; the loads and stores are of local
+    // 16-byte arrays.
+    unsafe {
+        let q = _mm_add_ps(_mm_set1_ps(q0), _mm_setr_ps(0.0, 1.0, 2.0, 3.0));
+        let x = _mm_sub_ps(_mm_add_ps(q, _mm_set1_ps(0.5)), _mm_set1_ps(p));
+        let a = _mm_andnot_ps(_mm_set1_ps(-0.0), x);
+        let r = _mm_set1_ps(kernel.radius);
+        let out = if kernel.is_box {
+            _mm_and_ps(_mm_cmple_ps(a, r), _mm_set1_ps(1.0))
+        } else {
+            let n = _mm_set1_ps(kernel.n as f32);
+            let t = _mm_mul_ps(_mm_div_ps(a, r), n);
+            // t ∈ [0, n] inside the support; min (n for NaN) bounds the rest.
+            let i = _mm_cvttps_epi32(_mm_min_ps(t, n));
+            let f = _mm_sub_ps(t, _mm_cvtepi32_ps(i));
+            let mut idx = [0u32; 4];
+            _mm_storeu_si128(idx.as_mut_ptr().cast(), i);
+            let [k0, k1, k2, k3] = idx.map(|i| kernel.knots[i as usize]);
+            let v = _mm_setr_ps(k0[0], k1[0], k2[0], k3[0]);
+            let dv = _mm_setr_ps(k0[1], k1[1], k2[1], k3[1]);
+            _mm_and_ps(_mm_cmplt_ps(a, r), _mm_add_ps(v, _mm_mul_ps(dv, f)))
+        };
+        _mm_storeu_ps(w.as_mut_ptr(), out);
+    }
+    w
 }
 
 /// The longest footprint on one axis (radius ≤ 16).
