@@ -242,6 +242,9 @@ pub struct SplatTile {
     /// This sample index's splats in f64 (R, G, B, weight), added to
     /// `cells` in fixed point by [`SplatTile::flush`].
     pending: Vec<DVec4>,
+    /// The CPU has AVX ([`SplatTile::splat_8_avx`]).
+    #[cfg(target_arch = "x86_64")]
+    avx: bool,
 }
 
 impl SplatTile {
@@ -266,6 +269,8 @@ impl SplatTile {
             film,
             cells: vec![SplatStats::default(); w * h],
             pending: vec![DVec4::ZERO; w * h],
+            #[cfg(target_arch = "x86_64")]
+            avx: std::arch::is_x86_feature_detected!("avx"),
         }
     }
 
@@ -293,14 +298,29 @@ impl SplatTile {
         // A sample of pixel p reaches p ± margin, at most 2m + 1 pixels on
         // an axis: 8-wide weights (no memset of the 34-wide ones) up to m = 3.
         if kernel.margin <= 3 {
+            #[cfg(target_arch = "x86_64")]
+            if self.avx {
+                // SAFETY: the CPU has AVX (checked in `new`).
+                unsafe { self.splat_8_avx(kernel, pos, l) };
+                return;
+            }
             self.splat_n::<8>(kernel, pos, l);
         } else {
             self.splat_n::<MAX_FOOTPRINT>(kernel, pos, l);
         }
     }
 
+    /// `splat_n::<8>` compiled for AVX: each cell's widening and f64
+    /// additions are one 256-bit operation each (the same IEEE
+    /// operations, so the same sums).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    fn splat_8_avx(&mut self, kernel: &SplatKernel, pos: Vec2, l: Vec3) {
+        self.splat_n::<8>(kernel, pos, l);
+    }
+
     /// [`SplatTile::splat`] with footprints of at most `N` pixels an axis.
-    #[inline]
+    #[inline(always)]
     fn splat_n<const N: usize>(&mut self, kernel: &SplatKernel, pos: Vec2, l: Vec3) {
         let mut wx = [0f32; N];
         let mut wy = [0f32; N];
