@@ -363,6 +363,88 @@ impl SplatTile {
 mod tests {
     use super::*;
 
+    /// The splat as first written: every weight by `eval_1d`, in the same
+    /// order, into the same f64 cells.
+    fn splat_reference(t: &mut SplatTile, k: &SplatKernel, pos: Vec2, l: Vec3) {
+        let axis = |p: f32, n: u32, lo_buf: i64, len: usize| {
+            let lo = (floor_i64(p - k.radius - 0.5) + 1).max(0).max(lo_buf);
+            let hi = (ceil_i64(p + k.radius - 0.5) - 1)
+                .min(n as i64 - 1)
+                .min(lo_buf + len as i64 - 1);
+            let w: Vec<f32> = (lo..=hi).map(|q| k.eval_1d(q as f32 + 0.5 - p)).collect();
+            (lo, w)
+        };
+        let (qx, wx) = axis(pos.x, t.film.0, t.x0, t.w);
+        let (qy, wy) = axis(pos.y, t.film.1, t.y0, t.h);
+        let l1 = Vec4::new(l.x, l.y, l.z, 1.0);
+        for (j, &fy) in wy.iter().enumerate() {
+            for (i, &fx) in wx.iter().enumerate() {
+                let c = (qy + j as i64 - t.y0) as usize * t.w + (qx + i as i64 - t.x0) as usize;
+                t.pending[c] += (l1 * (fx * fy)).as_dvec4();
+            }
+        }
+    }
+
+    #[test]
+    fn every_splat_path_gives_the_reference_sums() {
+        let mut rng = crate::sampling::pcg32::Pcg32::new(3, 8);
+        for name in [
+            "gaussian",
+            "tent",
+            "mitchell",
+            "lanczos",
+            "box:radius=1.5",
+            "gaussian:stddev=1.2",
+        ] {
+            let k = SplatKernel::new(&Filter::parse(name).unwrap());
+            // A tile at the film's corner (clipped) and one inside.
+            for origin in [(0, 0), (9, 5)] {
+                let film = (24, 20);
+                let new = || SplatTile::new(origin, (7, 6), &k, film);
+                let (mut fast, mut reference) = (new(), new());
+                let mut paths = vec![new()];
+                for round in 0..3 {
+                    for _ in 0..200 {
+                        let px = origin.0 + rng.next_u32() % 7;
+                        let py = origin.1 + rng.next_u32() % 6;
+                        let pos = Vec2::new(px as f32 + rng.next_f32(), py as f32 + rng.next_f32());
+                        let l = Vec3::new(rng.next_f32(), 3.0 * rng.next_f32(), 0.25);
+                        fast.splat(&k, pos, l);
+                        paths[0].splat_n::<MAX_FOOTPRINT>(&k, pos, l);
+                        splat_reference(&mut reference, &k, pos, l);
+                    }
+                    for t in [&mut fast, &mut reference].into_iter().chain(&mut paths) {
+                        t.flush();
+                    }
+                    assert!(reference.cells.iter().any(|c| c.weight != 0));
+                    assert_eq!(
+                        fast.cells, reference.cells,
+                        "{name} at {origin:?}, round {round}"
+                    );
+                    assert_eq!(
+                        paths[0].cells, reference.cells,
+                        "{name} wide, round {round}"
+                    );
+                }
+                if k.margin <= 3 {
+                    // The SSE path, where `fast` took the AVX one.
+                    let (mut sse, mut r2) = (new(), new());
+                    for _ in 0..200 {
+                        let pos = Vec2::new(
+                            origin.0 as f32 + 7.0 * rng.next_f32(),
+                            origin.1 as f32 + 6.0 * rng.next_f32(),
+                        );
+                        sse.splat_n::<8>(&k, pos, Vec3::ONE);
+                        splat_reference(&mut r2, &k, pos, Vec3::ONE);
+                    }
+                    sse.flush();
+                    r2.flush();
+                    assert_eq!(sse.cells, r2.cells, "{name} SSE");
+                }
+            }
+        }
+    }
+
     #[test]
     fn integer_floor_and_ceil_match_the_library() {
         let mut xs = vec![0.0f32, -0.0, 0.5, -0.5, 1.0, -1.0, 2.5, -2.5, 1e-30, -1e-30];
