@@ -180,7 +180,7 @@ fn footprint<const N: usize>(
     let count = (hi - lo + 1).clamp(0, N as i64) as usize;
     // Four at a time where (lo + k) as f32 = lo as f32 + k (exact below 2^24).
     #[cfg(target_arch = "x86_64")]
-    if N % 4 == 0 && (0..1 << 23).contains(&lo) {
+    if N.is_multiple_of(4) && (0..1 << 23).contains(&lo) {
         for c in (0..count).step_by(4) {
             w[c..c + 4].copy_from_slice(&eval_4(kernel, (lo + c as i64) as f32, p));
         }
