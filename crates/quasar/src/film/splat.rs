@@ -181,8 +181,10 @@ fn footprint<const N: usize>(
     // Four at a time where (lo + k) as f32 = lo as f32 + k (exact below 2^24).
     #[cfg(target_arch = "x86_64")]
     if N.is_multiple_of(4) && (0..1 << 23).contains(&lo) {
-        for c in (0..count).step_by(4) {
+        let mut c = 0;
+        while c < count {
             w[c..c + 4].copy_from_slice(&eval_4(kernel, (lo + c as i64) as f32, p));
+            c += 4;
         }
         return (lo, count);
     }
@@ -328,6 +330,21 @@ impl SplatTile {
         let (qy, ny) = footprint(kernel, pos.y, self.film.1, self.y0, self.h, &mut wy);
         // (f L, f) per cell: the f32 products, widened and added in f64.
         let l1 = Vec4::new(l.x, l.y, l.z, 1.0);
+        let start = (qy - self.y0) as usize * self.w + (qx - self.x0) as usize;
+        if nx == 4 && ny == 4 {
+            // The usual footprint (the gaussian of radius 2 away from the
+            // edges), unrolled: the same products and sums as below.
+            for (j, &fy) in wy[..4].iter().enumerate() {
+                if fy == 0.0 {
+                    continue;
+                }
+                let row = &mut self.pending[start + j * self.w..][..4];
+                for (p, &fx) in row.iter_mut().zip(&wx[..4]) {
+                    *p += (l1 * (fx * fy)).as_dvec4();
+                }
+            }
+            return;
+        }
         for (j, &fy) in wy.iter().enumerate().take(ny) {
             if fy == 0.0 {
                 continue;
