@@ -67,15 +67,9 @@ fn to_fixed_wide(y: f64) -> i128 {
 /// The largest double below ½.
 const HALF_BELOW: f64 = 0.5 - 1.0 / (1u64 << 54) as f64;
 
-/// `v / 2^40` as f64. Where v fits an i64 (nearly always) its conversion
-/// rounds the same integer the same way as i128's, without the library
-/// call.
 #[inline]
 pub(crate) fn from_fixed(v: i128) -> f64 {
-    match i64::try_from(v) {
-        Ok(v) => v as f64 / FIX_SCALE,
-        Err(_) => v as f64 / FIX_SCALE,
-    }
+    v as f64 / FIX_SCALE
 }
 
 /// The statistics of one pixel.
@@ -444,37 +438,6 @@ mod tests {
         for y in ys {
             let v = y / FIX_SCALE;
             assert_eq!(to_fixed(v), reference(v), "v = {v:e}");
-        }
-    }
-
-    #[test]
-    fn from_fixed_matches_the_i128_conversion() {
-        let mut rng = crate::sampling::pcg32::Pcg32::new(11, 4);
-        let mut vs = vec![
-            0i128,
-            1,
-            -1,
-            i64::MAX as i128,
-            i64::MIN as i128,
-            i128::MAX,
-            i128::MIN,
-        ];
-        for _ in 0..100_000 {
-            let wide = ((rng.next_u32() as u128) << 96 | (rng.next_u32() as u128) << 64) as i128;
-            let v = ((rng.next_u32() as u64) << 32 | rng.next_u32() as u64) as i64 as i128;
-            vs.extend([
-                v,
-                v >> (rng.next_u32() % 64),
-                wide,
-                wide >> (rng.next_u32() % 64),
-            ]);
-        }
-        for v in vs {
-            assert_eq!(
-                from_fixed(v).to_bits(),
-                (v as f64 / FIX_SCALE).to_bits(),
-                "{v}"
-            );
         }
     }
 
