@@ -235,14 +235,14 @@ fn envmap_sampling_matches_its_pdf_chi2() {
         let j = (((1.0 - z) / 2.0 * nz as f64) as usize).min(nz - 1);
         observed[j * nphi + i] += 1;
     }
-    // Expected: the claimed density integrated exactly over each bin. The
-    // density is constant on each bilinear patch (columns between texel
-    // centres, rows between texel rows), so each bin gets the sum over the
-    // patches of their density (read at the patch centre) times the overlap
-    // area in (φ, cos θ).
+    // Expected: the claimed density integrated exactly over each bin. On
+    // each bilinear patch (columns between texel centres, rows between
+    // texel rows) the density is bilinear in (φ, cos θ), so its integral
+    // over the rectangle a bin and a patch share is the density at the
+    // rectangle's centre times its area.
     let (w, h) = env.resolution();
     let mut expected = vec![0.0f64; nphi * nz];
-    let overlap = |a0: f64, a1: f64, b0: f64, b1: f64| (a1.min(b1) - a0.max(b0)).max(0.0);
+    let overlap = |a0: f64, a1: f64, b0: f64, b1: f64| (a0.max(b0), a1.min(b1));
     for j in 0..h - 1 {
         let (t0, t1) = (
             PI * j as f64 / (h - 1) as f64,
@@ -252,8 +252,6 @@ fn envmap_sampling_matches_its_pdf_chi2() {
         for i in 0..w {
             let p0 = 2.0 * PI * (i as f64 + 0.5) / w as f64;
             let p1 = 2.0 * PI * (i as f64 + 1.5) / w as f64;
-            let centre = from_local(&to_world, 0.5 * (p0 + p1), (0.5 * (t0 + t1)).cos());
-            let rho = env.pdf_li(&c, Vec3::ZERO, centre, Vec3::ZERO) as f64;
             // The last column wraps around φ = 2π.
             let pieces = if p1 > 2.0 * PI {
                 vec![(p0, 2.0 * PI), (0.0, p1 - 2.0 * PI)]
@@ -265,8 +263,8 @@ fn envmap_sampling_matches_its_pdf_chi2() {
                     1.0 - 2.0 * bj as f64 / nz as f64,
                     1.0 - 2.0 * (bj + 1) as f64 / nz as f64,
                 );
-                let oz = overlap(bz_lo, bz_hi, z_lo, z_hi);
-                if oz == 0.0 {
+                let (za, zb) = overlap(bz_lo, bz_hi, z_lo, z_hi);
+                if zb <= za {
                     continue;
                 }
                 for bi in 0..nphi {
@@ -274,8 +272,15 @@ fn envmap_sampling_matches_its_pdf_chi2() {
                         2.0 * PI * bi as f64 / nphi as f64,
                         2.0 * PI * (bi + 1) as f64 / nphi as f64,
                     );
-                    let op: f64 = pieces.iter().map(|&(a0, a1)| overlap(a0, a1, b0, b1)).sum();
-                    expected[bj * nphi + bi] += rho * op * oz;
+                    for &(a0, a1) in &pieces {
+                        let (pa, pb) = overlap(a0, a1, b0, b1);
+                        if pb <= pa {
+                            continue;
+                        }
+                        let centre = from_local(&to_world, 0.5 * (pa + pb), 0.5 * (za + zb));
+                        let rho = env.pdf_li(&c, Vec3::ZERO, centre, Vec3::ZERO) as f64;
+                        expected[bj * nphi + bi] += rho * (pb - pa) * (zb - za);
+                    }
                 }
             }
         }

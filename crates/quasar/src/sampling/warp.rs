@@ -1,5 +1,6 @@
 //! Warps from the unit square to disks, hemispheres, spheres, cones and
-//! triangles, each with its density (Shirley & Chiu 1997; pbrt-v4 §A.5).
+//! triangles, and to linear and bilinear densities on the square, each with
+//! its density (Shirley & Chiu 1997; pbrt-v4 §A.5).
 //!
 //! ```
 //! use glam::Vec2;
@@ -116,6 +117,62 @@ pub fn sample_tent(u: f32) -> f32 {
     }
 }
 
+/// Inverse CDF of the linear density on [0, 1] through `a` at 0 and `b` at
+/// 1 (`a, b ≥ 0`, not both 0): `p(x) = 2((1 − x) a + x b) / (a + b)`. The
+/// root of the CDF's quadratic in the form without cancellation (pbrt-v4
+/// `SampleLinear`).
+#[inline]
+pub fn sample_linear(u: f32, a: f32, b: f32) -> f32 {
+    if u == 0.0 && a == 0.0 {
+        return 0.0;
+    }
+    let x = u * (a + b) / (a + (a * a + u * (b * b - a * a)).max(0.0).sqrt());
+    x.min(1.0 - f32::EPSILON / 2.0)
+}
+
+/// Density of [`sample_linear`] at `x` in [0, 1].
+#[inline]
+pub fn linear_pdf(x: f32, a: f32, b: f32) -> f32 {
+    if !(0.0..=1.0).contains(&x) || a + b == 0.0 {
+        return 0.0;
+    }
+    2.0 * ((1.0 - x) * a + x * b) / (a + b)
+}
+
+/// The bilinear function through corner values `w` = [(0,0), (1,0), (0,1),
+/// (1,1)] at `p` in [0, 1]².
+#[inline]
+pub fn bilinear(p: Vec2, w: [f32; 4]) -> f32 {
+    (1.0 - p.x) * (1.0 - p.y) * w[0]
+        + p.x * (1.0 - p.y) * w[1]
+        + (1.0 - p.x) * p.y * w[2]
+        + p.x * p.y * w[3]
+}
+
+/// A point of the unit square with density proportional to the bilinear
+/// interpolation of the non-negative corner values `w` (order as
+/// [`bilinear`]): the marginal in y is linear, then x given y is linear.
+#[inline]
+pub fn square_to_bilinear(u: Vec2, w: [f32; 4]) -> Vec2 {
+    let y = sample_linear(u.y, w[0] + w[1], w[2] + w[3]);
+    let x = sample_linear(
+        u.x,
+        (1.0 - y) * w[0] + y * w[2],
+        (1.0 - y) * w[1] + y * w[3],
+    );
+    Vec2::new(x, y)
+}
+
+/// Density of [`square_to_bilinear`] at `p` (0 when every corner is 0).
+#[inline]
+pub fn bilinear_pdf(p: Vec2, w: [f32; 4]) -> f32 {
+    let sum = w[0] + w[1] + w[2] + w[3];
+    if !(sum > 0.0 && p.cmpge(Vec2::ZERO).all() && p.cmple(Vec2::ONE).all()) {
+        return 0.0;
+    }
+    4.0 * bilinear(p, w) / sum
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -145,6 +202,58 @@ mod tests {
         for i in 0..100 {
             let w = square_to_uniform_cone(Vec2::new(i as f32 / 100.0, 0.3), c);
             assert!(w.z >= c - 1e-6);
+        }
+    }
+    #[test]
+    fn linear_inverts_its_cdf() {
+        for &(a, b) in &[(1.0f32, 3.0f32), (2.0, 0.0), (0.0, 5.0), (1.0, 1.0)] {
+            for k in 0..=20 {
+                let u = k as f32 / 20.0;
+                let x = sample_linear(u, a, b);
+                // CDF(x) = (a x + (b − a) x² / 2) · 2 / (a + b).
+                let cdf = (a * x + 0.5 * (b - a) * x * x) * 2.0 / (a + b);
+                assert!(
+                    (cdf - u).abs() < 2e-6,
+                    "a {a} b {b} u {u}: x {x}, cdf {cdf}"
+                );
+                assert!((0.0..1.0).contains(&x));
+            }
+        }
+        // The density integrates to 1 (midpoint rule, exact for a line).
+        let m: f32 = (0..10)
+            .map(|i| linear_pdf((i as f32 + 0.5) / 10.0, 0.5, 2.0) / 10.0)
+            .sum();
+        assert!((m - 1.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn bilinear_density_integrates_to_one_and_matches_its_samples() {
+        let w = [0.0, 1.0, 3.0, 0.5];
+        let n = 64;
+        let mut mass = 0.0;
+        for i in 0..n {
+            for j in 0..n {
+                let p = Vec2::new((i as f32 + 0.5) / n as f32, (j as f32 + 0.5) / n as f32);
+                mass += bilinear_pdf(p, w) / (n * n) as f32;
+            }
+        }
+        assert!((mass - 1.0).abs() < 1e-4, "{mass}");
+        // The density times the warp's Jacobian determinant (central
+        // differences) is 1: the samples have the density claimed.
+        let h = 1e-3;
+        for i in 1..10 {
+            for j in 1..10 {
+                let u = Vec2::new(i as f32 / 10.0, j as f32 / 10.0);
+                let dx = (square_to_bilinear(u + Vec2::X * h, w)
+                    - square_to_bilinear(u - Vec2::X * h, w))
+                    / (2.0 * h);
+                let dy = (square_to_bilinear(u + Vec2::Y * h, w)
+                    - square_to_bilinear(u - Vec2::Y * h, w))
+                    / (2.0 * h);
+                let jac = (dx.x * dy.y - dx.y * dy.x).abs();
+                let q = bilinear_pdf(square_to_bilinear(u, w), w) * jac;
+                assert!((q - 1.0).abs() < 0.01, "u {u}: pdf × |J| = {q}");
+            }
         }
     }
 }

@@ -18,9 +18,12 @@
 //! Sampling: the bilinear patches between texel centres (`W × (H − 1)`)
 //! are chosen with probability proportional to their mean luminance times
 //! their solid angle (a piecewise-constant 2D distribution over luminance ×
-//! sin θ, [`Distribution2D`]), then a direction uniformly in the patch's
-//! solid angle; the density per unit solid angle is constant on a patch and
-//! proportional to its mean luminance.
+//! sin θ, [`Distribution2D`]). Within the patch, parameterized by `φ` and
+//! `cos θ` (so that area there is solid angle), the direction has the
+//! density of the bilinear interpolation of the four corner texels'
+//! luminances ([`warp::square_to_bilinear`]): the density per unit solid
+//! angle follows the luminance inside a patch as well as across patches, so
+//! a patch with one bright corner (the edge of a sun) is not sampled evenly.
 //!
 //! ```
 //! use glam::{Affine3A, Vec2, Vec3};
@@ -34,6 +37,7 @@
 
 use super::{luminance, Light, LightContext, LightSample};
 use crate::sampling::distribution::Distribution2D;
+use crate::sampling::warp;
 use glam::{Affine3A, Mat3, Vec2, Vec3};
 use std::f32::consts::PI;
 
@@ -48,9 +52,6 @@ pub struct EnvironmentMap {
     to_local: Mat3,
     /// Over the `width × (height − 1)` bilinear patches.
     distribution: Distribution2D,
-    /// Solid angle of a patch in each row (the two `cos` of [`band`] are
-    /// most of a density lookup's cost otherwise).
-    patch_omega: Vec<f64>,
     /// `cos(π j / rows)` for the `rows + 1` row boundaries (f32, as the
     /// sampling computed them).
     boundary_cos: Vec<f32>,
@@ -100,7 +101,6 @@ impl EnvironmentMap {
             to_world,
             to_local: to_world.inverse(),
             distribution: Distribution2D::new(&weights, width, rows),
-            patch_omega,
             boundary_cos,
             integral,
         }
@@ -117,41 +117,66 @@ impl EnvironmentMap {
     }
 
     /// (Shifted u with texel centres at `(i + ½)/W` moved to `i/W`, in
-    /// [0, 1); t in [0, 1]) of a world direction.
-    fn coords(&self, d: Vec3) -> (f32, f32) {
+    /// [0, 1); t in [0, 1]; cos θ) of a world direction.
+    fn coords(&self, d: Vec3) -> (f32, f32, f32) {
         let v = (self.to_local * d).normalize_or_zero();
         let u = v.x.atan2(-v.z) * (0.5 / PI) - 0.5 / self.width as f32;
         let u = u - u.floor();
-        let t = v.y.clamp(-1.0, 1.0).acos() / PI;
-        (if u >= 1.0 { 0.0 } else { u }, t)
+        let z = v.y.clamp(-1.0, 1.0);
+        let t = z.acos() / PI;
+        (if u >= 1.0 { 0.0 } else { u }, t, z)
     }
 
-    /// The patch (column, row) containing shifted coordinates.
-    fn patch(&self, us: f32, t: f32) -> (usize, usize) {
-        let i = ((us * self.width as f32) as usize).min(self.width - 1);
-        let j = ((t * (self.height - 1) as f32) as usize).min(self.height - 2);
-        (i, j)
-    }
-
-    /// Solid angle of a patch in row `j`.
+    /// Luminances of patch (`i`, `j`)'s corners in [`warp::bilinear`]'s
+    /// order: x along u, y from row `j` to row `j + 1`.
     #[inline]
-    fn patch_solid_angle(&self, j: usize) -> f64 {
-        self.patch_omega[j]
+    fn corner_luminance(&self, i: usize, j: usize) -> [f32; 4] {
+        let (w, i1) = (self.width, (i + 1) % self.width);
+        let l = |k: usize| luminance(self.texels[k]).max(0.0);
+        [
+            l(j * w + i),
+            l(j * w + i1),
+            l((j + 1) * w + i),
+            l((j + 1) * w + i1),
+        ]
     }
 
-    fn pdf_patch(&self, i: usize, j: usize) -> f32 {
-        let p = self.distribution.pmf(i, j) as f64;
-        if p > 0.0 {
-            (p / self.patch_solid_angle(j)) as f32
-        } else {
-            0.0
+    /// Radiance and density per unit solid angle at shifted coordinates
+    /// `us`, `t` with `z = cos θ`, from one fetch of the patch's texels.
+    /// The density is the patch's probability over its solid angle times
+    /// the bilinear density inside it; as a patch's probability is its mean
+    /// luminance times its solid angle over ∫L dω, that is the corner
+    /// luminances interpolated at (u, cos θ) over ∫L dω.
+    #[inline]
+    fn lookup(&self, us: f32, t: f32, z: f32) -> (Vec3, f32) {
+        let x = us * self.width as f32;
+        let y = t * (self.height - 1) as f32;
+        let i = (x as usize).min(self.width - 1);
+        let j = (y as usize).min(self.height - 2);
+        let (fx, fy) = (x - i as f32, y - j as f32);
+        let (w, i1) = (self.width, (i + 1) % self.width);
+        let c = [
+            self.texels[j * w + i],
+            self.texels[j * w + i1],
+            self.texels[(j + 1) * w + i],
+            self.texels[(j + 1) * w + i1],
+        ];
+        let radiance =
+            (c[0] * (1.0 - fx) + c[1] * fx) * (1.0 - fy) + (c[2] * (1.0 - fx) + c[3] * fx) * fy;
+        if !(self.integral > 0.0) {
+            return (radiance, 0.0);
         }
+        let (c0, c1) = (self.boundary_cos[j], self.boundary_cos[j + 1]);
+        let yc = ((c0 - z) / (c0 - c1)).clamp(0.0, 1.0);
+        let lum = c.map(|t| luminance(t).max(0.0));
+        let b = warp::bilinear(Vec2::new(fx.clamp(0.0, 1.0), yc), lum);
+        (radiance, (b as f64 / self.integral) as f32)
     }
 
     /// The radiance arriving from direction `d` (world, towards the
     /// environment).
     pub fn eval(&self, d: Vec3) -> Vec3 {
-        let (us, t) = self.coords(d);
+        let (us, t, _) = self.coords(d);
         self.eval_at(us, t)
     }
 
@@ -159,9 +184,8 @@ impl EnvironmentMap {
     /// lookup of its coordinates (the `atan2` and `acos` are most of the
     /// cost of either).
     pub fn eval_pdf(&self, d: Vec3) -> (Vec3, f32) {
-        let (us, t) = self.coords(d);
-        let (i, j) = self.patch(us, t);
-        (self.eval_at(us, t), self.pdf_patch(i, j))
+        let (us, t, z) = self.coords(d);
+        self.lookup(us, t, z)
     }
 
     /// The bilinear radiance at shifted coordinates.
@@ -179,9 +203,8 @@ impl EnvironmentMap {
 
     /// Density per unit solid angle of sampling direction `d` (world).
     pub fn pdf(&self, d: Vec3) -> f32 {
-        let (us, t) = self.coords(d);
-        let (i, j) = self.patch(us, t);
-        self.pdf_patch(i, j)
+        let (us, t, z) = self.coords(d);
+        self.lookup(us, t, z).1
     }
 
     /// A direction (world) sampled from `u`, with its density.
@@ -196,8 +219,9 @@ impl EnvironmentMap {
         if !(p > 0.0) {
             return None;
         }
+        // Bilinear in (u, cos θ) within the patch.
+        let f = warp::square_to_bilinear(f, self.corner_luminance(i, j));
         let us = (i as f32 + f.x) / self.width as f32;
-        // Uniform in solid angle within the patch: cos θ uniform.
         let (c0, c1) = (self.boundary_cos[j], self.boundary_cos[j + 1]);
         let cos_theta = (c0 + f.y * (c1 - c0)).clamp(-1.0, 1.0);
         let sin_theta = (1.0 - cos_theta * cos_theta).max(0.0).sqrt();
