@@ -46,7 +46,8 @@ pub enum Filter {
         radius: f32,
     },
     /// Gaussian minus its value at the radius (so it reaches zero there),
-    /// as Mitsuba 3's `gaussian`.
+    /// as Mitsuba 3's `gaussian` evaluates it on the CPU (a polynomial
+    /// fit to `exp`, see `gaussian_1d`).
     Gaussian {
         /// Standard deviation.
         stddev: f32,
@@ -56,6 +57,8 @@ pub enum Filter {
         cdf: Vec<f32>,
         /// Integral of the 1D filter.
         integral: f32,
+        /// The polynomial Mitsuba evaluates (see `gaussian_coefficients`).
+        coeff: [f32; 10],
     },
     /// The Mitchell–Netravali cubic, scaled to the radius.
     Mitchell {
@@ -124,7 +127,8 @@ impl Filter {
     /// Mitsuba's `gaussian` with the given standard deviation.
     pub fn gaussian(stddev: f32) -> Filter {
         let radius = 4.0 * stddev;
-        let f = |x: f32| gaussian_1d(x, stddev, radius);
+        let coeff = gaussian_coefficients(stddev, radius);
+        let f = |x: f32| gaussian_1d(x, &coeff, radius);
         let dx = 2.0 * radius / TABLE_SIZE as f32;
         let mut cdf = Vec::with_capacity(TABLE_SIZE + 1);
         let mut acc = 0.0f64;
@@ -141,6 +145,7 @@ impl Filter {
             radius,
             cdf,
             integral: acc as f32,
+            coeff,
         }
     }
 
@@ -300,7 +305,7 @@ impl Filter {
         match self {
             Filter::Box { radius } => (x.abs() <= *radius) as u8 as f32,
             Filter::Tent { radius } => (1.0 - x.abs() / radius).max(0.0),
-            Filter::Gaussian { stddev, radius, .. } => gaussian_1d(x, *stddev, *radius),
+            Filter::Gaussian { coeff, radius, .. } => gaussian_1d(x, coeff, *radius),
             Filter::Mitchell { b, c, radius, .. } => mitchell_1d(2.0 * x / radius, *b, *c),
             Filter::Lanczos { tau, radius, .. } => lanczos_1d(x, *tau, *radius),
             Filter::None => (x == 0.0) as u8 as f32,
@@ -344,14 +349,15 @@ impl Filter {
                 1.0,
             ),
             Filter::Gaussian {
-                stddev,
+                coeff,
                 radius,
                 cdf,
                 integral,
+                ..
             } => {
                 let (x, px) = sample_table(cdf, *radius, u.x);
                 let (y, py) = sample_table(cdf, *radius, u.y);
-                let f = gaussian_1d(x, *stddev, *radius) * gaussian_1d(y, *stddev, *radius);
+                let f = gaussian_1d(x, coeff, *radius) * gaussian_1d(y, coeff, *radius);
                 let pdf = px * py;
                 let w = if pdf > 0.0 {
                     f / (pdf * integral * integral)
@@ -393,9 +399,69 @@ fn signed_weight(f: f32, pdf: f32, integral_1d: f32) -> f32 {
     }
 }
 
-fn gaussian_1d(x: f32, stddev: f32, radius: f32) -> f32 {
-    let alpha = -1.0 / (2.0 * stddev * stddev);
-    ((alpha * x * x).exp() - (alpha * radius * radius).exp()).max(0.0)
+/// Coefficients of the degree-9 minimax polynomial in `s` for `exp(−s/2)`
+/// on [0, 16] that Mitsuba 3's CPU variants evaluate in place of the
+/// gaussian's `exp` (`src/rfilters/gaussian.cpp`, a Remez fit; `s = x²/σ²`
+/// reaches 16 at the radius 4σ).
+const MITSUBA_GAUSSIAN_REMEZ: [f64; 10] = [
+    9.992604880e-1,
+    -4.977025247e-1,
+    1.222248550e-1,
+    -1.932406282e-2,
+    2.136713061e-3,
+    -1.679873860e-4,
+    9.202145248e-6,
+    -3.329417433e-7,
+    7.128382794e-9,
+    -6.821193280e-11,
+];
+
+/// `Σ c_i s^i` by Estrin's scheme with fused multiply-adds, in the order
+/// Mitsuba evaluates it (pairs `c_2i + s c_2i+1`, then the same in `s²`,
+/// `s⁴`, …; an odd coefficient left over is carried up): near the radius
+/// the terms cancel to 1e-4 of their size, so the order shows in f32.
+fn polynomial(c: &[f32; 10], s: f32) -> f32 {
+    let (mut c, mut n, mut x) = (*c, c.len(), s);
+    while n > 1 {
+        let pairs = n / 2;
+        for i in 0..pairs {
+            c[i] = x.mul_add(c[2 * i + 1], c[2 * i]);
+        }
+        if n % 2 == 1 {
+            c[pairs] = c[n - 1];
+        }
+        n = n.div_ceil(2);
+        x *= x;
+    }
+    c[0]
+}
+
+/// The coefficients of the windowed gaussian as Mitsuba 3 evaluates it on
+/// the CPU: [`MITSUBA_GAUSSIAN_REMEZ`] scaled to a polynomial in `x²`
+/// (`s = x²/σ²`), its constant shifted so that it reaches zero at the
+/// radius. The polynomial departs from `exp(−x²/2σ²) − exp(−r²/2σ²)` by at
+/// most 8e-4 of the peak, but by up to 2× in the tail's last half pixel;
+/// evaluating the same one keeps Quasar's images equal to Mitsuba's
+/// reference at bright edges.
+fn gaussian_coefficients(stddev: f32, radius: f32) -> [f32; 10] {
+    let mut c = [0.0f32; 10];
+    let mut scale = 1.0f64;
+    for (ci, &k) in c.iter_mut().zip(&MITSUBA_GAUSSIAN_REMEZ) {
+        *ci = (k * scale) as f32;
+        scale /= (stddev as f64) * (stddev as f64);
+    }
+    c[0] -= polynomial(&c, radius * radius);
+    c
+}
+
+/// The windowed gaussian of [`gaussian_coefficients`] at `x` (0 beyond
+/// the radius, where the polynomial turns).
+#[inline]
+fn gaussian_1d(x: f32, coeff: &[f32; 10], radius: f32) -> f32 {
+    if x.abs() >= radius {
+        return 0.0;
+    }
+    polynomial(coeff, x * x).max(0.0)
 }
 
 /// Inverts the piecewise-constant density tabulated by `cdf` over

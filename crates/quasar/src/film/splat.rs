@@ -80,13 +80,22 @@ pub(crate) fn margin_of_radius(radius: f32) -> u32 {
     (radius - 0.5).ceil().max(0.0) as u32
 }
 
-/// Knots of [`SplatKernel`]'s table per pixel of radius.
-const KNOTS_PER_PIXEL: f32 = 256.0;
+/// Steps of [`SplatKernel`]'s table over [0, radius]: Mitsuba 3's
+/// `MI_FILTER_RESOLUTION`.
+pub const MITSUBA_FILTER_RESOLUTION: usize = 31;
 
-/// The 1D filter tabulated on [0, r] for splatting (linear interpolation
-/// between knots 1/256 pixel apart: for the gaussian the largest
-/// deviation from the exact filter is about 1e-5 of its peak, and no
-/// `exp` is evaluated per sample). The box is evaluated exactly.
+/// The 1D filter as Mitsuba 3 splats it on the CPU
+/// (`ReconstructionFilter::eval_discretized` in `ImageBlock::put`): a
+/// staircase of [`MITSUBA_FILTER_RESOLUTION`] steps over [0, r], each the
+/// filter's value at its lower end, and 0 from r on. For the default
+/// gaussian (stddev ½, r = 2) a step is 0.065 pixels, and a neighbour's
+/// weight is up to a quarter above the exact filter's, so an exact kernel
+/// renders a visibly different image at sharp, bright edges: next to the
+/// Cornell box's light it was 4 % darker than Mitsuba's reference (5.5
+/// standard errors over a 16 × 16 block), and matches it with the
+/// staircase. Checked against Mitsuba 3.9.1's `eval_discretized` for the
+/// gaussian, tent, Mitchell, Lanczos and Catmull–Rom filters. The box is
+/// evaluated exactly.
 #[derive(Clone, Debug)]
 pub struct SplatKernel {
     radius: f32,
@@ -98,9 +107,10 @@ impl SplatKernel {
     /// Tabulates `filter`.
     pub fn new(filter: &Filter) -> SplatKernel {
         let radius = filter.radius();
-        let n = (radius * KNOTS_PER_PIXEL).ceil().max(1.0) as usize;
-        let table = (0..=n + 1)
-            .map(|i| filter.eval_1d((i as f32 / n as f32 * radius).min(radius)))
+        let n = MITSUBA_FILTER_RESOLUTION;
+        let table = (0..n)
+            .map(|i| filter.eval_1d(radius * i as f32 / n as f32))
+            .chain([0.0])
             .collect();
         SplatKernel {
             radius,
@@ -124,12 +134,11 @@ impl SplatKernel {
         if a >= self.radius {
             return 0.0;
         }
-        let n = self.table.len() - 2;
-        let t = a / self.radius * n as f32;
-        // t ∈ [0, n]: the u32 conversion is cheaper than usize's.
-        let i = (t as u32 as usize).min(n);
-        let f = t - i as f32;
-        self.table[i] + (self.table[i + 1] - self.table[i]) * f
+        // Mitsuba's index: ⌊|x| · n / r⌋, at most n (the 0 entry). The u32
+        // conversion is cheaper than usize's.
+        let n = MITSUBA_FILTER_RESOLUTION;
+        let i = ((a * (n as f32 / self.radius)) as u32 as usize).min(n);
+        self.table[i]
     }
 }
 
@@ -287,6 +296,63 @@ mod tests {
         for x in xs {
             assert_eq!(floor_i64(x), x.floor() as i64, "floor {x}");
             assert_eq!(ceil_i64(x), x.ceil() as i64, "ceil {x}");
+        }
+    }
+    #[test]
+    fn kernel_is_mitsubas_discretized_filter() {
+        // Mitsuba 3.9.1 scalar_rgb: mitsuba.load_dict({'type': NAME})
+        // .eval_discretized(x) at these x.
+        let xs = [0.0f32, 0.2, 0.5, 0.77, 1.0, 1.3, 1.9, 2.5];
+        let want: [(&str, [f32; 8]); 4] = [
+            (
+                "gaussian",
+                [
+                    0.9992471,
+                    0.9273499,
+                    0.6649566,
+                    0.3648362,
+                    0.1532613,
+                    0.03545692,
+                    0.0005745846,
+                    0.0,
+                ],
+            ),
+            (
+                "tent",
+                [1.0, 0.8064516, 0.516129, 0.2580645, 0.0, 0.0, 0.0, 0.0],
+            ),
+            (
+                "mitchell",
+                [
+                    0.888889,
+                    0.822426,
+                    0.5884403,
+                    0.2985988,
+                    0.07320635,
+                    -0.02888266,
+                    -0.004714137,
+                    0.0,
+                ],
+            ),
+            (
+                "lanczos",
+                [
+                    1.0, 0.933089, 0.6292405, 0.3661519, 0.02786585, -0.1347533, -0.0409162,
+                    0.02871919,
+                ],
+            ),
+        ];
+        for (name, values) in want {
+            let k = SplatKernel::new(&Filter::parse(name).unwrap());
+            for (&x, &v) in xs.iter().zip(&values) {
+                for x in [x, -x] {
+                    let got = k.eval_1d(x);
+                    assert!(
+                        (got - v).abs() <= 2e-6,
+                        "{name} at {x}: {got} vs Mitsuba's {v}"
+                    );
+                }
+            }
         }
     }
 }
