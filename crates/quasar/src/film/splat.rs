@@ -80,40 +80,50 @@ pub(crate) fn margin_of_radius(radius: f32) -> u32 {
     (radius - 0.5).ceil().max(0.0) as u32
 }
 
-/// Knots of [`SplatKernel`]'s table per pixel of radius.
-const KNOTS_PER_PIXEL: f32 = 256.0;
+/// Steps of [`SplatKernel`]'s table over [0, radius]: Mitsuba 3's
+/// `MI_FILTER_RESOLUTION`.
+pub const MITSUBA_FILTER_RESOLUTION: usize = 31;
 
-/// The 1D filter tabulated on [0, r] for splatting (linear interpolation
-/// between knots 1/256 pixel apart: for the gaussian the largest
-/// deviation from the exact filter is about 1e-5 of its peak, and no
-/// `exp` is evaluated per sample). The box is evaluated exactly.
+/// The 1D filter as Mitsuba 3 splats it on the CPU
+/// (`ReconstructionFilter::eval_discretized` in `ImageBlock::put`): a
+/// staircase of [`MITSUBA_FILTER_RESOLUTION`] steps over [0, r], each the
+/// filter's value at its lower end, and 0 from r on. For the default
+/// gaussian (stddev ½, r = 2) a step is 0.065 pixels, and a neighbour's
+/// weight is up to a quarter above the exact filter's, so an exact kernel
+/// renders a visibly different image at sharp, bright edges: next to the
+/// Cornell box's light it was 4 % darker than Mitsuba's reference (5.5
+/// standard errors over a 16 × 16 block), and matches it with the
+/// staircase. Checked against Mitsuba 3.9.1's `eval_discretized` for the
+/// gaussian, tent, Mitchell, Lanczos and Catmull–Rom filters. The box is
+/// evaluated exactly.
 #[derive(Clone, Debug)]
 pub struct SplatKernel {
     radius: f32,
     /// [`margin_of_radius`] of the radius.
     margin: u32,
     is_box: bool,
-    /// Intervals of the table on [0, r].
-    n: u32,
-    /// Knot `i`'s value and the step to knot `i + 1` (the f32 difference
-    /// the interpolation takes), `n + 1` of them: one load per lookup.
-    knots: Vec<[f32; 2]>,
+    /// `n / r`, n = [`MITSUBA_FILTER_RESOLUTION`]: the step index is
+    /// ⌊|x| · n / r⌋, with the f32 quotient as Mitsuba computes it.
+    scale: f32,
+    /// The n steps and the 0 from r on.
+    table: Vec<f32>,
 }
 
 impl SplatKernel {
     /// Tabulates `filter`.
     pub fn new(filter: &Filter) -> SplatKernel {
         let radius = filter.radius();
-        let n = (radius * KNOTS_PER_PIXEL).ceil().max(1.0) as usize;
-        let table: Vec<f32> = (0..=n + 1)
-            .map(|i| filter.eval_1d((i as f32 / n as f32 * radius).min(radius)))
+        let n = MITSUBA_FILTER_RESOLUTION;
+        let table = (0..n)
+            .map(|i| filter.eval_1d(radius * i as f32 / n as f32))
+            .chain([0.0])
             .collect();
         SplatKernel {
             radius,
             margin: margin_of_radius(radius),
             is_box: matches!(filter, Filter::Box { .. }),
-            n: n as u32,
-            knots: table.windows(2).map(|k| [k[0], k[1] - k[0]]).collect(),
+            scale: n as f32 / radius,
+            table,
         }
     }
 
@@ -133,12 +143,11 @@ impl SplatKernel {
             // Outside the support (or NaN).
             return 0.0;
         }
-        let t = a / self.radius * self.n as f32;
-        // SAFETY: 0 ≤ a < r, so t ∈ [0, n] is finite and in u32's range.
-        let i = unsafe { t.to_int_unchecked::<u32>() }.min(self.n);
-        let f = t - i as f32;
-        let [v, dv] = self.knots[i as usize];
-        v + dv * f
+        // Mitsuba's index: ⌊|x| · n / r⌋, at most n (the 0 entry).
+        // SAFETY: 0 ≤ a < r, so a · n / r < n + 1 is finite and in u32's
+        // range.
+        let i = unsafe { (a * self.scale).to_int_unchecked::<u32>() as usize };
+        self.table[i.min(MITSUBA_FILTER_RESOLUTION)]
     }
 }
 
@@ -211,17 +220,14 @@ fn eval_4(kernel: &SplatKernel, q0: f32, p: f32) -> [f32; 4] {
         let out = if kernel.is_box {
             _mm_and_ps(_mm_cmple_ps(a, r), _mm_set1_ps(1.0))
         } else {
-            let n = _mm_set1_ps(kernel.n as f32);
-            let t = _mm_mul_ps(_mm_div_ps(a, r), n);
-            // t ∈ [0, n] inside the support; min (n for NaN) bounds the rest.
-            let i = _mm_cvttps_epi32(_mm_min_ps(t, n));
-            let f = _mm_sub_ps(t, _mm_cvtepi32_ps(i));
+            // Inside the support a · n / r < n + 1, whose truncation the
+            // min by n leaves alone up to n; min (n for NaN) bounds the rest.
+            let n = _mm_set1_ps(MITSUBA_FILTER_RESOLUTION as f32);
+            let i = _mm_cvttps_epi32(_mm_min_ps(_mm_mul_ps(a, _mm_set1_ps(kernel.scale)), n));
             let mut idx = [0u32; 4];
             _mm_storeu_si128(idx.as_mut_ptr().cast(), i);
-            let [k0, k1, k2, k3] = idx.map(|i| kernel.knots[i as usize]);
-            let v = _mm_setr_ps(k0[0], k1[0], k2[0], k3[0]);
-            let dv = _mm_setr_ps(k0[1], k1[1], k2[1], k3[1]);
-            _mm_and_ps(_mm_cmplt_ps(a, r), _mm_add_ps(v, _mm_mul_ps(dv, f)))
+            let [w0, w1, w2, w3] = idx.map(|i| kernel.table[i as usize]);
+            _mm_and_ps(_mm_cmplt_ps(a, r), _mm_setr_ps(w0, w1, w2, w3))
         };
         _mm_storeu_ps(w.as_mut_ptr(), out);
     }
@@ -481,6 +487,63 @@ mod tests {
         for x in xs {
             assert_eq!(floor_i64(x), x.floor() as i64, "floor {x}");
             assert_eq!(ceil_i64(x), x.ceil() as i64, "ceil {x}");
+        }
+    }
+    #[test]
+    fn kernel_is_mitsubas_discretized_filter() {
+        // Mitsuba 3.9.1 scalar_rgb: mitsuba.load_dict({'type': NAME})
+        // .eval_discretized(x) at these x.
+        let xs = [0.0f32, 0.2, 0.5, 0.77, 1.0, 1.3, 1.9, 2.5];
+        let want: [(&str, [f32; 8]); 4] = [
+            (
+                "gaussian",
+                [
+                    0.9992471,
+                    0.9273499,
+                    0.6649566,
+                    0.3648362,
+                    0.1532613,
+                    0.03545692,
+                    0.0005745846,
+                    0.0,
+                ],
+            ),
+            (
+                "tent",
+                [1.0, 0.8064516, 0.516129, 0.2580645, 0.0, 0.0, 0.0, 0.0],
+            ),
+            (
+                "mitchell",
+                [
+                    0.888889,
+                    0.822426,
+                    0.5884403,
+                    0.2985988,
+                    0.07320635,
+                    -0.02888266,
+                    -0.004714137,
+                    0.0,
+                ],
+            ),
+            (
+                "lanczos",
+                [
+                    1.0, 0.933089, 0.6292405, 0.3661519, 0.02786585, -0.1347533, -0.0409162,
+                    0.02871919,
+                ],
+            ),
+        ];
+        for (name, values) in want {
+            let k = SplatKernel::new(&Filter::parse(name).unwrap());
+            for (&x, &v) in xs.iter().zip(&values) {
+                for x in [x, -x] {
+                    let got = k.eval_1d(x);
+                    assert!(
+                        (got - v).abs() <= 2e-6,
+                        "{name} at {x}: {got} vs Mitsuba's {v}"
+                    );
+                }
+            }
         }
     }
 }
