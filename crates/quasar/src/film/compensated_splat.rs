@@ -34,9 +34,12 @@
 //!     film.add_block((1, 0), &block);
 //! }
 //! let pixels = film.resolve(&[1, 3, 0]);
-//! // The two samples are 0.4 and 0.6 from pixel 0's centre: tent weights
-//! // 0.6 and 0.4, whatever the counts.
-//! assert!((pixels[0].mean().x - 0.6).abs() < 1e-6);
+//! // The two samples are 0.4 and 0.6 from pixel 0's centre: the tent's
+//! // weights there decide, whatever the counts (about 0.6 and 0.4; the
+//! // kernel is Mitsuba's 31-step staircase of the tent).
+//! let (a, b) = (k.eval_1d(0.4), k.eval_1d(0.6));
+//! assert!((a - 0.6).abs() < 0.02 && (b - 0.4).abs() < 0.02);
+//! assert!((pixels[0].mean().x - a / (a + b)).abs() < 1e-6);
 //! ```
 
 use super::splat::{margin_of_radius, SplatKernel, SplatStats, MAX_FOOTPRINT};
