@@ -19,6 +19,8 @@ use glam::Vec3A;
 use std::mem::MaybeUninit;
 
 const BINS: usize = 32;
+const _: () = assert!(BINS.is_power_of_two());
+static HIST: [std::sync::atomic::AtomicUsize; 64] = [const { std::sync::atomic::AtomicUsize::new(0) }; 64];
 /// Largest leaf, in primitives.
 pub(crate) const MAX_LEAF: usize = 16;
 /// Primitives per SIMD block (a triangle packet).
@@ -30,7 +32,14 @@ pub(crate) const BLOCK: usize = 4;
 /// instructions (bunny box 2.0 %), but the bunny's build took 33.4 ms
 /// instead of 26.3 (the target is 30): the binned split search is costly
 /// for the many small nodes it adds. Kept at 1 until that search is cheaper.
-const TRAVERSAL_COST: f32 = 1.0;
+const TRAVERSAL_COST_: f32 = 1.0;
+#[allow(non_snake_case)]
+fn TRAVERSAL_COST() -> f32 { static C: std::sync::OnceLock<f32> = std::sync::OnceLock::new(); *C.get_or_init(|| std::env::var("QTC").ok().and_then(|v| v.parse().ok()).unwrap_or(TRAVERSAL_COST_)) }
+#[allow(non_snake_case)]
+fn EXMAX() -> usize { static C: std::sync::OnceLock<usize> = std::sync::OnceLock::new(); *C.get_or_init(|| std::env::var("QEX").ok().and_then(|v| v.parse().ok()).unwrap_or(EXHAUSTIVE_MAX).min(EXHAUSTIVE_MAX)) }
+/// Nodes of at most this many primitives are split by trying every
+/// partition into two sets (`2^(n-1) - 1` of them).
+const EXHAUSTIVE_MAX: usize = BLOCK;
 /// Subtrees at least this large are built in parallel.
 const PARALLEL_MIN: usize = 4096;
 /// Depth below which splits are object medians.
@@ -126,9 +135,14 @@ impl Bvh {
                 index: i as u32,
             })
             .collect();
-        let mut nodes = Vec::with_capacity(2 * prims.len() / BLOCK + 1);
+        let mut nodes = Vec::with_capacity(node_capacity(prims.len()));
         if !prims.is_empty() {
             build_node(&mut nodes, &mut prims, 0, 0);
+        }
+        if std::env::var("QHIST").is_ok() {
+            let h: Vec<usize> = HIST.iter().map(|a| a.swap(0, std::sync::atomic::Ordering::Relaxed)).collect();
+            let leaves = nodes.iter().filter(|n| n.count > 0).count();
+            eprintln!("nodes {} leaves {} hist {:?}", nodes.len(), leaves, h);
         }
         Bvh {
             nodes,
@@ -259,7 +273,7 @@ impl Bvh {
 #[derive(Clone, Copy)]
 struct Split {
     axis: usize,
-    bin: usize,
+    bin: u32,
     cost: f32,
 }
 
@@ -305,9 +319,18 @@ impl Binning {
         t.map(|i| i as u32 as usize)
     }
 
+    /// A test of whether a centroid falls below bin `bin` on `axis`: the
+    /// same arithmetic as [`Binning::bins`] (for integer `bin` and the
+    /// non-negative or NaN offset, `trunc(min(x, last)) < bin` iff
+    /// `x < bin`), so a partition puts each primitive where it was binned;
+    /// comparing all lanes and keeping one bit spares a branch on the axis.
     #[inline(always)]
-    fn bin(&self, c: Vec3A, axis: usize) -> usize {
-        self.bins(c)[axis]
+    fn below(&self, axis: usize, bin: u32) -> impl Fn(Vec3A) -> bool + '_ {
+        let mut t = [f32::INFINITY; 3];
+        t[axis] = bin as f32;
+        let t = Vec3A::from(t);
+        let bit = 1 << axis;
+        move |c| ((c - self.min) * self.scale).cmplt(t).bitmask() & bit != 0
     }
 }
 
@@ -346,16 +369,20 @@ fn build_node(nodes: &mut Vec<Node>, prims: &mut [BuildPrim], first: usize, dept
         axis: 0,
     });
     let n = prims.len();
+    HIST[n.min(63)].fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     let leaf_cost = blocks(n as u32);
     let mid = if n <= 1 {
         None
     } else if depth >= SAH_DEPTH {
         (n > BLOCK).then(|| median_split(prims, &cb))
+    } else if n <= EXMAX() {
+        exhaustive_split(prims, &bounds, leaf_cost)
     } else {
         let binning = Binning::new(&cb, n);
         match best_split(prims, &binning, bounds.half_area()) {
             Some(s) if n > MAX_LEAF || s.cost < leaf_cost => {
-                let m = partition(prims, |p| binning.bin(p.centroid(), s.axis) < s.bin);
+                let below = binning.below(s.axis, s.bin);
+                let m = partition(prims, |p| below(p.centroid()));
                 Some((if m == 0 || m == n { n / 2 } else { m }, s.axis))
             }
             Some(_) => None,
@@ -374,12 +401,12 @@ fn build_node(nodes: &mut Vec<Node>, prims: &mut [BuildPrim], first: usize, dept
             let second = if n >= PARALLEL_MIN {
                 let (l, r) = rayon::join(
                     || {
-                        let mut v = Vec::with_capacity(2 * left.len() / BLOCK + 1);
+                        let mut v = Vec::with_capacity(node_capacity(left.len()));
                         build_node(&mut v, left, first, depth + 1);
                         v
                     },
                     || {
-                        let mut v = Vec::with_capacity(2 * right.len() / BLOCK + 1);
+                        let mut v = Vec::with_capacity(node_capacity(right.len()));
                         build_node(&mut v, right, first + mid, depth + 1);
                         v
                     },
@@ -396,6 +423,13 @@ fn build_node(nodes: &mut Vec<Node>, prims: &mut [BuildPrim], first: usize, dept
         }
     }
     node_index
+}
+
+/// Room for the nodes of a subtree over `n` primitives: leaves average two
+/// to five primitives, and a tree of `l` leaves has `2l - 1` nodes, so this
+/// rarely grows (each growth copies the nodes so far).
+fn node_capacity(n: usize) -> usize {
+    n + 1
 }
 
 /// Appends a subtree built on its own, fixing its interior links; returns
@@ -435,7 +469,9 @@ impl Bins {
         for p in prims {
             let b = binning.bins(p.centroid());
             for (axis, &bin) in b.iter().enumerate() {
-                // `Binning::bins` clamps to `nb - 1`.
+                // `Binning::bins` clamps to `nb - 1`; the mask (BINS is a
+                // power of two) only spares the bounds check.
+                let bin = bin & (BINS - 1);
                 self.counts[axis][bin] += 1;
                 let slot = &mut self.boxes[axis][bin];
                 // SAFETY: bins below `nb` were initialized in `init`.
@@ -458,7 +494,11 @@ fn best_split(prims: &[BuildPrim], binning: &Binning, parent_area: f32) -> Optio
     bins.init(nb);
     bins.add(prims, binning);
     let Bins { counts, boxes } = &bins;
-    let mut best: Option<Split> = None;
+    let n = prims.len() as u32;
+    // The least `A_L·blocks_L + A_R·blocks_R` (the SAH cost before the
+    // constant traversal term and the division by the parent's area).
+    let (mut best, mut best_axis, mut best_bin) = (f32::INFINITY, 0, 0);
+    let mut right_cost = [0.0f32; BINS];
     for axis in 0..3 {
         if binning.scale[axis] == 0.0 {
             continue;
@@ -467,30 +507,30 @@ fn best_split(prims: &[BuildPrim], binning: &Binning, parent_area: f32) -> Optio
         // SAFETY: the sweeps read bins below `nb`, initialized above.
         let bin_box = |i: usize| unsafe { boxes[axis][i].assume_init() };
         // Sweep from the right to get suffix costs.
-        let mut right_cost = [0.0f32; BINS];
-        let mut right_count = [0u32; BINS];
         let (mut acc, mut cnt) = (Box3A::EMPTY, 0u32);
         for i in (1..nb).rev() {
             acc = acc.union(bin_box(i));
             cnt += counts[i];
             right_cost[i] = acc.half_area() * blocks(cnt);
-            right_count[i] = cnt;
         }
         let (mut acc, mut cnt) = (Box3A::EMPTY, 0u32);
         for i in 1..nb {
             acc = acc.union(bin_box(i - 1));
             cnt += counts[i - 1];
-            if cnt == 0 || right_count[i] == 0 {
+            if cnt == 0 || cnt == n {
                 continue;
             }
-            let cost =
-                TRAVERSAL_COST + (acc.half_area() * blocks(cnt) + right_cost[i]) / parent_area;
-            if best.is_none_or(|b| cost < b.cost) {
-                best = Some(Split { axis, bin: i, cost });
+            let cost = acc.half_area() * blocks(cnt) + right_cost[i];
+            if cost < best {
+                (best, best_axis, best_bin) = (cost, axis, i);
             }
         }
     }
-    best
+    (best < f32::INFINITY).then(|| Split {
+        axis: best_axis,
+        bin: best_bin as u32,
+        cost: TRAVERSAL_COST() + best / parent_area,
+    })
 }
 
 /// An object-median split along the widest centroid axis; returns the
@@ -512,13 +552,89 @@ fn median_split(prims: &mut [BuildPrim], cb: &Box3A) -> (usize, usize) {
 }
 
 /// Moves the elements satisfying `pred` to the front; returns their count.
+/// Hoare's scheme: only misplaced pairs are swapped.
 fn partition<T>(v: &mut [T], pred: impl Fn(&T) -> bool) -> usize {
-    let mut i = 0;
-    for j in 0..v.len() {
-        if pred(&v[j]) {
-            v.swap(i, j);
+    let (mut i, mut j) = (0, v.len());
+    loop {
+        while i < j && pred(&v[i]) {
             i += 1;
         }
+        while i < j && !pred(&v[j - 1]) {
+            j -= 1;
+        }
+        if i >= j {
+            return i;
+        }
+        v.swap(i, j - 1);
+        i += 1;
+        j -= 1;
     }
-    i
+}
+
+/// The SAH-cheapest partition of a node of at most [`EXHAUSTIVE_MAX`]
+/// primitives into two sets, found by trying all `2^(n-1) - 1` of them
+/// (cheaper, for such nodes, than binning on three axes, and exact); puts
+/// the first set first and returns its size and the axis along which the
+/// sets' centers lie farthest apart (the first set lower), or `None` when
+/// no partition costs less than `leaf_cost`.
+fn exhaustive_split(
+    prims: &mut [BuildPrim],
+    bounds: &Box3A,
+    leaf_cost: f32,
+) -> Option<(usize, usize)> {
+    // Every set is one block, so a split costs T + (A_L + A_R) / A_P.
+    const { assert!(EXHAUSTIVE_MAX <= BLOCK) };
+    let n = prims.len();
+    debug_assert!((2..=EXHAUSTIVE_MAX).contains(&n));
+    let parent_area = bounds.half_area();
+    if parent_area <= 0.0 {
+        return None;
+    }
+    let full = (1usize << n) - 1;
+    // The box and half area of every subset, each box from a smaller
+    // subset's and its lowest member's.
+    let mut sub = [Box3A::EMPTY; 1 << EXHAUSTIVE_MAX];
+    let mut area = [0.0f32; 1 << EXHAUSTIVE_MAX];
+    for m in 1..full {
+        sub[m] = sub[m & (m - 1)].union(prims[m.trailing_zeros() as usize].bounds);
+        area[m] = sub[m].half_area();
+    }
+    // The last primitive is always in the second set.
+    let (mut best, mut best_mask) = ((leaf_cost - TRAVERSAL_COST()) * parent_area, 0);
+    for m in 1..=(full >> 1) {
+        let cost = area[m] + area[full ^ m];
+        if cost < best {
+            (best, best_mask) = (cost, m);
+        }
+    }
+    if best_mask == 0 {
+        return None;
+    }
+    let (a, b) = (sub[best_mask], sub[full ^ best_mask]);
+    let d = (b.min + b.max) - (a.min + a.max);
+    let e = d.abs();
+    let axis = if e.x >= e.y && e.x >= e.z {
+        0
+    } else if e.y >= e.z {
+        1
+    } else {
+        2
+    };
+    let lower = if d[axis] >= 0.0 { best_mask } else { full ^ best_mask };
+    let mut tmp = [prims[0]; EXHAUSTIVE_MAX];
+    let mut k = 0;
+    for side in [true, false] {
+        for (i, p) in prims.iter().enumerate() {
+            if (lower & (1 << i) != 0) == side {
+                tmp[k] = *p;
+                k += 1;
+            }
+        }
+        if side {
+            // `k` is now the first set's size.
+            best_mask = k;
+        }
+    }
+    prims.copy_from_slice(&tmp[..n]);
+    Some((best_mask, axis))
 }
