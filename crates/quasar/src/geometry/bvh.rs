@@ -1,8 +1,11 @@
 //! A binned-SAH bounding volume hierarchy, flattened in depth-first order.
 //!
-//! Build: at each node, primitives are binned by centroid into 32 bins on
-//! all three axes in one pass and split where the surface area heuristic
-//! (Goldsmith & Salmon 1987; binning after Wald 2007) is cheapest. Leaf
+//! Build: at each node, primitives are binned by centroid into up to 32
+//! bins on all three axes in one pass and split where the surface area
+//! heuristic (Goldsmith & Salmon 1987; binning after Wald 2007) is
+//! cheapest; the three axes' sweeps over the bins run together in SIMD
+//! lanes. Nodes of at most [`EXHAUSTIVE_MAX`] primitives (half the nodes)
+//! try every partition instead, which is exact and cheaper. Leaf
 //! costs count blocks of [`BLOCK`] primitives, the unit the SIMD triangle
 //! test works in (as Embree's builders do), so leaves come out nearly full.
 //! Subtrees with many primitives are built in parallel (`rayon::join`).
@@ -15,28 +18,26 @@
 
 use super::aabb::Aabb;
 use super::ray::Ray;
+use super::simd::F4;
 use glam::Vec3A;
 use std::mem::MaybeUninit;
 
 const BINS: usize = 32;
 const _: () = assert!(BINS.is_power_of_two());
-static HIST: [std::sync::atomic::AtomicUsize; 64] = [const { std::sync::atomic::AtomicUsize::new(0) }; 64];
 /// Largest leaf, in primitives.
 pub(crate) const MAX_LEAF: usize = 16;
 /// Primitives per SIMD block (a triangle packet).
 pub(crate) const BLOCK: usize = 4;
 /// Cost of a traversal step relative to one block test. A lower cost
 /// gives the wide collapse smaller binary leaves to work with (it cannot
-/// split one): at ¼, two walls of a room no longer share a leaf whose box
-/// spans the room, and the Cornell box renders with 5.6 % fewer
-/// instructions (bunny box 2.0 %), but the bunny's build took 33.4 ms
-/// instead of 26.3 (the target is 30): the binned split search is costly
-/// for the many small nodes it adds. Kept at 1 until that search is cheaper.
-const TRAVERSAL_COST_: f32 = 1.0;
-#[allow(non_snake_case)]
-fn TRAVERSAL_COST() -> f32 { static C: std::sync::OnceLock<f32> = std::sync::OnceLock::new(); *C.get_or_init(|| std::env::var("QTC").ok().and_then(|v| v.parse().ok()).unwrap_or(TRAVERSAL_COST_)) }
-#[allow(non_snake_case)]
-fn EXMAX() -> usize { static C: std::sync::OnceLock<usize> = std::sync::OnceLock::new(); *C.get_or_init(|| std::env::var("QEX").ok().and_then(|v| v.parse().ok()).unwrap_or(EXHAUSTIVE_MAX).min(EXHAUSTIVE_MAX)) }
+/// split one, but it can merge a small subtree back into one leaf): at ¼,
+/// two walls of a room no longer share a leaf whose box spans the room.
+/// It makes more small nodes to split (on the bunny 37,063 binary nodes
+/// instead of 27,045, 15,552 of them of four primitives instead of
+/// 7,877), which the cheaper search for small nodes
+/// ([`exhaustive_split`], the three-axis sweep of [`best_split`]) pays
+/// for; see docs/performance.md ("Small-node split search").
+const TRAVERSAL_COST: f32 = 0.25;
 /// Nodes of at most this many primitives are split by trying every
 /// partition into two sets (`2^(n-1) - 1` of them).
 const EXHAUSTIVE_MAX: usize = BLOCK;
@@ -138,11 +139,6 @@ impl Bvh {
         let mut nodes = Vec::with_capacity(node_capacity(prims.len()));
         if !prims.is_empty() {
             build_node(&mut nodes, &mut prims, 0, 0);
-        }
-        if std::env::var("QHIST").is_ok() {
-            let h: Vec<usize> = HIST.iter().map(|a| a.swap(0, std::sync::atomic::Ordering::Relaxed)).collect();
-            let leaves = nodes.iter().filter(|n| n.count > 0).count();
-            eprintln!("nodes {} leaves {} hist {:?}", nodes.len(), leaves, h);
         }
         Bvh {
             nodes,
@@ -369,13 +365,12 @@ fn build_node(nodes: &mut Vec<Node>, prims: &mut [BuildPrim], first: usize, dept
         axis: 0,
     });
     let n = prims.len();
-    HIST[n.min(63)].fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     let leaf_cost = blocks(n as u32);
     let mid = if n <= 1 {
         None
     } else if depth >= SAH_DEPTH {
         (n > BLOCK).then(|| median_split(prims, &cb))
-    } else if n <= EXMAX() {
+    } else if n <= EXHAUSTIVE_MAX {
         exhaustive_split(prims, &bounds, leaf_cost)
     } else {
         let binning = Binning::new(&cb, n);
@@ -481,6 +476,54 @@ impl Bins {
     }
 }
 
+/// The bins of one axis triple in structure-of-arrays form: lane `a` of
+/// every vector belongs to axis `a` (lane 3 is unused), so the sweeps
+/// below work on the three axes at once.
+#[derive(Clone, Copy)]
+struct BinsSoa {
+    min: [F4; 3],
+    max: [F4; 3],
+    count: F4,
+}
+
+impl BinsSoa {
+    #[inline(always)]
+    fn empty() -> BinsSoa {
+        BinsSoa {
+            min: [F4::splat(f32::INFINITY); 3],
+            max: [F4::splat(f32::NEG_INFINITY); 3],
+            count: F4::splat(0.0),
+        }
+    }
+
+    #[inline(always)]
+    fn union(self, o: &BinsSoa) -> BinsSoa {
+        BinsSoa {
+            min: std::array::from_fn(|k| self.min[k].min(o.min[k])),
+            max: std::array::from_fn(|k| self.max[k].max(o.max[k])),
+            count: self.count + o.count,
+        }
+    }
+
+    /// [`Box3A::half_area`] of each lane's box, with the same operations.
+    #[inline(always)]
+    fn half_area(&self) -> F4 {
+        let e: [F4; 3] = std::array::from_fn(|k| (self.max[k] - self.min[k]).max(F4::splat(0.0)));
+        e[0] * e[1] + e[1] * e[2] + e[2] * e[0]
+    }
+
+    /// `⌈count / BLOCK⌉` per lane: `(c + 1.5) / 4` is never within ⅛ of
+    /// a half-integer, so rounding it to the nearest integer (adding and
+    /// subtracting 2^23) gives the quotient rounded up, exactly for counts
+    /// below 2^23 (beyond, at most one block off: only a cost estimate).
+    #[inline(always)]
+    fn blocks(&self) -> F4 {
+        const { assert!(BLOCK == 4) };
+        let magic = F4::splat(8_388_608.0);
+        ((self.count + F4::splat(1.5)) * F4::splat(0.25) + magic) - magic
+    }
+}
+
 /// The cheapest binned SAH split, in units of one block test.
 fn best_split(prims: &[BuildPrim], binning: &Binning, parent_area: f32) -> Option<Split> {
     if parent_area <= 0.0 {
@@ -493,43 +536,57 @@ fn best_split(prims: &[BuildPrim], binning: &Binning, parent_area: f32) -> Optio
     };
     bins.init(nb);
     bins.add(prims, binning);
-    let Bins { counts, boxes } = &bins;
-    let n = prims.len() as u32;
-    // The least `A_L·blocks_L + A_R·blocks_R` (the SAH cost before the
-    // constant traversal term and the division by the parent's area).
-    let (mut best, mut best_axis, mut best_bin) = (f32::INFINITY, 0, 0);
-    let mut right_cost = [0.0f32; BINS];
-    for axis in 0..3 {
-        if binning.scale[axis] == 0.0 {
-            continue;
-        }
-        let counts = &counts[axis];
-        // SAFETY: the sweeps read bins below `nb`, initialized above.
-        let bin_box = |i: usize| unsafe { boxes[axis][i].assume_init() };
-        // Sweep from the right to get suffix costs.
-        let (mut acc, mut cnt) = (Box3A::EMPTY, 0u32);
-        for i in (1..nb).rev() {
-            acc = acc.union(bin_box(i));
-            cnt += counts[i];
-            right_cost[i] = acc.half_area() * blocks(cnt);
-        }
-        let (mut acc, mut cnt) = (Box3A::EMPTY, 0u32);
-        for i in 1..nb {
-            acc = acc.union(bin_box(i - 1));
-            cnt += counts[i - 1];
-            if cnt == 0 || cnt == n {
-                continue;
-            }
-            let cost = acc.half_area() * blocks(cnt) + right_cost[i];
-            if cost < best {
-                (best, best_axis, best_bin) = (cost, axis, i);
-            }
+    // To structure-of-arrays form (lane 3 copies axis 2, unused).
+    let Bins { counts: c, boxes } = &bins;
+    let mut soa = [MaybeUninit::<BinsSoa>::uninit(); BINS];
+    for (i, s) in soa[..nb].iter_mut().enumerate() {
+        // SAFETY: bins below `nb` were initialized above.
+        let b: [Box3A; 3] = std::array::from_fn(|a| unsafe { boxes[a][i].assume_init() });
+        let [mx, my, mz, _] = F4::transpose([b[0].min, b[1].min, b[2].min, b[2].min].map(F4::from));
+        let [xx, xy, xz, _] = F4::transpose([b[0].max, b[1].max, b[2].max, b[2].max].map(F4::from));
+        s.write(BinsSoa {
+            min: [mx, my, mz],
+            max: [xx, xy, xz],
+            count: F4::new([c[0][i] as f32, c[1][i] as f32, c[2][i] as f32, 0.0]),
+        });
+    }
+    // SAFETY: the sweeps read bins below `nb`, written above.
+    let soa = |i: usize| unsafe { soa[i].assume_init_ref() };
+    // Sweep from the right for the suffix costs and counts.
+    let mut right = [MaybeUninit::<(F4, F4)>::uninit(); BINS];
+    let mut acc = BinsSoa::empty();
+    for i in (1..nb).rev() {
+        acc = acc.union(soa(i));
+        right[i].write((acc.half_area() * acc.blocks(), acc.count));
+    }
+    // Then from the left: per axis, the least `A_L·blocks_L + A_R·blocks_R`
+    // (the SAH cost before the constant traversal term and the division
+    // by the parent's area) over splits with both sides non-empty, the
+    // first such bin on ties. Axes whose centroids all coincide have every
+    // primitive in bin 0, so none of their splits counts.
+    let zero = F4::splat(0.0);
+    let (mut best, mut best_bin) = (F4::splat(f32::INFINITY), zero);
+    let mut acc = BinsSoa::empty();
+    for i in 1..nb {
+        acc = acc.union(soa(i - 1));
+        // SAFETY: the right sweep wrote `right[1..nb]`.
+        let (right_cost, right_count) = unsafe { right[i].assume_init() };
+        let cost = acc.half_area() * acc.blocks() + right_cost;
+        let better = acc.count.gt(zero) & right_count.gt(zero) & cost.lt(best);
+        best = F4::select(better, cost, best);
+        best_bin = F4::select(better, F4::splat(i as f32), best_bin);
+    }
+    let (best, best_bin) = (best.to_array(), best_bin.to_array());
+    let mut axis = 0;
+    for a in 1..3 {
+        if best[a] < best[axis] {
+            axis = a;
         }
     }
-    (best < f32::INFINITY).then(|| Split {
-        axis: best_axis,
-        bin: best_bin as u32,
-        cost: TRAVERSAL_COST() + best / parent_area,
+    (best[axis] < f32::INFINITY).then(|| Split {
+        axis,
+        bin: best_bin[axis] as u32,
+        cost: TRAVERSAL_COST + best[axis] / parent_area,
     })
 }
 
@@ -600,7 +657,7 @@ fn exhaustive_split(
         area[m] = sub[m].half_area();
     }
     // The last primitive is always in the second set.
-    let (mut best, mut best_mask) = ((leaf_cost - TRAVERSAL_COST()) * parent_area, 0);
+    let (mut best, mut best_mask) = ((leaf_cost - TRAVERSAL_COST) * parent_area, 0);
     for m in 1..=(full >> 1) {
         let cost = area[m] + area[full ^ m];
         if cost < best {
@@ -620,7 +677,11 @@ fn exhaustive_split(
     } else {
         2
     };
-    let lower = if d[axis] >= 0.0 { best_mask } else { full ^ best_mask };
+    let lower = if d[axis] >= 0.0 {
+        best_mask
+    } else {
+        full ^ best_mask
+    };
     let mut tmp = [prims[0]; EXHAUSTIVE_MAX];
     let mut k = 0;
     for side in [true, false] {
@@ -630,11 +691,160 @@ fn exhaustive_split(
                 k += 1;
             }
         }
-        if side {
-            // `k` is now the first set's size.
-            best_mask = k;
-        }
     }
     prims.copy_from_slice(&tmp[..n]);
-    Some((best_mask, axis))
+    Some((lower.count_ones() as usize, axis))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sampling::pcg32::Pcg32;
+
+    /// `n` random boxes; with `flat`, all centroids share their y (an axis
+    /// with no split).
+    fn random_prims(n: usize, seed: u64, flat: bool) -> Vec<BuildPrim> {
+        let mut rng = Pcg32::new(seed, 7);
+        let mut r3 = || Vec3A::new(rng.next_f32(), rng.next_f32(), rng.next_f32());
+        (0..n)
+            .map(|i| {
+                let mut c = r3() * 10.0;
+                if flat {
+                    c.y = 1.0;
+                }
+                let e = r3() * 0.5;
+                BuildPrim {
+                    bounds: Box3A {
+                        min: c - e,
+                        max: c + e,
+                    },
+                    index: i as u32,
+                }
+            })
+            .collect()
+    }
+
+    fn node_bounds(prims: &[BuildPrim]) -> (Box3A, Box3A) {
+        prims
+            .iter()
+            .fold((Box3A::EMPTY, Box3A::EMPTY), |(b, c), p| {
+                (b.union(p.bounds), c.grow(p.centroid()))
+            })
+    }
+
+    /// The binned split found axis by axis with scalar arithmetic.
+    fn scalar_best_split(prims: &[BuildPrim], binning: &Binning, area: f32) -> Option<Split> {
+        let nb = binning.bins;
+        let mut counts = [[0u32; BINS]; 3];
+        let mut boxes = [[Box3A::EMPTY; BINS]; 3];
+        for p in prims {
+            for (axis, &bin) in binning.bins(p.centroid()).iter().enumerate() {
+                counts[axis][bin] += 1;
+                boxes[axis][bin] = boxes[axis][bin].union(p.bounds);
+            }
+        }
+        let mut best: Option<Split> = None;
+        for axis in 0..3 {
+            for i in 1..nb {
+                let side = |r: std::ops::Range<usize>| {
+                    r.fold((Box3A::EMPTY, 0), |(b, c), j| {
+                        (b.union(boxes[axis][j]), c + counts[axis][j])
+                    })
+                };
+                let ((lb, lc), (rb, rc)) = (side(0..i), side(i..nb));
+                if lc == 0 || rc == 0 {
+                    continue;
+                }
+                let cost = TRAVERSAL_COST
+                    + (lb.half_area() * blocks(lc) + rb.half_area() * blocks(rc)) / area;
+                if best.is_none_or(|b| cost < b.cost) {
+                    best = Some(Split {
+                        axis,
+                        bin: i as u32,
+                        cost,
+                    });
+                }
+            }
+        }
+        best
+    }
+
+    #[test]
+    fn simd_sweep_finds_the_scalar_sweeps_split() {
+        for (seed, n) in [5, 9, 17, 40, 113, 500, 2000].into_iter().enumerate() {
+            for flat in [false, true] {
+                let prims = random_prims(n, seed as u64, flat);
+                let (b, cb) = node_bounds(&prims);
+                let binning = Binning::new(&cb, n);
+                let got = best_split(&prims, &binning, b.half_area()).unwrap();
+                let want = scalar_best_split(&prims, &binning, b.half_area()).unwrap();
+                assert_eq!((got.axis, got.bin), (want.axis, want.bin), "n = {n}");
+                assert_eq!(got.cost.to_bits(), want.cost.to_bits(), "n = {n}");
+                if flat {
+                    assert_ne!(got.axis, 1);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn blocks_in_lanes_match_the_integer_quotient() {
+        for c in (0..5000u32).chain([(1 << 23) - 5, (1 << 23) - 1]) {
+            let s = BinsSoa {
+                count: F4::splat(c as f32),
+                ..BinsSoa::empty()
+            };
+            assert_eq!(s.blocks().to_array()[0], blocks(c), "count {c}");
+        }
+    }
+
+    #[test]
+    fn exhaustive_split_finds_the_cheapest_partition() {
+        for seed in 0..200u64 {
+            let n = 2 + (seed % 3) as usize;
+            let mut prims = random_prims(n, seed, false);
+            let before: Vec<u32> = prims.iter().map(|p| p.index).collect();
+            let (b, _) = node_bounds(&prims);
+            let area = b.half_area();
+            // Every assignment of the primitives to two non-empty sets.
+            let cheapest = (1..(1u32 << n) - 1)
+                .map(|m| {
+                    let side = |inside: bool| {
+                        (0..n)
+                            .filter(|&i| (m & (1 << i) != 0) == inside)
+                            .fold(Box3A::EMPTY, |acc, i| acc.union(prims[i].bounds))
+                    };
+                    side(true).half_area() + side(false).half_area()
+                })
+                .fold(f32::INFINITY, f32::min);
+            let split = (cheapest < (1.0 - TRAVERSAL_COST) * area).then_some(());
+            let got = exhaustive_split(&mut prims, &b, blocks(n as u32));
+            assert_eq!(got.is_some(), split.is_some(), "seed {seed}");
+            let mut after: Vec<u32> = prims.iter().map(|p| p.index).collect();
+            after.sort();
+            assert_eq!(after, before);
+            if let Some((mid, axis)) = got {
+                assert!((1..n).contains(&mid));
+                let (l, _) = node_bounds(&prims[..mid]);
+                let (r, _) = node_bounds(&prims[mid..]);
+                assert_eq!(l.half_area() + r.half_area(), cheapest, "seed {seed}");
+                // The first set lies lower along the node's axis.
+                assert!(l.min[axis] + l.max[axis] <= r.min[axis] + r.max[axis]);
+            }
+        }
+    }
+
+    #[test]
+    fn partition_puts_the_matching_elements_first() {
+        let mut rng = Pcg32::new(3, 3);
+        for n in 0..40 {
+            let mut v: Vec<u32> = (0..n).map(|_| rng.next_u32() % 100).collect();
+            let mut sorted = v.clone();
+            let m = partition(&mut v, |&x| x < 37);
+            assert!(v[..m].iter().all(|&x| x < 37) && v[m..].iter().all(|&x| x >= 37));
+            v.sort();
+            sorted.sort();
+            assert_eq!(v, sorted);
+        }
+    }
 }

@@ -16,6 +16,8 @@
 //! let b = F4::splat(2.5);
 //! assert_eq!((a * b).to_array(), [2.5, 5.0, 7.5, 10.0]);
 //! assert_eq!(a.lt(b).bits(), 0b0011);
+//! let t = F4::transpose([a, b, a, b]);
+//! assert_eq!(t[1].to_array(), [2.0, 2.5, 2.0, 2.5]);
 //! ```
 
 use std::ops::{Add, BitAnd, BitOr, Div, Mul, Sub};
@@ -115,6 +117,36 @@ impl F4 {
     #[inline(always)]
     pub fn select(m: M4, a: F4, b: F4) -> F4 {
         unsafe { F4(_mm_or_ps(_mm_and_ps(m.0, a.0), _mm_andnot_ps(m.0, b.0))) }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+impl F4 {
+    /// The transpose of four rows: lane `j` of result `i` is lane `i` of
+    /// row `j` (`_MM_TRANSPOSE4_PS`).
+    #[inline(always)]
+    pub fn transpose(r: [F4; 4]) -> [F4; 4] {
+        unsafe {
+            let t0 = _mm_unpacklo_ps(r[0].0, r[1].0);
+            let t1 = _mm_unpacklo_ps(r[2].0, r[3].0);
+            let t2 = _mm_unpackhi_ps(r[0].0, r[1].0);
+            let t3 = _mm_unpackhi_ps(r[2].0, r[3].0);
+            [
+                F4(_mm_movelh_ps(t0, t1)),
+                F4(_mm_movehl_ps(t1, t0)),
+                F4(_mm_movelh_ps(t2, t3)),
+                F4(_mm_movehl_ps(t3, t2)),
+            ]
+        }
+    }
+}
+
+/// Lanes 0–2 are `x`, `y`, `z`; lane 3 is unspecified (glam leaves it so).
+#[cfg(target_arch = "x86_64")]
+impl From<glam::Vec3A> for F4 {
+    #[inline(always)]
+    fn from(v: glam::Vec3A) -> F4 {
+        F4(__m128::from(v))
     }
 }
 
@@ -252,6 +284,25 @@ impl F4 {
         F4(std::array::from_fn(
             |i| if m.0[i] { a.0[i] } else { b.0[i] },
         ))
+    }
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+impl F4 {
+    /// The transpose of four rows: lane `j` of result `i` is lane `i` of
+    /// row `j`.
+    #[inline(always)]
+    pub fn transpose(r: [F4; 4]) -> [F4; 4] {
+        std::array::from_fn(|i| F4(std::array::from_fn(|j| r[j].0[i])))
+    }
+}
+
+/// Lanes 0–2 are `x`, `y`, `z`; lane 3 is unspecified (0 here).
+#[cfg(not(target_arch = "x86_64"))]
+impl From<glam::Vec3A> for F4 {
+    #[inline(always)]
+    fn from(v: glam::Vec3A) -> F4 {
+        F4([v.x, v.y, v.z, 0.0])
     }
 }
 

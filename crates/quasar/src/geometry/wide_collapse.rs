@@ -233,8 +233,14 @@ mod tests {
                 let mean = fill.1 as f64 / fill.0 as f64;
                 let greedy = greedy_fill(&bvh, 0);
                 let greedy = greedy.1 as f64 / greedy.0 as f64;
+                // These scattered boxes split down to binary leaves of one
+                // or two at the build's traversal cost of ¼, and the plan
+                // keeps some of those apart: 5.1 children a node against
+                // the greedy collapse's 4.3 (over 6.5, and 1 more than
+                // greedy, at a cost of 1; the bunny's 8-wide tree has 6.7
+                // children a node at ¼, 6.6 at 1).
                 assert!(
-                    mean > 6.5 && mean > greedy + 1.0,
+                    mean > 5.0 && mean > greedy + 0.5,
                     "fill {mean}, greedy {greedy}"
                 );
             }
