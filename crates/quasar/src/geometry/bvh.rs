@@ -31,12 +31,17 @@ pub(crate) const BLOCK: usize = 4;
 /// Cost of a traversal step relative to one block test. A lower cost
 /// gives the wide collapse smaller binary leaves to work with (it cannot
 /// split one, but it can merge a small subtree back into one leaf): at ¼,
-/// two walls of a room no longer share a leaf whose box spans the room.
-/// It makes more small nodes to split (on the bunny 37,063 binary nodes
-/// instead of 27,045, 15,552 of them of four primitives instead of
-/// 7,877), which the cheaper search for small nodes
-/// ([`exhaustive_split`], the three-axis sweep of [`best_split`]) pays
-/// for; see docs/performance.md ("Small-node split search").
+/// two walls of a room no longer share a leaf whose box spans the room,
+/// and the Cornell box renders with 5.1 % fewer instructions than at 1
+/// (bunny box 4.5 %), images byte-identical, at 53.4 bytes a bunny
+/// triangle instead of 53.0. It makes more small nodes to split (on the
+/// bunny 37,063 binary nodes instead of 27,045, 15,552 of them of four
+/// primitives instead of 7,877), which made the build 13 % costlier until
+/// the search for small nodes got cheaper ([`exhaustive_split`], the
+/// three-axis sweep of [`best_split`]): the build now takes 9 % fewer
+/// instructions than it did at 1. A cost of 0 renders 2 % faster still but
+/// builds with 8 % more instructions than ¼ and 56.6 bytes a triangle.
+/// See docs/performance.md ("Small-node split search").
 const TRAVERSAL_COST: f32 = 0.25;
 /// Nodes of at most this many primitives are split by trying every
 /// partition into two sets (`2^(n-1) - 1` of them).
@@ -567,10 +572,10 @@ fn best_split(prims: &[BuildPrim], binning: &Binning, parent_area: f32) -> Optio
     let zero = F4::splat(0.0);
     let (mut best, mut best_bin) = (F4::splat(f32::INFINITY), zero);
     let mut acc = BinsSoa::empty();
-    for i in 1..nb {
+    for (i, r) in right[..nb].iter().enumerate().skip(1) {
         acc = acc.union(soa(i - 1));
         // SAFETY: the right sweep wrote `right[1..nb]`.
-        let (right_cost, right_count) = unsafe { right[i].assume_init() };
+        let (right_cost, right_count) = unsafe { r.assume_init() };
         let cost = acc.half_area() * acc.blocks() + right_cost;
         let better = acc.count.gt(zero) & right_count.gt(zero) & cost.lt(best);
         best = F4::select(better, cost, best);
