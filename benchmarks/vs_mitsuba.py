@@ -45,8 +45,10 @@ too) and per channel:
     SE_test^2 = sum over the block of variance.C / npix^2  (exact where Quasar's
                 pixels are independent, --filter-mode importance; with the
                 default splatting neighbouring pixels are correlated and this
-                underestimates the block's variance, so a few blocks at sharp
-                edges, the Cornell box's light, may be reported as missed)
+                underestimates the block's variance somewhat; the misses at the
+                Cornell box's light seen before round 6 were a real difference,
+                Mitsuba's discretized splat filter, which Quasar now uses too:
+                see docs/crosscheck.md)
     SE_ref^2  = estimated from the K reference parts. Mitsuba splats each sample
                 into neighbouring pixels (tent, gaussian filters), so its pixels are
                 positively correlated and sum(pixel variance)/npix^2 underestimates
