@@ -424,8 +424,7 @@ mod tests {
             for origin in [(0, 0), (9, 5)] {
                 let film = (24, 20);
                 let new = || SplatTile::new(origin, (7, 6), &k, film);
-                let (mut fast, mut reference) = (new(), new());
-                let mut paths = vec![new()];
+                let (mut fast, mut wide, mut reference) = (new(), new(), new());
                 for round in 0..3 {
                     for _ in 0..200 {
                         let px = origin.0 + rng.next_u32() % 7;
@@ -433,10 +432,10 @@ mod tests {
                         let pos = Vec2::new(px as f32 + rng.next_f32(), py as f32 + rng.next_f32());
                         let l = Vec3::new(rng.next_f32(), 3.0 * rng.next_f32(), 0.25);
                         fast.splat(&k, pos, l);
-                        paths[0].splat_n::<MAX_FOOTPRINT>(&k, pos, l);
+                        wide.splat_n::<MAX_FOOTPRINT>(&k, pos, l);
                         splat_reference(&mut reference, &k, pos, l);
                     }
-                    for t in [&mut fast, &mut reference].into_iter().chain(&mut paths) {
+                    for t in [&mut fast, &mut wide, &mut reference] {
                         t.flush();
                     }
                     assert!(reference.cells.iter().any(|c| c.weight != 0));
@@ -444,10 +443,7 @@ mod tests {
                         fast.cells, reference.cells,
                         "{name} at {origin:?}, round {round}"
                     );
-                    assert_eq!(
-                        paths[0].cells, reference.cells,
-                        "{name} wide, round {round}"
-                    );
+                    assert_eq!(wide.cells, reference.cells, "{name} wide, round {round}");
                 }
                 if k.margin <= 3 {
                     // The SSE path, where `fast` took the AVX one.

@@ -126,6 +126,7 @@ impl F4 {
     /// row `j` (`_MM_TRANSPOSE4_PS`).
     #[inline(always)]
     pub fn transpose(r: [F4; 4]) -> [F4; 4] {
+        // SAFETY: SSE, in the x86-64 baseline; register operations only.
         unsafe {
             let t0 = _mm_unpacklo_ps(r[0].0, r[1].0);
             let t1 = _mm_unpacklo_ps(r[2].0, r[3].0);

@@ -127,17 +127,27 @@ impl EnvironmentMap {
         (if u >= 1.0 { 0.0 } else { u }, t, z)
     }
 
-    /// Luminances of patch (`i`, `j`)'s corners in [`warp::bilinear`]'s
+    /// The patch holding shifted coordinates `us`, `t`: its column and row
+    /// and the position in it (bilinear weights of the radiance).
+    #[inline]
+    fn patch_at(&self, us: f32, t: f32) -> (usize, usize, f32, f32) {
+        let x = us * self.width as f32;
+        let y = t * (self.height - 1) as f32;
+        let i = (x as usize).min(self.width - 1);
+        let j = (y as usize).min(self.height - 2);
+        (i, j, x - i as f32, y - j as f32)
+    }
+
+    /// The texels at patch (`i`, `j`)'s corners in [`warp::bilinear`]'s
     /// order: x along u, y from row `j` to row `j + 1`.
     #[inline]
-    fn corner_luminance(&self, i: usize, j: usize) -> [f32; 4] {
+    fn corners(&self, i: usize, j: usize) -> [Vec3; 4] {
         let (w, i1) = (self.width, (i + 1) % self.width);
-        let l = |k: usize| luminance(self.texels[k]).max(0.0);
         [
-            l(j * w + i),
-            l(j * w + i1),
-            l((j + 1) * w + i),
-            l((j + 1) * w + i1),
+            self.texels[j * w + i],
+            self.texels[j * w + i1],
+            self.texels[(j + 1) * w + i],
+            self.texels[(j + 1) * w + i1],
         ]
     }
 
@@ -149,20 +159,9 @@ impl EnvironmentMap {
     /// luminances interpolated at (u, cos θ) over ∫L dω.
     #[inline]
     fn lookup(&self, us: f32, t: f32, z: f32) -> (Vec3, f32) {
-        let x = us * self.width as f32;
-        let y = t * (self.height - 1) as f32;
-        let i = (x as usize).min(self.width - 1);
-        let j = (y as usize).min(self.height - 2);
-        let (fx, fy) = (x - i as f32, y - j as f32);
-        let (w, i1) = (self.width, (i + 1) % self.width);
-        let c = [
-            self.texels[j * w + i],
-            self.texels[j * w + i1],
-            self.texels[(j + 1) * w + i],
-            self.texels[(j + 1) * w + i1],
-        ];
-        let radiance =
-            (c[0] * (1.0 - fx) + c[1] * fx) * (1.0 - fy) + (c[2] * (1.0 - fx) + c[3] * fx) * fy;
+        let (i, j, fx, fy) = self.patch_at(us, t);
+        let c = self.corners(i, j);
+        let radiance = bilinear_radiance(&c, fx, fy);
         if !(self.integral > 0.0) {
             return (radiance, 0.0);
         }
@@ -190,15 +189,8 @@ impl EnvironmentMap {
 
     /// The bilinear radiance at shifted coordinates.
     fn eval_at(&self, us: f32, t: f32) -> Vec3 {
-        let x = us * self.width as f32;
-        let y = t * (self.height - 1) as f32;
-        let i = (x as usize).min(self.width - 1);
-        let j = (y as usize).min(self.height - 2);
-        let (fx, fy) = (x - i as f32, y - j as f32);
-        let i1 = (i + 1) % self.width;
-        let w = self.width;
-        let row = |r: usize| self.texels[r * w + i] * (1.0 - fx) + self.texels[r * w + i1] * fx;
-        row(j) * (1.0 - fy) + row(j + 1) * fy
+        let (i, j, fx, fy) = self.patch_at(us, t);
+        bilinear_radiance(&self.corners(i, j), fx, fy)
     }
 
     /// Density per unit solid angle of sampling direction `d` (world).
@@ -220,7 +212,8 @@ impl EnvironmentMap {
             return None;
         }
         // Bilinear in (u, cos θ) within the patch.
-        let f = warp::square_to_bilinear(f, self.corner_luminance(i, j));
+        let lum = self.corners(i, j).map(|t| luminance(t).max(0.0));
+        let f = warp::square_to_bilinear(f, lum);
         let us = (i as f32 + f.x) / self.width as f32;
         let (c0, c1) = (self.boundary_cos[j], self.boundary_cos[j + 1]);
         let cos_theta = (c0 + f.y * (c1 - c0)).clamp(-1.0, 1.0);
@@ -235,6 +228,13 @@ impl EnvironmentMap {
         let (radiance, pdf) = self.eval_pdf(d);
         (pdf > 0.0).then_some((d, radiance, pdf))
     }
+}
+
+/// The radiance interpolated between corner texels `c` ([`warp::bilinear`]'s
+/// order) at `(fx, fy)`: along each row, then between the rows.
+#[inline]
+fn bilinear_radiance(c: &[Vec3; 4], fx: f32, fy: f32) -> Vec3 {
+    (c[0] * (1.0 - fx) + c[1] * fx) * (1.0 - fy) + (c[2] * (1.0 - fx) + c[3] * fx) * fy
 }
 
 /// cos θ_j − cos θ_{j+1} for row band `j` of `rows` bands over [0, π].
