@@ -84,6 +84,9 @@ pub(crate) struct Bvh8 {
 /// instructions only cost time.
 const PREFETCH_MIN_PRIMITIVES: usize = 1 << 18;
 
+/// Bytes of one row of [`Node8::planes`].
+const ROW: usize = 4 * WIDTH;
+
 /// Largest `|1/d|` the slab test uses (see [`RayBoxes::new`]).
 const MAX_INV_D: f32 = 1.8e19; // about 2^64
 
@@ -108,6 +111,7 @@ struct RayBoxes {
     /// `−(o · 1/d)` moved down (near planes) and up (far planes).
     near_c: [F8; 3],
     far_c: [F8; 3],
+    /// Byte offsets in `Node8::planes` of the near and far plane rows.
     near: [usize; 3],
     far: [usize; 3],
 }
@@ -117,10 +121,12 @@ impl RayBoxes {
     /// The CPU must have AVX2.
     #[inline(always)]
     unsafe fn new(ray: &Ray) -> Self {
-        let inv = ray.d.recip();
+        let inv = Vec3A::from(ray.d).recip();
         // By the sign of 1/d, so that d = -0 (1/d = -inf) picks max as near.
-        let neg = [inv.x < 0.0, inv.y < 0.0, inv.z < 0.0];
-        let inv = Vec3A::from(inv).clamp(Vec3A::splat(-MAX_INV_D), Vec3A::splat(MAX_INV_D));
+        // (The sign bit: it differs from `1/d < 0` only where 1/d is -0 or
+        // NaN, where both planes give the same distances, ±0 or NaN.)
+        let neg = inv.is_negative_bitmask() as usize;
+        let inv = inv.clamp(Vec3A::splat(-MAX_INV_D), Vec3A::splat(MAX_INV_D));
         let o = Vec3A::from(ray.o);
         let q = o * inv;
         let slack = Vec3A::splat(2.0 * f32::EPSILON) * inv.abs() * o.abs().max(Vec3A::ONE);
@@ -130,8 +136,8 @@ impl RayBoxes {
             inv_d: s3(inv),
             near_c: s3(nc),
             far_c: s3(fc),
-            near: std::array::from_fn(|a| 2 * a + neg[a] as usize),
-            far: std::array::from_fn(|a| 2 * a + 1 - neg[a] as usize),
+            near: std::array::from_fn(|a| ROW * (2 * a + (neg >> a & 1))),
+            far: std::array::from_fn(|a| ROW * (2 * a + 1 - (neg >> a & 1))),
         }
     }
 
@@ -139,9 +145,10 @@ impl RayBoxes {
     /// [0, t_max], conservatively.
     #[inline(always)]
     fn hit(&self, node: &Node8, t_max: f32) -> (F8, u32) {
-        let p = &node.planes;
-        // SAFETY: `self` holds `F8`s, so the CPU has AVX2.
-        let ld = |i: usize| unsafe { F8::load(&p[i]) };
+        let p = node.planes.as_ptr() as *const u8;
+        // SAFETY: `self` holds `F8`s, so the CPU has AVX2; the offsets are
+        // those of rows of `planes`.
+        let ld = |off: usize| unsafe { F8::load(&*(p.add(off) as *const [f32; 8])) };
         let splat = |x: f32| unsafe { F8::splat(x) };
         let near = |a: usize| ld(self.near[a]).mul_add(self.inv_d[a], self.near_c[a]);
         let far = |a: usize| ld(self.far[a]).mul_add(self.inv_d[a], self.far_c[a]);
@@ -397,7 +404,11 @@ impl Bvh8 {
         let r = RayBoxes::new(ray);
         let pray = PacketRay::<F8>::broadcast(shear);
         let mut t_max = ray.t_max;
-        let mut best = None;
+        // The best hit's slot (`NONE`: none yet), its t being `t_max`:
+        // plain locals, which stay in registers, where an `Option` would
+        // live in the return slot and be copied in and out of every leaf.
+        const NONE: usize = usize::MAX;
+        let (mut best, mut best_c) = (NONE, Vec2::ZERO);
         let mut stack = [const { MaybeUninit::<u64>::uninit() }; STACK];
         let mut sp = 0usize;
         let mut cur = self.root;
@@ -424,25 +435,25 @@ impl Bvh8 {
                         TrianglePacket::closest_hit_pair(pair, &pray, shear, t_max)
                     {
                         t_max = t;
-                        best = Some((p * LANES + lane, t, c));
+                        (best, best_c) = (p * LANES + lane, c);
                     }
                     p += 2;
                 }
                 if leaf.has_analytic() {
-                    if let Some(h) = analytic(leaf, t_max) {
-                        t_max = h.1;
-                        best = Some(h);
+                    if let Some((slot, t, c)) = analytic(leaf, t_max) {
+                        t_max = t;
+                        (best, best_c) = (slot, c);
                     }
                 }
             }
             // Pop the next entry a closer hit has not ruled out.
             loop {
                 if sp == 0 {
-                    return best;
+                    return (best != NONE).then_some((best, t_max, best_c));
                 }
                 sp -= 1;
                 // SAFETY: entries below `sp` were written before.
-                let e = stack[sp].assume_init();
+                let e = stack.get_unchecked(sp).assume_init();
                 if entry_distance(e) <= t_max * SLAB_SCALE {
                     cur = e as u32;
                     break;
@@ -534,7 +545,7 @@ impl Bvh8 {
             }
             sp -= 1;
             // SAFETY: entries below `sp` were written before.
-            cur = stack[sp].assume_init() as u32;
+            cur = stack.get_unchecked(sp).assume_init() as u32;
         }
     }
 }

@@ -83,6 +83,11 @@ impl F4 {
     pub fn abs(self) -> F4 {
         unsafe { F4(_mm_andnot_ps(_mm_set1_ps(-0.0), self.0)) }
     }
+    /// Lane-wise `self` negated where `of`'s sign bit is set (exact).
+    #[inline(always)]
+    pub fn flip_sign(self, of: F4) -> F4 {
+        unsafe { F4(_mm_xor_ps(self.0, _mm_and_ps(of.0, _mm_set1_ps(-0.0)))) }
+    }
     /// Lane-wise `self < o`.
     #[inline(always)]
     pub fn lt(self, o: F4) -> M4 {
@@ -249,6 +254,11 @@ impl F4 {
     pub fn abs(self) -> F4 {
         F4(self.0.map(f32::abs))
     }
+    /// Lane-wise `self` negated where `of`'s sign bit is set (exact).
+    #[inline(always)]
+    pub fn flip_sign(self, of: F4) -> F4 {
+        self.map2(of, |a, b| if b.is_sign_negative() { -a } else { a })
+    }
     /// Lane-wise `self < o`.
     #[inline(always)]
     pub fn lt(self, o: F4) -> M4 {
@@ -378,19 +388,27 @@ pub unsafe trait Lanes:
     /// # Safety
     /// The type's instructions must be available.
     unsafe fn splat(x: f32) -> Self;
-    /// Row `k` of four-lane rows, lanes `4 i .. 4 i + 4` from `rows[i][k]`.
+    /// The row at byte `offset` of four-lane rows, lanes `4 i .. 4 i + 4`
+    /// from row `offset / 16` of `rows[i]` (a byte offset, so that the
+    /// offsets of one axis in the three vertices differ by constants the
+    /// loads take as displacements).
     ///
     /// # Safety
-    /// The type's instructions must be available.
-    unsafe fn load_rows(rows: &[&[[f32; 4]; 9]], k: usize) -> Self;
+    /// The type's instructions must be available, `offset` must be a
+    /// multiple of 16 below `9 · 16`, and `rows` must hold `N / 4` rows.
+    unsafe fn load_rows(rows: &[&[[f32; 4]; 9]], offset: usize) -> Self;
     /// Stores the lanes in the first `N` entries of `out`.
     fn store(self, out: &mut [f32; 8]);
+    /// Lane `i` (`i < N`).
+    fn lane(self, i: usize) -> f32;
     /// Lane-wise `if self < o { self } else { o }`.
     fn min(self, o: Self) -> Self;
     /// Lane-wise `if self > o { self } else { o }`.
     fn max(self, o: Self) -> Self;
     /// Lane-wise absolute value.
     fn abs(self) -> Self;
+    /// Lane-wise `self` negated where `of`'s sign bit is set (exact).
+    fn flip_sign(self, of: Self) -> Self;
     /// Lane-wise `self < o`.
     fn lt(self, o: Self) -> Self::Mask;
     /// Lane-wise `self <= o`.
@@ -403,6 +421,15 @@ pub unsafe trait Lanes:
     fn eq(self, o: Self) -> Self::Mask;
     /// Lane-wise "is NaN".
     fn is_nan(self) -> Self::Mask;
+}
+
+/// The row at byte `offset` of `rows`.
+///
+/// # Safety
+/// `offset` must be a multiple of 16 below `9 · 16`.
+#[inline(always)]
+pub(crate) unsafe fn row_at(rows: &[[f32; 4]; 9], offset: usize) -> *const [f32; 4] {
+    (rows as *const [[f32; 4]; 9] as *const u8).add(offset) as *const [f32; 4]
 }
 
 /// What the triangle test needs of a lane mask.
@@ -423,12 +450,16 @@ unsafe impl Lanes for F4 {
         F4::splat(x)
     }
     #[inline(always)]
-    unsafe fn load_rows(rows: &[&[[f32; 4]; 9]], k: usize) -> F4 {
-        F4::load(&rows[0][k])
+    unsafe fn load_rows(rows: &[&[[f32; 4]; 9]], offset: usize) -> F4 {
+        F4::load(&*row_at(rows.get_unchecked(0), offset))
     }
     #[inline(always)]
     fn store(self, out: &mut [f32; 8]) {
         out[..4].copy_from_slice(&self.to_array());
+    }
+    #[inline(always)]
+    fn lane(self, i: usize) -> f32 {
+        self.to_array()[i & 3]
     }
     #[inline(always)]
     fn min(self, o: F4) -> F4 {
@@ -441,6 +472,10 @@ unsafe impl Lanes for F4 {
     #[inline(always)]
     fn abs(self) -> F4 {
         F4::abs(self)
+    }
+    #[inline(always)]
+    fn flip_sign(self, of: F4) -> F4 {
+        F4::flip_sign(self, of)
     }
     #[inline(always)]
     fn lt(self, o: F4) -> M4 {

@@ -13,7 +13,7 @@
 //! scalar counterpart (no fused multiply-add), so lane-wise code gives the
 //! same bits as the four-lane and the scalar code.
 
-use super::simd::{LaneMask, Lanes};
+use super::simd::{row_at, LaneMask, Lanes};
 use std::arch::x86_64::*;
 use std::ops::{Add, BitAnd, BitOr, Div, Mul, Sub};
 
@@ -79,12 +79,25 @@ unsafe impl Lanes for F8 {
         F8(_mm256_set1_ps(x))
     }
     #[inline(always)]
-    unsafe fn load_rows(rows: &[&[[f32; 4]; 9]], k: usize) -> F8 {
-        F8(_mm256_loadu2_m128(rows[1][k].as_ptr(), rows[0][k].as_ptr()))
+    unsafe fn load_rows(rows: &[&[[f32; 4]; 9]], offset: usize) -> F8 {
+        F8(_mm256_loadu2_m128(
+            row_at(rows.get_unchecked(1), offset) as *const f32,
+            row_at(rows.get_unchecked(0), offset) as *const f32,
+        ))
     }
     #[inline(always)]
     fn store(self, out: &mut [f32; 8]) {
         unsafe { _mm256_storeu_ps(out.as_mut_ptr(), self.0) };
+    }
+    #[inline(always)]
+    fn lane(self, i: usize) -> f32 {
+        // One lane-crossing permute instead of a store and a load.
+        unsafe {
+            _mm256_cvtss_f32(_mm256_permutevar8x32_ps(
+                self.0,
+                _mm256_set1_epi32(i as i32),
+            ))
+        }
     }
     #[inline(always)]
     fn min(self, o: F8) -> F8 {
@@ -97,6 +110,15 @@ unsafe impl Lanes for F8 {
     #[inline(always)]
     fn abs(self) -> F8 {
         unsafe { F8(_mm256_andnot_ps(_mm256_set1_ps(-0.0), self.0)) }
+    }
+    #[inline(always)]
+    fn flip_sign(self, of: F8) -> F8 {
+        unsafe {
+            F8(_mm256_xor_ps(
+                self.0,
+                _mm256_and_ps(of.0, _mm256_set1_ps(-0.0)),
+            ))
+        }
     }
     #[inline(always)]
     fn lt(self, o: F8) -> M8 {
@@ -191,8 +213,17 @@ mod tests {
             assert_eq!(a.eq(b).bits(), 0b0001_1000);
             assert_eq!((a * b - a).to_array()[4], 0.0);
             assert_eq!(a.abs().to_array()[6], 5.0);
+            let f = b.flip_sign(a).to_array();
+            assert_eq!(
+                f.map(f32::to_bits)[2..],
+                [2.0f32, -0.0, 1.0, 3.0, -4.0, 0.25].map(f32::to_bits)
+            );
+            assert_eq!(
+                (0..8).map(|i| b.lane(i)).collect::<Vec<_>>()[2..],
+                b.to_array()[2..]
+            );
             let rows = [[[1.0f32, 2.0, 3.0, 4.0]; 9], [[5.0f32, 6.0, 7.0, 8.0]; 9]];
-            let r = F8::load_rows(&[&rows[0], &rows[1]], 3).to_array();
+            let r = F8::load_rows(&[&rows[0], &rows[1]], 3 * 16).to_array();
             assert_eq!(r, [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0]);
         }
     }

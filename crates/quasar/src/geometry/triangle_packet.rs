@@ -41,6 +41,7 @@ pub struct TrianglePacket {
 /// AVX2 `F8` for two packets at once).
 #[derive(Clone, Copy, Debug)]
 pub struct PacketRay<V: Lanes = F4> {
+    /// Byte offsets of the permuted axes' rows in a packet (16 `k`).
     k: [usize; 3],
     o: [V; 3],
     s: [V; 3],
@@ -62,10 +63,17 @@ impl<V: Lanes> PacketRay<V> {
     /// `V`'s instructions must exist (see [`Lanes`]).
     #[inline(always)]
     pub(crate) unsafe fn broadcast(shear: &RayShear) -> Self {
-        let (o, k, s) = (shear.origin(), shear.permutation(), shear.shear());
+        let (o, k, s) = (
+            shear.origin().to_array(),
+            shear.permutation(),
+            shear.shear(),
+        );
+        debug_assert!(k.iter().all(|&a| a < 3));
+        // SAFETY: `RayShear` permutes the axes 0, 1, 2.
+        let ok = |a: usize| V::splat(*o.get_unchecked(*k.get_unchecked(a)));
         PacketRay {
-            k,
-            o: [V::splat(o[k[0]]), V::splat(o[k[1]]), V::splat(o[k[2]])],
+            k: k.map(|a| 16 * a),
+            o: [ok(0), ok(1), ok(2)],
             s: [V::splat(s.x), V::splat(s.y), V::splat(s.z)],
         }
     }
@@ -98,7 +106,8 @@ fn gamma(n: i32) -> f32 {
 #[inline(always)]
 unsafe fn test<V: Lanes>(rows: &[&[[f32; 4]; 9]], r: &PacketRay<V>, t_max: f32) -> LaneHits<V> {
     let [kx, ky, kz] = r.k;
-    let ld = |j: usize, k: usize, a: usize| V::load_rows(rows, 3 * j + k) - r.o[a];
+    // SAFETY: the axes' offsets are below 3 · 16 (see `PacketRay::broadcast`).
+    let ld = |j: usize, k: usize, a: usize| V::load_rows(rows, 48 * j + k) - r.o[a];
     let (mut ax, mut ay, mut az) = (ld(0, kx, 0), ld(0, ky, 1), ld(0, kz, 2));
     let (mut bx, mut by, mut bz) = (ld(1, kx, 0), ld(1, ky, 1), ld(1, kz, 2));
     let (mut cx, mut cy, mut cz) = (ld(2, kx, 0), ld(2, ky, 1), ld(2, kz, 2));
@@ -115,20 +124,25 @@ unsafe fn test<V: Lanes>(rows: &[&[[f32; 4]; 9]], r: &PacketRay<V>, t_max: f32) 
     let e2 = ax * by - ay * bx;
     let zero = V::splat(0.0);
     let unused = V::load_rows(rows, 0).is_nan();
-    let fallback = (e0.eq(zero) | e1.eq(zero) | e2.eq(zero)).and_not(unused);
-    let mut reject = unused | fallback;
-    let neg = e0.lt(zero) | e1.lt(zero) | e2.lt(zero);
-    let pos = e0.gt(zero) | e1.gt(zero) | e2.gt(zero);
-    reject = reject | (neg & pos);
     let det = e0 + e1 + e2;
-    reject = reject | det.eq(zero);
+    // Lanes with an edge function of zero, and the rare used lanes whose
+    // determinant is NaN (overflowing products), go to the scalar test.
+    // On every other lane no edge function is zero or NaN, so the scalar
+    // test's sign rejection (some e < 0 and some e > 0) is `mixed`, the
+    // determinant has the edge functions' common sign (never zero), and
+    // its two t_max tests become one after flipping t_scaled and
+    // t_max · det by that sign (exact): the same decisions, fewer
+    // instructions.
+    let scalar = e0.eq(zero) | e1.eq(zero) | e2.eq(zero) | det.is_nan();
+    let fallback = scalar.and_not(unused);
+    let mixed = e0.min(e1).min(e2).lt(zero) & e0.max(e1).max(e2).gt(zero);
     az = az * sz;
     bz = bz * sz;
     cz = cz * sz;
     let t_scaled = e0 * az + e1 * bz + e2 * cz;
-    let tmd = V::splat(t_max) * det;
-    reject = reject | (det.lt(zero) & (t_scaled.ge(zero) | t_scaled.lt(tmd)));
-    reject = reject | (det.gt(zero) & (t_scaled.le(zero) | t_scaled.gt(tmd)));
+    let ts = t_scaled.flip_sign(det);
+    let tmd = V::splat(t_max) * det.abs();
+    let mut reject = unused | scalar | mixed | ts.le(zero) | ts.gt(tmd);
     let all = (1u32 << V::N) - 1;
     // Cheap exit: most packets a ray reaches it misses entirely.
     let fallback = fallback.bits();
@@ -205,9 +219,20 @@ unsafe fn closest<V: Lanes>(
     t_max: f32,
 ) -> Option<(usize, f32, Vec2)> {
     let l = test(rows, r, t_max);
-    let mut m = l.valid | l.fallback;
-    if m == 0 {
+    if l.valid | l.fallback == 0 {
         return None;
+    }
+    // The loop below takes the first lane it accepts at the given t_max
+    // (whose `beyond` test `test` has already passed) only if its t is
+    // below t_max, and later lanes only with a smaller t: with no
+    // fallback and one such lane, that lane is the answer.
+    let mut m = l.valid & l.t.lt(V::splat(t_max)).bits() | l.fallback;
+    if m & m.wrapping_sub(1) == 0 && l.fallback == 0 {
+        if m == 0 {
+            return None;
+        }
+        let i = m.trailing_zeros() as usize;
+        return Some((i, l.t.lane(i), Vec2::new(l.b1.lane(i), l.b2.lane(i))));
     }
     let mut t = [0.0f32; 8];
     let mut ts = [0.0f32; 8];
@@ -445,6 +470,126 @@ mod tests {
             hits += expect.is_some() as u32;
         }
         assert!(hits > 2000, "{hits}");
+    }
+
+    /// The same triangle in several lanes (equal t and barycentrics): the
+    /// first of them wins, on four lanes and on eight, as in the scalar
+    /// loop; a ranking that took the last, or any lane of the minimal t,
+    /// fails.
+    #[test]
+    fn ties_go_to_the_lowest_lane() {
+        let mut rng = Pcg32::new(11, 5);
+        let mut v = || Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32()) * 2.0 - 1.0;
+        let lane_sets: [&[usize]; 5] = [&[1, 3], &[0, 2, 3], &[2, 4], &[3, 5, 6], &[5, 7]];
+        let mut checked = 0;
+        for i in 0..4000 {
+            let tri = [v(), v(), v()];
+            let set = lane_sets[i % lane_sets.len()];
+            // The other lanes: unused or a random triangle.
+            let tris: [Option<[Vec3; 3]>; 8] = std::array::from_fn(|l| {
+                if set.contains(&l) {
+                    Some(tri)
+                } else {
+                    (l % 2 == 0).then(|| [v(), v(), v()])
+                }
+            });
+            let o = v() * 3.0;
+            let d = ((tri[0] + tri[1] + tri[2]) / 3.0 - o).normalize();
+            let shear = RayShear::new(o, d);
+            let mut expect = None;
+            let mut tm = f32::INFINITY;
+            for (l, t) in tris.iter().enumerate() {
+                if let Some((t, b1, b2)) =
+                    t.and_then(|[a, b, c]| triangle::intersect(&shear, tm, a, b, c))
+                {
+                    if t < tm {
+                        tm = t;
+                        expect = Some((l, t.to_bits(), b1.to_bits(), b2.to_bits()));
+                    }
+                }
+            }
+            let bits = |h: Option<(usize, f32, Vec2)>| {
+                h.map(|h| (h.0, h.1.to_bits(), h.2.x.to_bits(), h.2.y.to_bits()))
+            };
+            let a = TrianglePacket::new(std::array::from_fn(|l| tris[l]));
+            let r4 = PacketRay::new(&shear);
+            if set[0] < 4 && set[1] < 4 {
+                let mut e4 = None;
+                let mut tm = f32::INFINITY;
+                for (l, t) in tris[..4].iter().enumerate() {
+                    if let Some((t, b1, b2)) =
+                        t.and_then(|[a, b, c]| triangle::intersect(&shear, tm, a, b, c))
+                    {
+                        if t < tm {
+                            tm = t;
+                            e4 = Some((l, t.to_bits(), b1.to_bits(), b2.to_bits()));
+                        }
+                    }
+                }
+                assert_eq!(bits(a.closest_hit(&r4, &shear, f32::INFINITY)), e4);
+                checked += e4.is_some_and(|e| e.0 == set[0]) as u32;
+            }
+            #[cfg(target_arch = "x86_64")]
+            if crate::geometry::simd8::available() {
+                let b = TrianglePacket::new(std::array::from_fn(|l| tris[4 + l]));
+                // SAFETY: AVX2 was detected.
+                let got = unsafe {
+                    let r8 = PacketRay::<crate::geometry::simd8::F8>::broadcast(&shear);
+                    TrianglePacket::closest_hit_pair([&a, &b], &r8, &shear, f32::INFINITY)
+                };
+                assert_eq!(bits(got), expect);
+                checked += expect.is_some_and(|e| e.0 == set[0]) as u32;
+            }
+        }
+        // Most rays aimed at the duplicated triangle hit it first.
+        assert!(checked > 2000, "{checked}");
+    }
+
+    /// Lanes whose edge functions overflow (NaN determinant) answer what
+    /// the scalar test answers too, `any_hit` included (where the scalar
+    /// test reports a NaN distance as a hit).
+    #[test]
+    fn overflowing_lanes_match_the_scalar_test() {
+        let mut rng = Pcg32::new(13, 8);
+        let mut v = || Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32()) * 2.0 - 1.0;
+        let (mut nan_any, mut hits) = (0, 0);
+        for i in 0..4000 {
+            // Vertices near 1e19-1e20: the edge functions' products overflow.
+            let big = [1e19f32, 3e19, 1e20][i % 3];
+            let tris: [[Vec3; 3]; 4] = std::array::from_fn(|l| {
+                let s = if l % 2 == 0 { big } else { 1.0 };
+                [v() * s, v() * s, v() * s]
+            });
+            let o = v();
+            let d = (v() - o).normalize();
+            let shear = RayShear::new(o, d);
+            let r = PacketRay::new(&shear);
+            let packet = TrianglePacket::new(tris.map(Some));
+            let mut expect = None;
+            let mut tm = f32::INFINITY;
+            for (l, [a, b, c]) in tris.iter().enumerate() {
+                if let Some((t, b1, b2)) = triangle::intersect(&shear, tm, *a, *b, *c) {
+                    if t < tm {
+                        tm = t;
+                        expect = Some((l, t.to_bits(), b1.to_bits(), b2.to_bits()));
+                    }
+                }
+            }
+            let got = packet.closest_hit(&r, &shear, f32::INFINITY);
+            assert_eq!(
+                got.map(|g| (g.0, g.1.to_bits(), g.2.x.to_bits(), g.2.y.to_bits())),
+                expect
+            );
+            let any = tris
+                .iter()
+                .any(|[a, b, c]| triangle::intersect(&shear, f32::INFINITY, *a, *b, *c).is_some());
+            assert_eq!(packet.any_hit(&r, &shear, f32::INFINITY), any);
+            nan_any += tris.iter().any(|[a, b, c]| {
+                triangle::intersect(&shear, f32::INFINITY, *a, *b, *c).is_some_and(|h| h.0.is_nan())
+            }) as u32;
+            hits += expect.is_some() as u32;
+        }
+        assert!(nan_any > 100 && hits > 100, "{nan_any} {hits}");
     }
 
     #[test]
