@@ -111,10 +111,29 @@ struct RayBoxes {
     /// `−(o · 1/d)` moved down (near planes) and up (far planes).
     near_c: [F8; 3],
     far_c: [F8; 3],
-    /// Byte offsets in `Node8::planes` of the near and far plane rows.
-    near: [usize; 3],
-    far: [usize; 3],
+    /// Byte offsets in `Node8::planes` of the near planes (x, y, z) and
+    /// then the far planes.
+    rows: &'static [usize; 6],
 }
+
+/// [`RayBoxes::rows`] by the sign bits of `1/d` (bit `a`: axis `a`
+/// negative, where the max plane is the near one): a table, cheaper than
+/// the bit arithmetic per ray.
+const PLANE_ROWS: [[usize; 6]; 8] = {
+    let mut t = [[0; 6]; 8];
+    let mut m = 0;
+    while m < 8 {
+        let mut a = 0;
+        while a < 3 {
+            let neg = (m >> a) & 1;
+            t[m][a] = ROW * (2 * a + neg);
+            t[m][3 + a] = ROW * (2 * a + 1 - neg);
+            a += 1;
+        }
+        m += 1;
+    }
+    t
+};
 
 impl RayBoxes {
     /// # Safety
@@ -125,7 +144,7 @@ impl RayBoxes {
         // By the sign of 1/d, so that d = -0 (1/d = -inf) picks max as near.
         // (The sign bit: it differs from `1/d < 0` only where 1/d is -0 or
         // NaN, where both planes give the same distances, ±0 or NaN.)
-        let neg = inv.is_negative_bitmask() as usize;
+        let neg = inv.is_negative_bitmask() as usize & 7;
         let inv = inv.clamp(Vec3A::splat(-MAX_INV_D), Vec3A::splat(MAX_INV_D));
         let o = Vec3A::from(ray.o);
         let q = o * inv;
@@ -136,8 +155,8 @@ impl RayBoxes {
             inv_d: s3(inv),
             near_c: s3(nc),
             far_c: s3(fc),
-            near: std::array::from_fn(|a| ROW * (2 * a + (neg >> a & 1))),
-            far: std::array::from_fn(|a| ROW * (2 * a + 1 - (neg >> a & 1))),
+            // SAFETY: `neg < 8`.
+            rows: unsafe { PLANE_ROWS.get_unchecked(neg) },
         }
     }
 
@@ -150,8 +169,8 @@ impl RayBoxes {
         // those of rows of `planes`.
         let ld = |off: usize| unsafe { F8::load(&*(p.add(off) as *const [f32; 8])) };
         let splat = |x: f32| unsafe { F8::splat(x) };
-        let near = |a: usize| ld(self.near[a]).mul_add(self.inv_d[a], self.near_c[a]);
-        let far = |a: usize| ld(self.far[a]).mul_add(self.inv_d[a], self.far_c[a]);
+        let near = |a: usize| ld(self.rows[a]).mul_add(self.inv_d[a], self.near_c[a]);
+        let far = |a: usize| ld(self.rows[3 + a]).mul_add(self.inv_d[a], self.far_c[a]);
         let (nx, ny, nz) = (near(0), near(1), near(2));
         let (fx, fy, fz) = (far(0), far(1), far(2));
         let t0 = nx.max(ny.max(nz.max(splat(0.0))));
@@ -237,6 +256,41 @@ unsafe fn descend(
     }
     *sp -= 1;
     stack.get_unchecked(*sp).assume_init() as u32
+}
+
+/// [`descend`] for the any-hit query, whose answer does not depend on the
+/// order: the nearest hit child is next, as in [`descend`], the others are
+/// pushed unsorted (the same order where two children are hit, the most
+/// common case; a full sort costs more than it saves here).
+///
+/// # Safety
+/// `stack` must have room for `WIDTH - 1` more entries above `sp`.
+#[inline(always)]
+unsafe fn descend_any(
+    node: &Node8,
+    t0: F8,
+    mut m: u32,
+    stack: &mut [MaybeUninit<u64>; STACK],
+    sp: &mut usize,
+) -> u32 {
+    let mut near = m.trailing_zeros() as usize;
+    m &= m - 1;
+    if m == 0 {
+        return *node.child.get_unchecked(near);
+    }
+    let d = t0.to_array();
+    while m != 0 {
+        let mut i = m.trailing_zeros() as usize;
+        m &= m - 1;
+        if d.get_unchecked(i) < d.get_unchecked(near) {
+            std::mem::swap(&mut i, &mut near);
+        }
+        stack
+            .get_unchecked_mut(*sp)
+            .write(*node.child.get_unchecked(i) as u64);
+        *sp += 1;
+    }
+    *node.child.get_unchecked(near)
 }
 
 /// Asks the cache for the cache lines holding the `bytes` bytes at `p` (a
@@ -521,7 +575,7 @@ impl Bvh8 {
                     if PREFETCH {
                         self.prefetch_children(node, m, packets);
                     }
-                    cur = descend(node, t0, m, &mut stack, &mut sp);
+                    cur = descend_any(node, t0, m, &mut stack, &mut sp);
                     continue;
                 }
             } else {

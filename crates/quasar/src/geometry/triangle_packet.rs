@@ -126,7 +126,8 @@ unsafe fn test<V: Lanes>(rows: &[&[[f32; 4]; 9]], r: &PacketRay<V>, t_max: f32) 
     let unused = V::load_rows(rows, 0).is_nan();
     let det = e0 + e1 + e2;
     // Lanes with an edge function of zero, and the rare used lanes whose
-    // determinant is NaN (overflowing products), go to the scalar test.
+    // determinant is NaN (overflowing products), go to the scalar test
+    // (unused lanes, all NaN, are rejected with them, never tested).
     // On every other lane no edge function is zero or NaN, so the scalar
     // test's sign rejection (some e < 0 and some e > 0) is `mixed`, the
     // determinant has the edge functions' common sign (never zero), and
@@ -135,14 +136,15 @@ unsafe fn test<V: Lanes>(rows: &[&[[f32; 4]; 9]], r: &PacketRay<V>, t_max: f32) 
     // instructions.
     let scalar = e0.eq(zero) | e1.eq(zero) | e2.eq(zero) | det.is_nan();
     let fallback = scalar.and_not(unused);
-    let mixed = e0.min(e1).min(e2).lt(zero) & e0.max(e1).max(e2).gt(zero);
+    let (e_min, e_max) = (e0.min(e1).min(e2), e0.max(e1).max(e2));
+    let mixed = e_min.lt(zero) & e_max.gt(zero);
     az = az * sz;
     bz = bz * sz;
     cz = cz * sz;
     let t_scaled = e0 * az + e1 * bz + e2 * cz;
     let ts = t_scaled.flip_sign(det);
     let tmd = V::splat(t_max) * det.abs();
-    let mut reject = unused | scalar | mixed | ts.le(zero) | ts.gt(tmd);
+    let mut reject = scalar | mixed | ts.le(zero) | ts.gt(tmd);
     let all = (1u32 << V::N) - 1;
     // Cheap exit: most packets a ray reaches it misses entirely.
     let fallback = fallback.bits();
@@ -170,7 +172,9 @@ unsafe fn test<V: Lanes>(rows: &[&[[f32; 4]; 9]], r: &PacketRay<V>, t_max: f32) 
     let delta_y = g5 * (max_yt + max_zt);
     let delta_e = V::splat(2.0)
         * (V::splat(gamma(2)) * max_xt * max_yt + delta_y * max_xt + delta_x * max_yt);
-    let max_e = e0.abs().max(e1.abs()).max(e2.abs());
+    // The largest |e| is that of the smallest or the largest e (the same
+    // value as the scalar test's maximum; lanes with NaN are rejected).
+    let max_e = e_min.abs().max(e_max.abs());
     let delta_t = V::splat(3.0)
         * (V::splat(gamma(3)) * max_e * max_zt + delta_e * max_zt + delta_z * max_e)
         * inv_det.abs();
