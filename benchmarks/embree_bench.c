@@ -3,7 +3,9 @@
  * `--dump-triangles` writes, so that both libraries answer exactly the same
  * queries. Prints JSON: build time (1 and N build threads) and the best of
  * REPEAT passes in Mrays/s for each batch, on 1 and on THREADS threads,
- * with the number of rays that hit.
+ * with the number of rays that hit; and, for reference, one thread tracing
+ * the batch in packets of 16 consecutive rays (`rtcIntersect16`), the API a
+ * wavefront renderer uses.
  *
  *   cc -O2 -o embree_bench embree_bench.c -lembree3 -lpthread
  *   ./embree_bench TRIANGLES RAYS [THREADS [REPEAT]]
@@ -65,9 +67,44 @@ typedef struct {
   const Ray *rays;
   size_t n;
   int occlusion;
+  int packet; /* 1: rtcIntersect16/rtcOccluded16 on 16 consecutive rays */
   atomic_size_t next;
   atomic_size_t hits;
 } Job;
+
+/* Rays [start, end) in packets of 16 (the last one masked), as a wavefront
+ * renderer such as Mitsuba 3's llvm variants hands them to Embree. */
+static size_t trace_packets(const Job *job, struct RTCIntersectContext *ctx, size_t start,
+                            size_t end) {
+  size_t hits = 0;
+  for (size_t i = start; i < end; i += 16) {
+    int valid[16] __attribute__((aligned(64)));
+    struct RTCRayHit16 rh __attribute__((aligned(64)));
+    memset(&rh, 0, sizeof rh);
+    for (int k = 0; k < 16; k++) {
+      valid[k] = i + k < end ? -1 : 0;
+      const Ray *r = &job->rays[i + k < end ? i + k : i];
+      rh.ray.org_x[k] = r->o[0];
+      rh.ray.org_y[k] = r->o[1];
+      rh.ray.org_z[k] = r->o[2];
+      rh.ray.dir_x[k] = r->d[0];
+      rh.ray.dir_y[k] = r->d[1];
+      rh.ray.dir_z[k] = r->d[2];
+      rh.ray.tnear[k] = r->tmin;
+      rh.ray.tfar[k] = r->tmax;
+      rh.ray.mask[k] = 0xffffffffu;
+      rh.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
+    }
+    if (job->occlusion) {
+      rtcOccluded16(valid, job->scene, ctx, &rh.ray);
+      for (int k = 0; k < 16; k++) hits += valid[k] && rh.ray.tfar[k] < 0.0f;
+    } else {
+      rtcIntersect16(valid, job->scene, ctx, &rh);
+      for (int k = 0; k < 16; k++) hits += valid[k] && rh.hit.geomID[k] != RTC_INVALID_GEOMETRY_ID;
+    }
+  }
+  return hits;
+}
 
 static void *worker(void *arg) {
   Job *job = arg;
@@ -78,6 +115,10 @@ static void *worker(void *arg) {
     size_t start = atomic_fetch_add(&job->next, 1024);
     if (start >= job->n) break;
     size_t end = start + 1024 < job->n ? start + 1024 : job->n;
+    if (job->packet) {
+      hits += trace_packets(job, &ctx, start, end);
+      continue;
+    }
     for (size_t i = start; i < end; i++) {
       const Ray *r = &job->rays[i];
       if (job->occlusion) {
@@ -108,11 +149,11 @@ static void *worker(void *arg) {
 }
 
 /* Best-of-repeat Mrays/s; *hits gets the hit count. */
-static double trace(RTCScene s, const Ray *rays, size_t n, int occlusion, int threads,
-                    int repeat, size_t *hits) {
+static double trace(RTCScene s, const Ray *rays, size_t n, int occlusion, int packet,
+                    int threads, int repeat, size_t *hits) {
   double best = 1e30;
   for (int k = 0; k < repeat; k++) {
-    Job job = {s, rays, n, occlusion, 0, 0};
+    Job job = {s, rays, n, occlusion, packet, 0, 0};
     pthread_t t[64];
     double t0 = now();
     for (int i = 1; i < threads; i++) pthread_create(&t[i], NULL, worker, &job);
@@ -180,10 +221,13 @@ int main(int argc, char **argv) {
     if (!rays) continue;
     size_t n = rbytes / sizeof(Ray), h1 = 0, hn = 0;
     int occ = b == 2;
-    double one = trace(scene, rays, n, occ, 1, repeat, &h1);
-    double many = trace(scene, rays, n, occ, threads, repeat, &hn);
-    printf("%s\n    \"%s\": %.4f,\n    \"%s_1t\": %.4f", first ? "" : ",", names[b], many,
-           names[b], one);
+    double one = trace(scene, rays, n, occ, 0, 1, repeat, &h1);
+    double many = trace(scene, rays, n, occ, 0, threads, repeat, &hn);
+    size_t hp = 0;
+    double packet = trace(scene, rays, n, occ, 1, 1, repeat, &hp);
+    if (hp != h1) fprintf(stderr, "%s: packets hit %zu rays, single rays %zu\n", names[b], hp, h1);
+    printf("%s\n    \"%s\": %.4f,\n    \"%s_1t\": %.4f,\n    \"%s_packet16_1t\": %.4f",
+           first ? "" : ",", names[b], many, names[b], one, names[b], packet);
     char buf[128];
     snprintf(buf, sizeof buf, "%s\n    \"%s\": {\"rays\": %zu, \"hits\": %zu}",
              first ? "" : ",", names[b], n, h1);

@@ -11,7 +11,10 @@ system `cc` against Debian's libembree-dev) traces the very same rays. The
 two alternate for `--rounds` rounds (Quasar, Embree, Quasar, ...), and the
 median of each figure over the rounds is reported with the ratio
 Quasar / Embree (above 1: Quasar is faster; for build times below 1 is
-faster). The load average is printed with every round: on a shared machine
+faster). For reference, a row per batch also sets Quasar's single rays
+against Embree tracing the batch in packets of 16 (`rtcIntersect16`, the
+API wavefront renderers such as Mitsuba 3's llvm variants use). `--mesh`
+also takes a Mitsuba scene (`scenes/cornell-box.xml`): its triangles. The load average is printed with every round: on a shared machine
 only ratios measured side by side mean much. `--baseline QUASAR` times a
 second Quasar binary (an older build, say) on the same rays in the same
 rounds (Quasar, baseline, Embree, ...), so a change is measured against both
@@ -123,6 +126,13 @@ def main():
                     e = median([r["mrays_per_s"][key] for r in theirs])
                     o = median([r["mrays_per_s"][key] for r in olds])
                     rows.append((f"{b} Mrays/s, {label}", q, e, q / e, o, o / e))
+                if all(b + "_packet16_1t" in r["mrays_per_s"] for r in theirs):
+                    # Reference only: Embree's 16-ray packet API (what a
+                    # wavefront renderer calls) against Quasar's single rays.
+                    q = median([r["mrays_per_s"][b + "_1t"] for r in ours])
+                    e = median([r["mrays_per_s"][b + "_packet16_1t"] for r in theirs])
+                    o = median([r["mrays_per_s"][b + "_1t"] for r in olds])
+                    rows.append((f"{b}, 1 thread, Embree 16-packets", q, e, q / e, o, o / e))
             qb = median([r["build_ms"] for r in ours])
             eb1 = median([r["build_ms_1t"] for r in theirs])
             eb = median([r["build_ms"] for r in theirs])

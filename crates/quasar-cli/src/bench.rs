@@ -1,8 +1,10 @@
 //! `quasar bench`: ray-casting throughput on a mesh (`bench rays`) and the
 //! speed of the full path tracer on a scene (`bench render`).
 //!
-//! `bench rays` builds the scene's BVH over one mesh and times three ray
-//! batches, single-threaded and on every thread of the pool:
+//! `bench rays` builds the scene's BVH over one mesh (or over all the
+//! triangles of a Mitsuba scene, `--mesh scene.xml`: the rooms path tracing
+//! spends its rays in) and times three ray batches, single-threaded and on
+//! every thread of the pool:
 //!
 //! - *primary*: coherent camera rays, 1024×1024 in 8×8 tiles, from a
 //!   pinhole outside the mesh's bounding sphere looking at its centre;
@@ -54,7 +56,8 @@ enum BenchCommand {
 /// Arguments of `quasar bench rays`.
 #[derive(Args)]
 struct RaysArgs {
-    /// The mesh (.obj or .ply).
+    /// The mesh (.obj or .ply), or a Mitsuba scene (.xml), whose triangle
+    /// meshes are traced as one (analytic shapes are left out).
     #[arg(long)]
     mesh: PathBuf,
     /// Split every triangle into four this many times (midpoint
@@ -120,19 +123,50 @@ pub fn bench(args: BenchArgs) -> Result<(), Failure> {
     }
 }
 
-fn load_mesh(path: &Path) -> Result<MeshData, Failure> {
+/// The triangles of `path`: a mesh file, or every triangle mesh of a
+/// Mitsuba scene (with the number of analytic shapes left out).
+fn load_mesh(path: &Path) -> Result<(MeshData, usize), Failure> {
     let ext = path
         .extension()
         .map(|e| e.to_string_lossy().to_ascii_lowercase())
         .unwrap_or_default();
     match ext.as_str() {
-        "obj" => Ok(load_obj(path)?),
-        "ply" => Ok(load_ply(path)?),
+        "obj" => Ok((load_obj(path)?, 0)),
+        "ply" => Ok((load_ply(path)?, 0)),
+        "xml" => {
+            let loaded = load_scene_file(path, &LoadOptions::default())?;
+            Ok(scene_triangles(&loaded.scene.shapes))
+        }
         _ => Err(Failure::usage(format!(
-            "{}: a mesh must be .obj or .ply",
+            "{}: a mesh must be .obj, .ply or a scene .xml",
             path.display()
         ))),
     }
+}
+
+/// The triangles of every mesh among `shapes`, in world space, as one
+/// mesh; and how many analytic shapes (spheres, disks) were left out,
+/// since the peer harness traces triangles only.
+fn scene_triangles(shapes: &[Shape]) -> (MeshData, usize) {
+    let mut data = MeshData {
+        positions: vec![],
+        normals: None,
+        uvs: None,
+        indices: vec![],
+    };
+    let mut skipped = 0;
+    for shape in shapes {
+        match &shape.geometry {
+            ShapeGeometry::Mesh(m) => {
+                let base = data.positions.len() as u32;
+                data.positions.extend_from_slice(&m.positions);
+                data.indices
+                    .extend(m.indices.iter().map(|t| t.map(|i| base + i)));
+            }
+            _ => skipped += 1,
+        }
+    }
+    (data, skipped)
 }
 
 /// Splits each triangle into four at its edge midpoints (vertices on
@@ -318,7 +352,7 @@ fn bench_rays(args: RaysArgs) -> Result<(), Failure> {
             "--bvh-width 8 needs a CPU with AVX2 and FMA",
         ));
     }
-    let data = load_mesh(&args.mesh)?;
+    let (data, skipped) = load_mesh(&args.mesh)?;
     let (mut positions, mut indices) = (data.positions, data.indices);
     for _ in 0..args.subdivide {
         (positions, indices) = subdivide(&positions, &indices);
@@ -415,6 +449,7 @@ fn bench_rays(args: RaysArgs) -> Result<(), Failure> {
         let out = serde_json::json!({
             "mesh": args.mesh.display().to_string(),
             "triangles": triangles,
+            "analytic_shapes_skipped": skipped,
             "build_ms": build_ms,
             "threads": threads,
             "bvh_width": if scene.bvh_width() == BvhWidth::Eight { 8 } else { 4 },
@@ -438,6 +473,9 @@ fn bench_rays(args: RaysArgs) -> Result<(), Failure> {
             scene.bvh().node_count(),
             scene.bvh().mean_fill(),
         );
+        if skipped > 0 {
+            println!("({skipped} analytic shapes of the scene left out: triangles only)");
+        }
         println!("batch        rays     hit%   Mrays/s 1 thread   Mrays/s {threads} threads");
         for &(name, many, one, h, n) in &figures {
             println!(
