@@ -79,3 +79,57 @@ fn bench_rays_reports_and_round_trips_its_batches() {
     let out = quasar(&["bench", "rays", "--mesh", "cube.txt"], &d);
     assert_eq!(out.status.code(), Some(2));
 }
+
+/// `--mesh scene.xml` traces the scene's triangles in world space (the
+/// cube's 12 and the moved rectangle's 2) and counts the sphere it leaves
+/// out; a malformed scene is a usage error.
+#[test]
+fn bench_rays_takes_a_scenes_triangles() {
+    let d = temp_dir("rays-scene");
+    let scene = r#"<scene version="3.0.0">
+  <shape type="cube"/>
+  <shape type="rectangle">
+    <transform name="to_world"><translate x="5" y="0" z="0"/></transform>
+  </shape>
+  <shape type="sphere"><float name="radius" value="0.5"/></shape>
+</scene>"#;
+    std::fs::write(d.join("s.xml"), scene).unwrap();
+    let a = json(&quasar(
+        &[
+            "bench",
+            "rays",
+            "--mesh",
+            "s.xml",
+            "--count",
+            "500",
+            "--repeat",
+            "1",
+            "--threads",
+            "1",
+            "--json",
+            "--dump-triangles",
+            "t.bin",
+        ],
+        &d,
+    ));
+    assert_eq!(a["triangles"], 14);
+    assert_eq!(a["analytic_shapes_skipped"], 1);
+    let bytes = std::fs::read(d.join("t.bin")).unwrap();
+    assert_eq!(bytes.len(), 14 * 36);
+    let xs: Vec<f32> = bytes
+        .chunks_exact(4)
+        .map(|b| f32::from_le_bytes(b.try_into().unwrap()))
+        .step_by(3)
+        .collect();
+    let max_x = xs.iter().cloned().fold(f32::MIN, f32::max);
+    assert_eq!(max_x, 6.0, "the rectangle is moved to x = 5 (half-width 1)");
+
+    std::fs::write(
+        d.join("bad.xml"),
+        "<scene version=\"3.0.0\"><shape type=\"cube\">",
+    )
+    .unwrap();
+    let out = quasar(&["bench", "rays", "--mesh", "bad.xml"], &d);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("bad.xml"));
+}
