@@ -8,7 +8,8 @@
 //! entries `⌊u n⌋` and `⌊u n⌋ + 1`, usually one or two cells apart. The
 //! search inside the bracket finds exactly the cell a binary search over
 //! the whole table finds, in a few cache lines instead of `log2 n` scattered
-//! ones (an environment map's rows are 4 KiB of `f64` each).
+//! ones (an environment map's rows are 4 KiB of `f64` each). Each cell's
+//! sum, weight and guide entry share 16 bytes, so those lines are few.
 //!
 //! ```
 //! use glam::Vec2;
@@ -31,36 +32,58 @@ fn clean(w: f32) -> f32 {
     }
 }
 
-/// Appends the running sums of `weights` (`n + 1` values from 0) to `cdf`
-/// and the guide table (`n + 1` entries) to `guide`.
-fn push_tables(weights: &[f32], cdf: &mut Vec<f64>, guide: &mut Vec<u32>) {
+/// One entry of a table of `n` cells: the cumulative weight below cell
+/// `i`, cell `i`'s weight (0 for the closing entry `n`, whose `cdf` is the
+/// total) and guide entry `i`. Side by side, the bracket check, the search
+/// and the remainder read the same one or two cache lines, where three
+/// parallel arrays (`f64` sums, weights, guides) cost a dependent miss each
+/// once a table outgrows the cache (an environment map's).
+#[derive(Clone, Copy, Debug, Default)]
+#[repr(C, align(16))]
+struct Entry {
+    cdf: f64,
+    weight: f32,
+    guide: u32,
+}
+
+/// Appends the table of `weights` (`n + 1` entries): running sums from 0
+/// and the guide table.
+fn push_table(weights: &[f32], table: &mut Vec<Entry>) {
     let n = weights.len();
-    let start = cdf.len();
+    let start = table.len();
     let mut acc = 0.0f64;
-    cdf.push(0.0);
     for &w in weights {
+        table.push(Entry {
+            cdf: acc,
+            weight: w,
+            guide: 0,
+        });
         acc += w as f64;
-        cdf.push(acc);
     }
-    let cdf = &cdf[start..];
+    table.push(Entry {
+        cdf: acc,
+        weight: 0.0,
+        guide: 0,
+    });
+    let t = &mut table[start..];
     // guide[k]: the first cell i with cdf[i + 1] > k / n · total (n when
     // none), the cell a search for that target returns.
     let mut i = 0usize;
     for k in 0..=n {
-        let t = acc * k as f64 / n.max(1) as f64;
-        while i < n && cdf[i + 1] <= t {
+        let target = acc * k as f64 / n.max(1) as f64;
+        while i < n && t[i + 1].cdf <= target {
             i += 1;
         }
-        guide.push(i as u32);
+        t[k].guide = i as u32;
     }
 }
 
-/// Inverts one table: `cdf` (`n + 1` running sums), `weights` (`n`),
-/// `guide` (`n + 1`). Same contract as [`Distribution1D::sample`].
+/// Inverts one table (`n + 1` entries, `n >= 1`). Same contract as
+/// [`Distribution1D::sample`].
 #[inline]
-fn invert(cdf: &[f64], weights: &[f32], guide: &[u32], u: f32) -> Option<(usize, f32, f32)> {
-    let n = weights.len();
-    let total = cdf[n];
+fn invert(table: &[Entry], u: f32) -> Option<(usize, f32, f32)> {
+    let n = table.len() - 1;
+    let total = table[n].cdf;
     if !(total > 0.0) {
         return None;
     }
@@ -69,19 +92,19 @@ fn invert(cdf: &[f64], weights: &[f32], guide: &[u32], u: f32) -> Option<(usize,
     // the guide entries that bracket it (checked, so rounding in the
     // bucket index can only cost a full search, never a different cell).
     let k = ((target / total * n as f64) as usize).min(n - 1);
-    let (mut lo, mut hi) = (guide[k] as usize, guide[k + 1] as usize);
-    if !((lo == 0 || cdf[lo] <= target) && (hi >= n || cdf[hi + 1] > target)) {
+    let (mut lo, mut hi) = (table[k].guide as usize, table[k + 1].guide as usize);
+    if !((lo == 0 || table[lo].cdf <= target) && (hi >= n || table[hi + 1].cdf > target)) {
         (lo, hi) = (0, n);
     }
-    let mut i = (lo + cdf[lo + 1..hi + 1].partition_point(|&c| c <= target)).min(n - 1);
-    while weights[i] == 0.0 && i > 0 {
+    let mut i = (lo + table[lo + 1..hi + 1].partition_point(|e| e.cdf <= target)).min(n - 1);
+    while table[i].weight == 0.0 && i > 0 {
         i -= 1;
     }
-    while weights[i] == 0.0 {
+    while table[i].weight == 0.0 {
         i += 1;
     }
-    let w = weights[i] as f64;
-    let frac = ((target - cdf[i]) / w).clamp(0.0, 1.0 - f64::EPSILON / 2.0);
+    let w = table[i].weight as f64;
+    let frac = ((target - table[i].cdf) / w).clamp(0.0, 1.0 - f64::EPSILON / 2.0);
     let frac = (frac as f32).min(1.0 - f32::EPSILON / 2.0);
     Some((i, frac, (w / total) as f32))
 }
@@ -90,47 +113,39 @@ fn invert(cdf: &[f64], weights: &[f32], guide: &[u32], u: f32) -> Option<(usize,
 /// weights, sampled with a reusable remainder.
 #[derive(Clone, Debug, Default)]
 pub struct Distribution1D {
-    /// Running sums of the weights, `cdf[n] = total`.
-    cdf: Vec<f64>,
-    weights: Vec<f32>,
-    /// Guide table, `n + 1` entries (see the module docs).
-    guide: Vec<u32>,
+    /// `n + 1` entries (none for the default, empty distribution).
+    table: Vec<Entry>,
 }
 
 impl Distribution1D {
     /// The distribution of `weights` (negative and NaN weights count as 0).
     pub fn new(weights: &[f32]) -> Self {
         let weights: Vec<f32> = weights.iter().map(|&w| clean(w)).collect();
-        let mut cdf = Vec::with_capacity(weights.len() + 1);
-        let mut guide = Vec::with_capacity(weights.len() + 1);
-        push_tables(&weights, &mut cdf, &mut guide);
-        Distribution1D {
-            cdf,
-            weights,
-            guide,
-        }
+        let mut table = Vec::with_capacity(weights.len() + 1);
+        push_table(&weights, &mut table);
+        Distribution1D { table }
     }
 
     /// Number of cells.
     pub fn len(&self) -> usize {
-        self.weights.len()
+        self.table.len().saturating_sub(1)
     }
 
     /// True when there are no cells.
     pub fn is_empty(&self) -> bool {
-        self.weights.is_empty()
+        self.len() == 0
     }
 
     /// Sum of the weights.
     pub fn total(&self) -> f64 {
-        self.cdf.last().copied().unwrap_or(0.0)
+        self.table.last().map_or(0.0, |e| e.cdf)
     }
 
     /// Probability of cell `i` (0 when the total is 0).
     pub fn pmf(&self, i: usize) -> f32 {
         let t = self.total();
         if t > 0.0 {
-            (self.weights[i] as f64 / t) as f32
+            (self.table[i].weight as f64 / t) as f32
         } else {
             0.0
         }
@@ -141,27 +156,22 @@ impl Distribution1D {
     /// probability. Never returns a cell of zero weight when the total is
     /// positive. None when the total is 0.
     pub fn sample(&self, u: f32) -> Option<(usize, f32, f32)> {
-        if self.weights.is_empty() {
+        if self.is_empty() {
             return None;
         }
-        invert(&self.cdf, &self.weights, &self.guide, u)
+        invert(&self.table, u)
     }
 }
 
 /// A piecewise-constant distribution over a `width × height` grid of cells
 /// (row-major weights), sampled as a marginal over rows then a conditional
-/// over columns. The rows' tables lie in one allocation each (cumulative
-/// sums, weights, guides), row after row.
+/// over columns. The rows' tables lie in one allocation, row after row.
 #[derive(Clone, Debug, Default)]
 pub struct Distribution2D {
     width: usize,
     height: usize,
-    /// `width + 1` running sums per row.
-    row_cdf: Vec<f64>,
-    /// `width + 1` guide entries per row.
-    row_guide: Vec<u32>,
-    /// The weights, row-major.
-    weights: Vec<f32>,
+    /// `width + 1` entries per row.
+    rows: Vec<Entry>,
     marginal: Distribution1D,
 }
 
@@ -170,19 +180,16 @@ impl Distribution2D {
     pub fn new(weights: &[f32], width: usize, height: usize) -> Self {
         assert_eq!(weights.len(), width * height);
         let weights: Vec<f32> = weights.iter().map(|&w| clean(w)).collect();
-        let mut row_cdf = Vec::with_capacity((width + 1) * height);
-        let mut row_guide = Vec::with_capacity((width + 1) * height);
+        let mut rows = Vec::with_capacity((width + 1) * height);
         let mut totals = Vec::with_capacity(height);
         for row in weights.chunks(width.max(1)).take(height) {
-            push_tables(row, &mut row_cdf, &mut row_guide);
-            totals.push(*row_cdf.last().unwrap() as f32);
+            push_table(row, &mut rows);
+            totals.push(rows.last().unwrap().cdf as f32);
         }
         Distribution2D {
             width,
             height,
-            row_cdf,
-            row_guide,
-            weights,
+            rows,
             marginal: Distribution1D::new(&totals),
         }
     }
@@ -204,14 +211,9 @@ impl Distribution2D {
         let Some((j, fy, py)) = self.marginal.sample(u.y) else {
             return ((0, 0), u, 0.0);
         };
-        let (w, s) = (self.width, self.width + 1);
-        let (i, fx, px) = invert(
-            &self.row_cdf[j * s..(j + 1) * s],
-            &self.weights[j * w..(j + 1) * w],
-            &self.row_guide[j * s..(j + 1) * s],
-            u.x,
-        )
-        .expect("row of positive weight");
+        let s = self.width + 1;
+        let (i, fx, px) =
+            invert(&self.rows[j * s..(j + 1) * s], u.x).expect("row of positive weight");
         ((i, j), Vec2::new(fx, fy), px * py)
     }
 
@@ -219,7 +221,7 @@ impl Distribution2D {
     pub fn pmf(&self, i: usize, j: usize) -> f32 {
         let t = self.total();
         if t > 0.0 {
-            (self.weights[j * self.width + i] as f64 / t) as f32
+            (self.rows[j * (self.width + 1) + i].weight as f64 / t) as f32
         } else {
             0.0
         }
@@ -239,17 +241,17 @@ mod tests {
             return None;
         }
         let target = (u as f64).clamp(0.0, 1.0) * total;
-        let mut i = d.cdf[1..]
-            .partition_point(|&c| c <= target)
-            .min(d.len() - 1);
-        while d.weights[i] == 0.0 && i > 0 {
+        let cdf: Vec<f64> = d.table.iter().map(|e| e.cdf).collect();
+        let weights: Vec<f32> = d.table.iter().map(|e| e.weight).collect();
+        let mut i = cdf[1..].partition_point(|&c| c <= target).min(d.len() - 1);
+        while weights[i] == 0.0 && i > 0 {
             i -= 1;
         }
-        while d.weights[i] == 0.0 {
+        while weights[i] == 0.0 {
             i += 1;
         }
-        let w = d.weights[i] as f64;
-        let frac = ((target - d.cdf[i]) / w).clamp(0.0, 1.0 - f64::EPSILON / 2.0);
+        let w = weights[i] as f64;
+        let frac = ((target - cdf[i]) / w).clamp(0.0, 1.0 - f64::EPSILON / 2.0);
         let frac = (frac as f32).min(1.0 - f32::EPSILON / 2.0);
         Some((i, frac, (w / total) as f32))
     }
@@ -272,7 +274,7 @@ mod tests {
             // The ends and values on cell boundaries.
             us.extend([0.0, 1.0, 1.0 - f32::EPSILON, 0.5]);
             for k in 0..weights.len().min(200) {
-                us.push((d.cdf[k + 1] / d.total()) as f32);
+                us.push((d.table[k + 1].cdf / d.total()) as f32);
             }
             for u in us {
                 assert_eq!(d.sample(u), reference(&d, u), "u = {u}");
