@@ -1,10 +1,12 @@
 //! Four triangles stored lane by lane (SoA) and intersected at once with
 //! the watertight test of [`super::triangle`], written lane-wise with
 //! [`F4`] so that every lane computes exactly what the scalar test does
-//! (same operations in the same order, no fused multiply-add): hits,
-//! distances and barycentrics are bit-identical. The rare lane whose edge
-//! function rounds to zero is handed to the scalar test, which redoes it in
-//! double precision. Unused lanes hold NaN and never hit.
+//! (the same arithmetic in the same order, no fused multiply-add; the
+//! rejection tests regrouped into fewer instructions that decide the same):
+//! hits, distances and barycentrics are bit-identical. The rare lane whose
+//! edge function rounds to zero, or whose determinant overflows to NaN, is
+//! handed to the scalar test, which redoes it in double precision. Unused
+//! lanes hold NaN and never hit.
 //!
 //! ```
 //! use glam::Vec3;
