@@ -320,13 +320,13 @@ impl Shape {
         self.surface_with(i, ray, t, coords, true)
     }
 
-    /// [`Shape::surface`], with the uv of spheres and disks left at zero
-    /// unless `uv` (they cost an `atan2` and an `acos` or a square root; a
-    /// mesh's interpolated uv is cheap and always there).
+    /// [`Shape::surface`], with the uv left at zero unless `uv` (a sphere's
+    /// and a disk's cost an `atan2` and an `acos` or a square root, a
+    /// mesh's three uv reads and their interpolation).
     #[inline]
     pub fn surface_with(&self, i: u32, ray: &Ray, t: f32, coords: Vec2, uv: bool) -> SurfaceHit {
         let mut hit = match &self.geometry {
-            ShapeGeometry::Mesh(m) => mesh_surface(m, i, coords),
+            ShapeGeometry::Mesh(m) => mesh_surface(m, i, coords, uv),
             ShapeGeometry::Sphere(s) => {
                 // Reproject onto the sphere: o + t d carries the error of t.
                 let p0 = ray.at(t);
@@ -660,6 +660,7 @@ fn disk_surface(d: &Disk, local: Vec3, with_uv: bool) -> SurfaceHit {
 
 /// The point and geometric normal [`mesh_surface`] gives, without the
 /// shading frame and uv (what area sampling needs).
+#[inline]
 fn mesh_point(m: &TriangleMesh, i: u32, b: Vec2) -> (Vec3, Vec3) {
     let [i0, i1, i2] = m.indices[i as usize];
     let (p0, p1, p2) = m.vertices(i);
@@ -699,12 +700,16 @@ fn triangle_normal_dpdu(m: &TriangleMesh, i: u32) -> (Vec3, Vec3) {
     (n, dpdu)
 }
 
-fn mesh_surface(m: &TriangleMesh, i: u32, b: Vec2) -> SurfaceHit {
+/// The surface point at barycentrics `b` of triangle `i`; its uv only when
+/// `with_uv` (zero otherwise).
+#[inline]
+fn mesh_surface(m: &TriangleMesh, i: u32, b: Vec2, with_uv: bool) -> SurfaceHit {
     let [i0, i1, i2] = m.indices[i as usize];
     let (p0, p1, p2) = m.vertices(i);
     let b0 = 1.0 - b.x - b.y;
     let p = b0 * p0 + b.x * p1 + b.y * p2;
     let uv = match &m.uvs {
+        _ if !with_uv => Vec2::ZERO,
         Some(uvs) => {
             let (t0, t1, t2) = (uvs[i0 as usize], uvs[i1 as usize], uvs[i2 as usize]);
             b0 * t0 + b.x * t1 + b.y * t2

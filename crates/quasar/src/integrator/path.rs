@@ -276,12 +276,11 @@ impl Tracer<'_, '_, '_> {
         };
         let frame = hit.shading;
         let wi = frame.to_local(wi_world);
-        self.stream.seek(self.branching.block(st.depth, edge));
-        let u_light = self.stream.next_1d();
-        let u_light_point = self.stream.next_2d();
-        let u_lobe = self.stream.next_1d();
-        let u_dir = self.stream.next_2d();
-        let u_rr = self.stream.next_1d();
+        let u = self
+            .stream
+            .next_bounce(self.branching.block(st.depth, edge));
+        let (u_light, u_light_point) = (u.light_choice, u.light_point);
+        let (u_lobe, u_dir, u_rr) = (u.bsdf_lobe, u.bsdf_direction, u.russian_roulette);
         let beta = st.beta;
 
         // Next-event estimation.

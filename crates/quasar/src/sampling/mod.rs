@@ -245,6 +245,22 @@ pub trait Sampler: Send + Sync {
     }
 }
 
+/// The samples of one bounce, in the order of [`dims`]
+/// ([`SampleStream::next_bounce`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BounceSample {
+    /// Which light next-event estimation picks ([`dims::LIGHT_CHOICE`]).
+    pub light_choice: f32,
+    /// The point on that light ([`dims::LIGHT_POINT`]).
+    pub light_point: Vec2,
+    /// The BSDF lobe ([`dims::BSDF_LOBE`]).
+    pub bsdf_lobe: f32,
+    /// The BSDF direction ([`dims::BSDF_DIRECTION`]).
+    pub bsdf_direction: Vec2,
+    /// The Russian roulette decision ([`dims::RUSSIAN_ROULETTE`]).
+    pub russian_roulette: f32,
+}
+
 /// A PCG32 generator kept at a known dimension, for [`SampleStream`].
 struct SequentialRng {
     /// The generator at dimension 0 (kept for backward seeks).
@@ -343,6 +359,39 @@ impl<'a> SampleStream<'a> {
         v
     }
 
+    /// The [`dims::PER_BOUNCE`] dimensions from `dim` on, as `seek(dim)`
+    /// and then `next_1d`, `next_2d`, `next_1d`, `next_2d`, `next_1d` give
+    /// them (the same values bit for bit), with one position check for a
+    /// sequential generator instead of one per draw.
+    #[inline]
+    pub fn next_bounce(&mut self, dim: u32) -> BounceSample {
+        self.dim = dim;
+        if let Some(rng) = &mut self.rng {
+            let g = rng.at(dim);
+            let mut u = [0.0f32; dims::PER_BOUNCE as usize];
+            for v in &mut u {
+                *v = g.next_f32();
+            }
+            rng.at = dim + dims::PER_BOUNCE;
+            self.dim = dim + dims::PER_BOUNCE;
+            return BounceSample {
+                light_choice: u[0],
+                light_point: Vec2::new(u[1], u[2]),
+                bsdf_lobe: u[3],
+                bsdf_direction: Vec2::new(u[4], u[5]),
+                russian_roulette: u[6],
+            };
+        }
+        // Fields are evaluated in the order written: the order of `dims`.
+        BounceSample {
+            light_choice: self.next_1d(),
+            light_point: self.next_2d(),
+            bsdf_lobe: self.next_1d(),
+            bsdf_direction: self.next_2d(),
+            russian_roulette: self.next_1d(),
+        }
+    }
+
     /// Moves to dimension `dim` (to keep the per-bounce budget fixed).
     #[inline]
     pub fn seek(&mut self, dim: u32) {
@@ -368,5 +417,46 @@ impl<'a> SampleStream<'a> {
     /// The sampler behind this stream.
     pub fn sampler(&self) -> &'a dyn Sampler {
         self.sampler
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn next_bounce_equals_the_single_draws() {
+        // Bit for bit what seek + next_1d / next_2d give, for a sequential
+        // generator (forward skips, backward seeks, consecutive blocks) and
+        // for samplers drawn per dimension (Sobol' pairs).
+        let config = SamplerConfig {
+            spp: 8,
+            resolution: (8, 8),
+            ..Default::default()
+        };
+        let mut warnings = Vec::new();
+        for name in ["independent", "sobol", "zsobol", "stratified"] {
+            let sampler = make_sampler(name, &config, &mut warnings).unwrap();
+            for index in [0u32, 3, 7] {
+                let mut a = SampleStream::new(sampler.as_ref(), (2, 5), index);
+                let mut b = SampleStream::new(sampler.as_ref(), (2, 5), index);
+                a.next_2d();
+                b.next_2d();
+                for dim in [5u32, 12, 19, 40, 9, 9, 16] {
+                    let u = a.next_bounce(dim);
+                    b.seek(dim);
+                    let v = BounceSample {
+                        light_choice: b.next_1d(),
+                        light_point: b.next_2d(),
+                        bsdf_lobe: b.next_1d(),
+                        bsdf_direction: b.next_2d(),
+                        russian_roulette: b.next_1d(),
+                    };
+                    assert_eq!(format!("{u:?}"), format!("{v:?}"), "{name} {index} {dim}");
+                    assert_eq!(a.dimension(), b.dimension());
+                    assert_eq!(a.next_1d().to_bits(), b.next_1d().to_bits());
+                }
+            }
+        }
     }
 }

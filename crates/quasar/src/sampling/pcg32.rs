@@ -55,6 +55,14 @@ impl Pcg32 {
     /// Advances the generator by `delta` steps in O(log delta) (Brown 1994,
     /// "Random number generation with arbitrary strides").
     pub fn advance(&mut self, mut delta: u64) {
+        if delta <= 2 {
+            // The same affine map mod 2^64, a step at a time: cheaper than
+            // the loop for the short skips of a sample stream.
+            for _ in 0..delta {
+                self.state = self.state.wrapping_mul(MULT).wrapping_add(self.inc);
+            }
+            return;
+        }
         let (mut cur_mult, mut cur_plus) = (MULT, self.inc);
         let (mut acc_mult, mut acc_plus) = (1u64, 0u64);
         while delta > 0 {
@@ -100,5 +108,15 @@ mod tests {
         }
         b.advance(1000);
         assert_eq!(a.next_u32(), b.next_u32());
+        // The short skips that step instead of jumping.
+        for delta in 0..6 {
+            let mut c = a.clone();
+            let mut d = a.clone();
+            for _ in 0..delta {
+                c.next_u32();
+            }
+            d.advance(delta);
+            assert_eq!(c.next_u32(), d.next_u32(), "{delta}");
+        }
     }
 }

@@ -238,9 +238,10 @@ impl Scene {
         self.intersect_with(ray, |_| true)
     }
 
-    /// [`Scene::intersect`] for shading: the uv of a sphere or disk is left
-    /// at zero where the shape's BSDF reads no texture ([`Bsdf::reads_uv`];
-    /// an `atan2` and an `acos` a hit saved). What the integrators use.
+    /// [`Scene::intersect`] for shading: the uv is left at zero where the
+    /// shape's BSDF reads no texture ([`Bsdf::reads_uv`]; a sphere's `atan2`
+    /// and `acos`, a mesh's uv interpolation saved). What the integrators
+    /// use.
     #[inline]
     pub fn intersect_shading(&self, ray: &Ray) -> Option<Intersection> {
         self.intersect_with(ray, |s| self.uv_needed[s])

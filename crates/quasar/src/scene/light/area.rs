@@ -25,7 +25,8 @@ impl Light for AreaLight {
         let s = shape.sample_from(r, u)?;
         let d = s.p - r;
         let dist = s.dist;
-        if dist <= 0.0 || !(s.pdf > 0.0) || !s.pdf.is_finite() {
+        // pdf in (0, ∞): two comparisons (NaN fails both).
+        if dist <= 0.0 || !(s.pdf > 0.0 && s.pdf < f32::INFINITY) {
             return None;
         }
         let wi = d / dist;
