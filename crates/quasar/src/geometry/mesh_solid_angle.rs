@@ -71,21 +71,19 @@ pub fn facing_solid_angles(
     flip: bool,
     r: Vec3,
 ) -> Option<([f32; MAX_TRIANGLES], f32)> {
-    let n = m.indices.len();
-    if n > MAX_TRIANGLES || n == 0 || m.sampling == EmitterSampling::Area {
+    if !may_sample_solid_angle(m, r) {
         return None;
     }
-    // First the cheap estimate |(c − r) · Σ A_i n_i| / |c − r|³ (c the
-    // centroid; A cos θ / d² for a flat mesh), which decides the strategy:
-    // any function of r does, as long as pdf_from decides the same way.
-    let threshold = m.sampling.threshold();
-    if threshold > 0.0 {
-        let d = m.centroid - r;
-        let d2 = d.length_squared();
-        if !(d.dot(m.area_normal).abs() >= threshold * d2 * d2.sqrt()) {
-            return None;
-        }
-    }
+    facing_solid_angles_admitted(m, flip, r)
+}
+
+/// [`facing_solid_angles`] where [`may_sample_solid_angle`] holds.
+pub fn facing_solid_angles_admitted(
+    m: &TriangleMesh,
+    flip: bool,
+    r: Vec3,
+) -> Option<([f32; MAX_TRIANGLES], f32)> {
+    let n = m.indices.len();
     let cull = m.normals.is_none();
     let mut triples = [0.0f32; MAX_TRIANGLES];
     let mut any_facing = false;
@@ -122,6 +120,30 @@ pub fn facing_solid_angles(
         }
     }
     (total >= MIN_SOLID_ANGLE).then_some((omega, total))
+}
+
+/// The cheap tests that [`facing_solid_angles`] starts with (triangle
+/// count, sampling mode, estimated solid angle): where false, it returns
+/// None and the mesh is sampled by area; inlined, so that the common case
+/// of a light sampled by area calls nothing.
+#[inline]
+pub fn may_sample_solid_angle(m: &TriangleMesh, r: Vec3) -> bool {
+    let n = m.indices.len();
+    if n > MAX_TRIANGLES || n == 0 || m.sampling == EmitterSampling::Area {
+        return false;
+    }
+    // First the cheap estimate |(c − r) · Σ A_i n_i| / |c − r|³ (c the
+    // centroid; A cos θ / d² for a flat mesh), which decides the strategy:
+    // any function of r does, as long as pdf_from decides the same way.
+    let threshold = m.sampling.threshold();
+    if threshold > 0.0 {
+        let d = m.centroid - r;
+        let d2 = d.length_squared();
+        if !(d.dot(m.area_normal).abs() >= threshold * d2 * d2.sqrt()) {
+            return false;
+        }
+    }
+    true
 }
 
 /// How a triangle-mesh emitter is sampled from a shading point.

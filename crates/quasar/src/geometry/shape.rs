@@ -124,7 +124,7 @@ impl TriangleMesh {
 
     /// The unit geometric normal of triangle `i` (zero if degenerate), as
     /// the vertices' winding gives it.
-    #[inline]
+    #[inline(always)]
     fn face_normal(&self, i: u32) -> Vec3 {
         match &self.constants {
             TriangleConstants::Flat(f) => f[i as usize].n,
@@ -351,26 +351,10 @@ impl Shape {
 
     /// A point uniformly distributed over the surface; its density per unit
     /// area is `1 / area()`.
+    #[inline(always)]
     pub fn sample_area(&self, u: Vec2) -> (Vec3, Vec3) {
         let (p, n) = match &self.geometry {
-            ShapeGeometry::Mesh(m) => {
-                let total = m.area();
-                let target = u.x * total;
-                let i = m
-                    .area_cdf
-                    .partition_point(|&c| c <= target)
-                    .min(m.indices.len() - 1);
-                let lo = if i == 0 { 0.0 } else { m.area_cdf[i - 1] };
-                let width = m.area_cdf[i] - lo;
-                // Reuse the sample: rescale u.x within the chosen triangle.
-                let ux = if width > 0.0 {
-                    ((target - lo) / width).clamp(0.0, 1.0 - f32::EPSILON)
-                } else {
-                    0.5
-                };
-                let b = warp::square_to_uniform_triangle(Vec2::new(ux, u.y));
-                mesh_point(m, i as u32, b)
-            }
+            ShapeGeometry::Mesh(m) => mesh_sample_area(m, u),
             ShapeGeometry::Sphere(s) => {
                 let n = warp::square_to_uniform_sphere(u);
                 (s.center + s.radius * n, n)
@@ -391,27 +375,23 @@ impl Shape {
     /// subtend) and for small meshes (uniform over the spherical triangles
     /// of the faces towards `r`, [`mesh_solid_angle`]), by area otherwise
     /// (converted to solid angle).
+    ///
+    /// Inlined where the light is sampled: the commonest case, a mesh
+    /// sampled by area, is then a few table reads and no call; the solid
+    /// angle samplers are calls.
+    #[inline]
     pub fn sample_from(&self, r: Vec3, u: Vec2) -> Option<ShapeSample> {
         match &self.geometry {
             ShapeGeometry::Sphere(s) => {
-                if let Some((p, n, pdf)) = sample_sphere_cone(s, r, u) {
-                    let n = if self.flip_normals { -n } else { n };
-                    let dist = (p - r).length();
-                    return Some(ShapeSample { p, n, pdf, dist });
+                if let Some(sample) = self.sample_sphere_from(s, r, u) {
+                    return Some(sample);
                 }
             }
             ShapeGeometry::Mesh(m) => {
-                if let Some((omega, total)) =
-                    mesh_solid_angle::facing_solid_angles(m, self.flip_normals, r)
-                {
-                    let (p, i, b, pdf, dist) = mesh_solid_angle::sample(m, r, &omega, total, u)?;
-                    let n = if m.normals.is_some() {
-                        mesh_point(m, i, b).1
-                    } else {
-                        m.face_normal(i)
-                    };
-                    let n = if self.flip_normals { -n } else { n };
-                    return Some(ShapeSample { p, n, pdf, dist });
+                if mesh_solid_angle::may_sample_solid_angle(m, r) {
+                    if let Some(sample) = self.sample_mesh_solid_angle(m, r, u) {
+                        return sample;
+                    }
                 }
             }
             ShapeGeometry::Disk(_) => {}
@@ -419,6 +399,38 @@ impl Shape {
         let (p, n) = self.sample_area(u);
         let (pdf, dist) = area_to_solid_angle_dist(self.inv_area(), r, p, n)?;
         Some(ShapeSample { p, n, pdf, dist })
+    }
+
+    /// [`Shape::sample_from`] by the cone a sphere subtends; None (sample by
+    /// area) from inside it.
+    fn sample_sphere_from(&self, s: &Sphere, r: Vec3, u: Vec2) -> Option<ShapeSample> {
+        let (p, n, pdf) = sample_sphere_cone(s, r, u)?;
+        let n = if self.flip_normals { -n } else { n };
+        let dist = (p - r).length();
+        Some(ShapeSample { p, n, pdf, dist })
+    }
+
+    /// [`Shape::sample_from`] by solid angle for a mesh that
+    /// [`mesh_solid_angle::may_sample_solid_angle`] admits: None where the
+    /// mesh is to be sampled by area after all, `Some(sample)` otherwise.
+    fn sample_mesh_solid_angle(
+        &self,
+        m: &TriangleMesh,
+        r: Vec3,
+        u: Vec2,
+    ) -> Option<Option<ShapeSample>> {
+        let (omega, total) =
+            mesh_solid_angle::facing_solid_angles_admitted(m, self.flip_normals, r)?;
+        let Some((p, i, b, pdf, dist)) = mesh_solid_angle::sample(m, r, &omega, total, u) else {
+            return Some(None);
+        };
+        let n = if m.normals.is_some() {
+            mesh_point(m, i, b).1
+        } else {
+            m.face_normal(i)
+        };
+        let n = if self.flip_normals { -n } else { n };
+        Some(Some(ShapeSample { p, n, pdf, dist }))
     }
 
     /// The density of [`Shape::sample_from`] for the point `p` (normal `n`)
@@ -658,9 +670,31 @@ fn disk_surface(d: &Disk, local: Vec3, with_uv: bool) -> SurfaceHit {
     }
 }
 
+/// A point uniformly distributed over the mesh by area, and its normal
+/// (before `flip_normals`).
+#[inline(always)]
+fn mesh_sample_area(m: &TriangleMesh, u: Vec2) -> (Vec3, Vec3) {
+    let total = m.area();
+    let target = u.x * total;
+    let i = m
+        .area_cdf
+        .partition_point(|&c| c <= target)
+        .min(m.indices.len() - 1);
+    let lo = if i == 0 { 0.0 } else { m.area_cdf[i - 1] };
+    let width = m.area_cdf[i] - lo;
+    // Reuse the sample: rescale u.x within the chosen triangle.
+    let ux = if width > 0.0 {
+        ((target - lo) / width).clamp(0.0, 1.0 - f32::EPSILON)
+    } else {
+        0.5
+    };
+    let b = warp::square_to_uniform_triangle(Vec2::new(ux, u.y));
+    mesh_point(m, i as u32, b)
+}
+
 /// The point and geometric normal [`mesh_surface`] gives, without the
 /// shading frame and uv (what area sampling needs).
-#[inline]
+#[inline(always)]
 fn mesh_point(m: &TriangleMesh, i: u32, b: Vec2) -> (Vec3, Vec3) {
     let [i0, i1, i2] = m.indices[i as usize];
     let (p0, p1, p2) = m.vertices(i);
