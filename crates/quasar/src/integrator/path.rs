@@ -274,7 +274,7 @@ impl Tracer<'_, '_, '_> {
             uv: hit.uv,
             ..Default::default()
         };
-        let frame = hit.shading;
+        let frame = &hit.shading;
         let wi = frame.to_local(wi_world);
         let u = self
             .stream

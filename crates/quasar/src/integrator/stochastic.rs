@@ -78,6 +78,12 @@ impl Branching {
         if self.factor == 1 {
             return dims::bounce(depth);
         }
+        self.tree_block(depth, edge)
+    }
+
+    /// [`Self::block`] in a tree (factor above 1), kept out of line so
+    /// that a path's case inlines.
+    fn tree_block(&self, depth: u32, edge: u32) -> u32 {
         // Σ_{i<d} n_{i+1}: a geometric series up to K, then n_K per depth.
         let k = self.depth;
         let b = self.factor as u64;
