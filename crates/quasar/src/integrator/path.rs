@@ -245,13 +245,13 @@ impl Tracer<'_, '_, '_> {
         split: f32,
         l: &mut Vec3,
     ) -> Option<(Ray, PathState)> {
+        // The commonest BSDF without dynamic dispatch (the same operations).
+        if let Some(diffuse) = self.scene.diffuse_bsdf(its.shape) {
+            return self.scatter_with(diffuse, its, wi_world, st, edge, split, l);
+        }
         let shape = &self.scene.shapes[its.shape as usize];
         let bsdf = self.scene.bsdfs[shape.bsdf as usize].as_ref();
-        // The commonest BSDF without dynamic dispatch (the same operations).
-        match bsdf.as_diffuse() {
-            Some(diffuse) => self.scatter_with(diffuse, its, wi_world, st, edge, split, l),
-            None => self.scatter_with(bsdf, its, wi_world, st, edge, split, l),
-        }
+        self.scatter_with(bsdf, its, wi_world, st, edge, split, l)
     }
 
     /// [`Self::scatter`] at a surface with the BSDF `bsdf`.

@@ -58,6 +58,10 @@ pub struct Scene {
     analytic_lanes: Vec<u8>,
     /// Per shape: its BSDF reads uv ([`Bsdf::reads_uv`]), so a hit needs it.
     uv_needed: Vec<bool>,
+    /// Per shape: its BSDF when that is a [`bsdf::Diffuse`] (a copy, the
+    /// same parameters), so the integrators reach the commonest material
+    /// without a dynamic call ([`Scene::diffuse_bsdf`]).
+    diffuse: Vec<Option<bsdf::Diffuse>>,
     prim_count: usize,
     bounds: Aabb,
 }
@@ -169,6 +173,13 @@ impl Scene {
             .iter()
             .map(|sh| bsdfs.get(sh.bsdf as usize).is_none_or(|b| b.reads_uv()))
             .collect();
+        let diffuse = shapes
+            .iter()
+            .map(|sh| {
+                let b = bsdfs.get(sh.bsdf as usize)?;
+                b.as_diffuse().cloned()
+            })
+            .collect();
         let mut scene = Scene {
             shapes,
             bsdfs,
@@ -180,6 +191,7 @@ impl Scene {
             bvh,
             analytic_lanes,
             uv_needed,
+            diffuse,
             prim_count,
             bounds,
         };
@@ -197,6 +209,13 @@ impl Scene {
             LightSampler::Uniform => &self.uniform_light_distribution,
             LightSampler::Power => &self.light_distribution,
         }
+    }
+
+    /// The BSDF of shape `s` if it is a [`bsdf::Diffuse`]: what
+    /// [`Bsdf::as_diffuse`] gives, without the dynamic call.
+    #[inline]
+    pub fn diffuse_bsdf(&self, s: u32) -> Option<&bsdf::Diffuse> {
+        self.diffuse[s as usize].as_ref()
     }
 
     /// Bounds of all finite geometry.
