@@ -363,7 +363,7 @@ impl<'a> SampleStream<'a> {
     /// and then `next_1d`, `next_2d`, `next_1d`, `next_2d`, `next_1d` give
     /// them (the same values bit for bit), with one position check for a
     /// sequential generator instead of one per draw.
-    #[inline]
+    #[inline(always)]
     pub fn next_bounce(&mut self, dim: u32) -> BounceSample {
         self.dim = dim;
         if let Some(rng) = &mut self.rng {
