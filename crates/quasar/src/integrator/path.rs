@@ -245,13 +245,13 @@ impl Tracer<'_, '_, '_> {
         split: f32,
         l: &mut Vec3,
     ) -> Option<(Ray, PathState)> {
+        // The commonest BSDF without dynamic dispatch (the same operations).
+        if let Some(diffuse) = self.scene.diffuse_bsdf(its.shape) {
+            return self.scatter_with(diffuse, its, wi_world, st, edge, split, l);
+        }
         let shape = &self.scene.shapes[its.shape as usize];
         let bsdf = self.scene.bsdfs[shape.bsdf as usize].as_ref();
-        // The commonest BSDF without dynamic dispatch (the same operations).
-        match bsdf.as_diffuse() {
-            Some(diffuse) => self.scatter_with(diffuse, its, wi_world, st, edge, split, l),
-            None => self.scatter_with(bsdf, its, wi_world, st, edge, split, l),
-        }
+        self.scatter_with(bsdf, its, wi_world, st, edge, split, l)
     }
 
     /// [`Self::scatter`] at a surface with the BSDF `bsdf`.
@@ -274,14 +274,13 @@ impl Tracer<'_, '_, '_> {
             uv: hit.uv,
             ..Default::default()
         };
-        let frame = hit.shading;
+        let frame = &hit.shading;
         let wi = frame.to_local(wi_world);
-        self.stream.seek(self.branching.block(st.depth, edge));
-        let u_light = self.stream.next_1d();
-        let u_light_point = self.stream.next_2d();
-        let u_lobe = self.stream.next_1d();
-        let u_dir = self.stream.next_2d();
-        let u_rr = self.stream.next_1d();
+        let u = self
+            .stream
+            .next_bounce(self.branching.block(st.depth, edge));
+        let (u_light, u_light_point) = (u.light_choice, u.light_point);
+        let (u_lobe, u_dir, u_rr) = (u.bsdf_lobe, u.bsdf_direction, u.russian_roulette);
         let beta = st.beta;
 
         // Next-event estimation.
