@@ -213,14 +213,15 @@ mod tests {
             assert_eq!(a.eq(b).bits(), 0b0001_1000);
             assert_eq!((a * b - a).to_array()[4], 0.0);
             assert_eq!(a.abs().to_array()[6], 5.0);
+            // Every lane, NaNs by their bits (a's NaN has its sign bit clear).
             let f = b.flip_sign(a).to_array();
             assert_eq!(
-                f.map(f32::to_bits)[2..],
-                [2.0f32, -0.0, 1.0, 3.0, -4.0, 0.25].map(f32::to_bits)
+                f.map(f32::to_bits),
+                [2.0f32, f32::NAN, 2.0, -0.0, 1.0, 3.0, -4.0, 0.25].map(f32::to_bits)
             );
             assert_eq!(
-                (0..8).map(|i| b.lane(i)).collect::<Vec<_>>()[2..],
-                b.to_array()[2..]
+                std::array::from_fn::<u32, 8, _>(|i| b.lane(i).to_bits()),
+                b.to_array().map(f32::to_bits)
             );
             let rows = [[[1.0f32, 2.0, 3.0, 4.0]; 9], [[5.0f32, 6.0, 7.0, 8.0]; 9]];
             let r = F8::load_rows(&[&rows[0], &rows[1]], 3 * 16).to_array();

@@ -35,9 +35,10 @@ fn clean(w: f32) -> f32 {
 /// One entry of a table of `n` cells: the cumulative weight below cell
 /// `i`, cell `i`'s weight (0 for the closing entry `n`, whose `cdf` is the
 /// total) and guide entry `i`. Side by side, the bracket check, the search
-/// and the remainder read the same one or two cache lines, where three
-/// parallel arrays (`f64` sums, weights, guides) cost a dependent miss each
-/// once a table outgrows the cache (an environment map's).
+/// and the remainder read the same one or two cache lines instead of one in
+/// each of three parallel arrays: on matpreview-diffuse's environment map
+/// the row inversions miss the L1 cache 15 % less often (callgrind's cache
+/// model), for 10 % more instructions in the inversion.
 #[derive(Clone, Copy, Debug, Default)]
 #[repr(C, align(16))]
 struct Entry {

@@ -57,7 +57,7 @@ impl Pcg32 {
     pub fn advance(&mut self, mut delta: u64) {
         if delta <= 2 {
             // The same affine map mod 2^64, a step at a time: cheaper than
-            // the loop for the short skips of a sample stream.
+            // the doubling loop below for a sample stream's short skips.
             for _ in 0..delta {
                 self.state = self.state.wrapping_mul(MULT).wrapping_add(self.inc);
             }

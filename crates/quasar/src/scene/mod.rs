@@ -33,6 +33,9 @@ pub struct Intersection {
 #[derive(Debug)]
 pub struct Scene {
     /// Shapes; `Shape::bsdf` and `Shape::light` index the lists below.
+    /// A shape's material, and the materials themselves, are read into
+    /// per-shape tables when the scene is built (`uv_needed`, `diffuse`):
+    /// to change them, build a new scene.
     pub shapes: Vec<Shape>,
     /// Materials.
     pub bsdfs: Vec<Arc<dyn Bsdf>>,
