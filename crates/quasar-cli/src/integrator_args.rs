@@ -64,6 +64,11 @@ pub struct IntegratorArgs {
     /// Hide emitters seen directly by the camera: true or false.
     #[arg(long, help_heading = "Integrator")]
     pub hide_emitters: Option<bool>,
+    /// Path tracer execution: on (default; a tile's paths in lockstep, the
+    /// common shading eight lanes wide) or off (path by path); the image
+    /// is the same bit for bit.
+    #[arg(long, help_heading = "Integrator")]
+    pub wavefront: Option<String>,
     /// Pixel filter NAME[:KEY=VALUE,...]: box[:radius=0.5], tent[:radius=1],
     /// gaussian[:stddev=0.5], mitchell[:b=1/3,c=1/3,radius=2],
     /// lanczos[:tau=3,radius=tau], none (every sample at the pixel centre:
@@ -117,6 +122,7 @@ impl IntegratorArgs {
         );
         push("ray_length", self.ao_distance.map(|x| x.to_string()));
         push("hide_emitters", self.hide_emitters.map(|x| x.to_string()));
+        push("wavefront", self.wavefront.clone());
         v
     }
 

@@ -10,6 +10,7 @@
 
 use crate::film::splat::{self, SplatKernel, SplatTile};
 use crate::film::{Film, Filter, PixelStats};
+use crate::integrator::wavefront::Wavefront;
 use crate::integrator::{Counters, Integrator};
 use crate::sampling::{dims, SampleStream, Sampler};
 use crate::scene::camera::Camera;
@@ -332,6 +333,37 @@ fn render_tile(
     let own = &mut acc.own;
     match (kernel, &mut acc.splat) {
         (Some(k), Some(buf)) => {
+            if let Integrator::Path(path) = job.integrator {
+                if path.wavefront {
+                    // The same paths in lockstep, splatted in the same order.
+                    let mut wf = Wavefront::new((tile.w * tile.h) as usize, path);
+                    for index in s0..s1 {
+                        let mut i = 0;
+                        wf.trace_splat(
+                            path,
+                            job.scene,
+                            job.camera,
+                            (job.film.width, job.film.height),
+                            lights,
+                            job.sampler,
+                            (tile.x0, tile.y0, tile.w, tile.h),
+                            index,
+                            counters,
+                            |pos, l| {
+                                if l.is_finite() {
+                                    own[i].add_unit_weight(l);
+                                    buf.splat(k, pos, l);
+                                } else {
+                                    *dropped += 1;
+                                }
+                                i += 1;
+                            },
+                        );
+                        buf.flush();
+                    }
+                    return;
+                }
+            }
             // Index by index, so that each flush holds one index's splats.
             for index in s0..s1 {
                 for y in 0..tile.h {

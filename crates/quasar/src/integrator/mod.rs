@@ -28,7 +28,9 @@ pub mod hemisphere;
 pub mod mis;
 pub mod path;
 pub mod roulette;
+mod shade8;
 pub mod stochastic;
+pub mod wavefront;
 
 pub use ao::AoIntegrator;
 pub use direct::DirectIntegrator;
@@ -72,6 +74,7 @@ pub const OPTION_NAMES: &[&str] = &[
     "bsdf_samples",
     "shading_samples",
     "ray_length",
+    "wavefront",
 ];
 
 /// An estimator of L(ray).
@@ -357,6 +360,7 @@ fn set_path(p: &mut PathIntegrator, key: &str, v: &str) -> Option<Result<(), Str
             "mis" => p.mis = parse_mis(v)?,
             "light_sampler" => p.light_sampler = parse_light_sampler(v)?,
             "hide_emitters" => p.hide_emitters = parse_bool(v)?,
+            "wavefront" => p.wavefront = parse_bool(v)?,
             _ => return Err(String::new()),
         }
         Ok(())

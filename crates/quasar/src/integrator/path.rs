@@ -13,6 +13,7 @@
 //! | `nee` | boolean | true: next-event estimation (light sampling) |
 //! | `mis` | string | `power`, `balance` or `off` ([`Mis`]) |
 //! | `light_sampler` | string | `uniform` or `power`: how NEE picks a light ([`LightSampler`]) |
+//! | `wavefront` | boolean | true: a tile's paths in lockstep, common shading eight lanes wide ([`super::wavefront`]; the same image bit for bit); false: path by path |
 //!
 //! With `nee` off, emitters count only when a BSDF-sampled ray hits them
 //! (delta lights are then invisible). With `mis` off, light sampling
@@ -29,7 +30,7 @@ use super::stochastic::Branching;
 use super::Counters;
 use crate::geometry::ray::{spawn_ray, spawn_ray_to};
 use crate::geometry::Ray;
-use crate::sampling::SampleStream;
+use crate::sampling::{BounceSample, SampleStream};
 use crate::scene::bsdf::{Bsdf, BsdfContext};
 use crate::scene::light::{Light, LightContext, LightSampler};
 use crate::scene::Scene;
@@ -57,6 +58,9 @@ pub struct PathIntegrator {
     pub mis: Mis,
     /// How next-event estimation picks a light.
     pub light_sampler: LightSampler,
+    /// Render a tile's paths in lockstep ([`super::wavefront`]) where the
+    /// render loop can (splatting, not adaptive); the image is the same.
+    pub wavefront: bool,
 }
 
 impl Default for PathIntegrator {
@@ -71,27 +75,28 @@ impl Default for PathIntegrator {
             nee: true,
             mis: Mis::Power,
             light_sampler: LightSampler::Uniform,
+            wavefront: true,
         }
     }
 }
 
 /// The state of a path (or of one branch of a tree) leaving a vertex.
 #[derive(Clone, Copy)]
-struct PathState {
+pub(crate) struct PathState {
     /// Path throughput (without the branching factors).
-    beta: Vec3,
+    pub(crate) beta: Vec3,
     /// Product of 1/B over the branchings above (1 for a path).
-    split: f32,
+    pub(crate) split: f32,
     /// Product of relative indices of refraction.
-    eta: f32,
+    pub(crate) eta: f32,
     /// Segments traced so far.
-    depth: u32,
+    pub(crate) depth: u32,
     /// Index of the next vertex among those of its depth in the tree.
-    index: u32,
+    pub(crate) index: u32,
     /// The previous scattering event, for MIS on emitters hit by chance.
-    prev_delta: bool,
-    prev_pdf: f32,
-    prev_p: glam::Vec3,
+    pub(crate) prev_delta: bool,
+    pub(crate) prev_pdf: f32,
+    pub(crate) prev_p: glam::Vec3,
 }
 
 impl PathIntegrator {
@@ -150,65 +155,25 @@ impl PathIntegrator {
     }
 }
 
-struct Tracer<'a, 'b, 's> {
-    it: &'a PathIntegrator,
-    scene: &'a Scene,
-    lights: &'a LightContext<'a>,
-    stream: &'b mut SampleStream<'s>,
-    counters: &'b mut Counters,
-    branching: Branching,
-    max_depth: u32,
+pub(crate) struct Tracer<'a, 'b, 's> {
+    pub(crate) it: &'a PathIntegrator,
+    pub(crate) scene: &'a Scene,
+    pub(crate) lights: &'a LightContext<'a>,
+    pub(crate) stream: &'b mut SampleStream<'s>,
+    pub(crate) counters: &'b mut Counters,
+    pub(crate) branching: Branching,
+    pub(crate) max_depth: u32,
 }
 
 impl Tracer<'_, '_, '_> {
     /// Follows one path from `ray`, adding its contributions to `l`; at a
     /// branching vertex recurses into each branch.
     fn trace(&mut self, mut ray: Ray, mut st: PathState, l: &mut Vec3) {
-        let scene = self.scene;
-        let lights = self.lights;
-        let it = self.it;
-        let dist = scene.light_selection(it.light_sampler);
         loop {
-            self.counters.rays += 1;
-            let visible = !(st.depth == 0 && it.hide_emitters);
-            let Some(its) = scene.intersect_shading(&ray) else {
-                if visible {
-                    for &li in &scene.infinite_lights {
-                        let light = &scene.lights[li as usize];
-                        let (le, w) = if st.prev_delta || !it.nee {
-                            (light.environment(ray.d), 1.0)
-                        } else {
-                            let (le, pdf) = light.environment_pdf(lights, st.prev_p, ray.d);
-                            let pdf = dist.pmf(li as usize) * pdf;
-                            (le, it.mis.bsdf_weight(st.prev_pdf, pdf))
-                        };
-                        *l += st.beta * le * (w * st.split);
-                    }
-                }
+            let Some(its) = self.hit(&ray, &st, l) else {
                 return;
             };
-            let shape = &scene.shapes[its.shape as usize];
-            let hit = &its.hit;
             let wi_world = -ray.d;
-
-            // Emission found by BSDF sampling (or seen by the camera).
-            if let (Some(li), true) = (shape.light, visible) {
-                let light = &scene.lights[li as usize];
-                let le = light.radiance(hit.shading.n, wi_world);
-                if le != Vec3::ZERO {
-                    let w = if st.prev_delta || !it.nee {
-                        1.0
-                    } else {
-                        let pdf =
-                            dist.pmf(li as usize) * light.pdf_li(lights, st.prev_p, hit.p, hit.n);
-                        it.mis.bsdf_weight(st.prev_pdf, pdf)
-                    };
-                    *l += st.beta * le * (w * st.split);
-                }
-            }
-            if st.depth + 1 >= self.max_depth {
-                return;
-            }
             let branches = self.branching.branches_at(st.depth);
             if branches == 1 {
                 match self.scatter(&its, wi_world, &st, st.index, st.split, l) {
@@ -231,6 +196,63 @@ impl Tracer<'_, '_, '_> {
         }
     }
 
+    /// The first half of a vertex: casts `ray`, adds what it finds by
+    /// chance (the environment where it escapes, an emitter where it hits
+    /// one) to `l`, and gives the hit where the path goes on to scatter
+    /// (None where it escaped or reached `max_depth`).
+    #[inline(always)]
+    pub(crate) fn hit(
+        &mut self,
+        ray: &Ray,
+        st: &PathState,
+        l: &mut Vec3,
+    ) -> Option<crate::scene::Intersection> {
+        let scene = self.scene;
+        let lights = self.lights;
+        let it = self.it;
+        let dist = scene.light_selection(it.light_sampler);
+        self.counters.rays += 1;
+        let visible = !(st.depth == 0 && it.hide_emitters);
+        let Some(its) = scene.intersect_shading(ray) else {
+            if visible {
+                for &li in &scene.infinite_lights {
+                    let light = &scene.lights[li as usize];
+                    let (le, w) = if st.prev_delta || !it.nee {
+                        (light.environment(ray.d), 1.0)
+                    } else {
+                        let (le, pdf) = light.environment_pdf(lights, st.prev_p, ray.d);
+                        let pdf = dist.pmf(li as usize) * pdf;
+                        (le, it.mis.bsdf_weight(st.prev_pdf, pdf))
+                    };
+                    *l += st.beta * le * (w * st.split);
+                }
+            }
+            return None;
+        };
+        let shape = &scene.shapes[its.shape as usize];
+        let hit = &its.hit;
+        let wi_world = -ray.d;
+
+        // Emission found by BSDF sampling (or seen by the camera).
+        if let (Some(li), true) = (shape.light, visible) {
+            let light = &scene.lights[li as usize];
+            let le = light.radiance(hit.shading.n, wi_world);
+            if le != Vec3::ZERO {
+                let w = if st.prev_delta || !it.nee {
+                    1.0
+                } else {
+                    let pdf = dist.pmf(li as usize) * light.pdf_li(lights, st.prev_p, hit.p, hit.n);
+                    it.mis.bsdf_weight(st.prev_pdf, pdf)
+                };
+                *l += st.beta * le * (w * st.split);
+            }
+        }
+        if st.depth + 1 >= self.max_depth {
+            return None;
+        }
+        Some(its)
+    }
+
     /// One branch leaving the vertex `its`: next-event estimation, then
     /// the sampled direction of the next segment and Russian roulette.
     /// `edge` numbers the branch among those leaving vertices of this
@@ -245,13 +267,32 @@ impl Tracer<'_, '_, '_> {
         split: f32,
         l: &mut Vec3,
     ) -> Option<(Ray, PathState)> {
+        let u = self
+            .stream
+            .next_bounce(self.branching.block(st.depth, edge));
+        self.scatter_u(its, wi_world, st, edge, split, u, l)
+    }
+
+    /// [`Self::scatter`] with the bounce's samples `u` already drawn.
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    pub(crate) fn scatter_u(
+        &mut self,
+        its: &crate::scene::Intersection,
+        wi_world: Vec3,
+        st: &PathState,
+        edge: u32,
+        split: f32,
+        u: BounceSample,
+        l: &mut Vec3,
+    ) -> Option<(Ray, PathState)> {
         // The commonest BSDF without dynamic dispatch (the same operations).
         if let Some(diffuse) = self.scene.diffuse_bsdf(its.shape) {
-            return self.scatter_with(diffuse, its, wi_world, st, edge, split, l);
+            return self.scatter_with(diffuse, its, wi_world, st, edge, split, u, l);
         }
         let shape = &self.scene.shapes[its.shape as usize];
         let bsdf = self.scene.bsdfs[shape.bsdf as usize].as_ref();
-        self.scatter_with(bsdf, its, wi_world, st, edge, split, l)
+        self.scatter_with(bsdf, its, wi_world, st, edge, split, u, l)
     }
 
     /// [`Self::scatter`] at a surface with the BSDF `bsdf`.
@@ -264,6 +305,7 @@ impl Tracer<'_, '_, '_> {
         st: &PathState,
         edge: u32,
         split: f32,
+        u: BounceSample,
         l: &mut Vec3,
     ) -> Option<(Ray, PathState)> {
         let scene = self.scene;
@@ -276,9 +318,6 @@ impl Tracer<'_, '_, '_> {
         };
         let frame = &hit.shading;
         let wi = frame.to_local(wi_world);
-        let u = self
-            .stream
-            .next_bounce(self.branching.block(st.depth, edge));
         let (u_light, u_light_point) = (u.light_choice, u.light_point);
         let (u_lobe, u_dir, u_rr) = (u.bsdf_lobe, u.bsdf_direction, u.russian_roulette);
         let beta = st.beta;

@@ -1,0 +1,184 @@
+//! The wavefront execution of the `path` integrator: the paths of one tile
+//! at one sample index advance together, one bounce a step, and the
+//! shading of the common case (a diffuse surface lit by a mesh emitter
+//! sampled by area) runs eight paths at a time ([`super::shade8`]).
+//!
+//! Every path computes exactly what [`super::path`]'s scalar tracer does:
+//! its samples come from its own [`SampleStream`] (a pure function of
+//! pixel, index and dimension, so batching changes no value), each lane
+//! of the eight-wide kernel performs the scalar code's IEEE operations in
+//! the same order, its contributions reach its radiance in the scalar
+//! order, and the paths are handed to the film in the tile's (y, x) order.
+//! The image is therefore bit-identical to the scalar tracer's
+//! (`tests/wavefront.rs`). Every vertex the kernel does not cover (other
+//! BSDFs, textures, lights sampled by solid angle, infinite lights,
+//! settings other than the defaults) runs the scalar code for that lane.
+//!
+//! Ray queries stay per lane (`Scene::intersect_shading`,
+//! `Scene::occluded`): the paths of a bounce are incoherent.
+//!
+//! ```
+//! use quasar::integrator::{Integrator, PathIntegrator};
+//! let mut it = Integrator::default();
+//! it.set("wavefront", "off").unwrap(); // the scalar tracer, path by path
+//! assert!(matches!(it, Integrator::Path(PathIntegrator { wavefront: false, .. })));
+//! ```
+
+use super::path::{PathIntegrator, PathState, Tracer};
+use super::shade8::Kernel;
+use super::stochastic::Branching;
+use super::Counters;
+use crate::geometry::Ray;
+use crate::sampling::{dims, SampleStream, Sampler};
+use crate::scene::camera::Camera;
+use crate::scene::light::LightContext;
+use crate::scene::Scene;
+use glam::{Vec2, Vec3};
+
+/// One path of the batch.
+#[derive(Clone, Copy)]
+pub(crate) struct Lane {
+    /// The ray of the next segment.
+    pub(crate) ray: Ray,
+    /// The path's state leaving its last vertex.
+    pub(crate) st: PathState,
+    /// The radiance gathered so far.
+    pub(crate) l: Vec3,
+}
+
+/// The paths of one tile at one sample index, and their scratch space:
+/// allocated once per tile and reused for every index.
+pub struct Wavefront<'a> {
+    streams: Vec<SampleStream<'a>>,
+    lanes: Vec<Lane>,
+    /// Film positions (pixels) of the lanes' camera samples.
+    pos: Vec<Vec2>,
+    active: Vec<u32>,
+    next: Vec<u32>,
+    kernel: Option<Kernel>,
+}
+
+impl<'a> Wavefront<'a> {
+    /// Room for `n` paths; the eight-wide kernel where the CPU has AVX2 and
+    /// the integrator's settings are the ones it implements.
+    pub fn new(n: usize, integrator: &PathIntegrator) -> Self {
+        Wavefront {
+            streams: Vec::with_capacity(n),
+            lanes: Vec::with_capacity(n),
+            pos: Vec::with_capacity(n),
+            active: Vec::with_capacity(n),
+            next: Vec::with_capacity(n),
+            kernel: Kernel::new(integrator),
+        }
+    }
+
+    /// The same as [`Wavefront::new`], without the eight-wide kernel: every
+    /// vertex by the scalar code, in lockstep (for measurements and tests).
+    pub fn scalar(n: usize) -> Self {
+        Wavefront {
+            kernel: None,
+            ..Self::new(n, &PathIntegrator::default())
+        }
+    }
+
+    /// Traces sample `index` of the pixels `(x0..x0 + w, y0..y0 + h)` and
+    /// hands each path's film position and radiance (maybe not finite) to
+    /// `emit`, in (y, x) order: what [`crate::render::sample_splat`] computes
+    /// pixel by pixel.
+    #[allow(clippy::too_many_arguments)]
+    pub fn trace_splat(
+        &mut self,
+        it: &PathIntegrator,
+        scene: &Scene,
+        camera: &Camera,
+        film_size: (u32, u32),
+        lights: &LightContext,
+        sampler: &'a dyn Sampler,
+        (x0, y0, w, h): (u32, u32, u32, u32),
+        index: u32,
+        counters: &mut Counters,
+        mut emit: impl FnMut(Vec2, Vec3),
+    ) {
+        let scale = Vec2::new(1.0 / film_size.0 as f32, 1.0 / film_size.1 as f32);
+        self.streams.clear();
+        self.lanes.clear();
+        self.pos.clear();
+        self.active.clear();
+        for y in 0..h {
+            for x in 0..w {
+                let (px, py) = (x0 + x, y0 + y);
+                let mut stream = SampleStream::new(sampler, (px, py), index);
+                let pos = Vec2::new(px as f32, py as f32) + stream.next_2d();
+                let lens = stream.next_2d();
+                stream.seek(dims::CAMERA);
+                let ray = camera.generate_ray(pos * scale, lens);
+                if it.max_depth != 0 {
+                    self.active.push(self.lanes.len() as u32);
+                }
+                self.lanes.push(Lane {
+                    ray,
+                    st: PathState {
+                        beta: Vec3::ONE,
+                        split: 1.0,
+                        eta: 1.0,
+                        depth: 0,
+                        index: 0,
+                        prev_delta: true,
+                        prev_pdf: 0.0,
+                        prev_p: ray.o,
+                    },
+                    l: Vec3::ZERO,
+                });
+                self.streams.push(stream);
+                self.pos.push(pos);
+            }
+        }
+        let max_depth = if it.max_depth < 0 {
+            u32::MAX
+        } else {
+            it.max_depth as u32
+        };
+        while !self.active.is_empty() {
+            self.next.clear();
+            if let Some(k) = &mut self.kernel {
+                k.begin();
+            }
+            for &i in &self.active {
+                let lane = &mut self.lanes[i as usize];
+                let mut t = Tracer {
+                    it,
+                    scene,
+                    lights,
+                    stream: &mut self.streams[i as usize],
+                    counters,
+                    branching: Branching::NONE,
+                    max_depth,
+                };
+                let Some(its) = t.hit(&lane.ray, &lane.st, &mut lane.l) else {
+                    continue;
+                };
+                let wi_world = -lane.ray.d;
+                let u = t.stream.next_bounce(dims::bounce(lane.st.depth));
+                if let Some(k) = &mut self.kernel {
+                    if k.admit(scene, lights, i, &its, lane, u) {
+                        continue;
+                    }
+                }
+                let st = lane.st;
+                if let Some((r, s)) = t.scatter_u(&its, wi_world, &st, st.index, st.split, u, &mut lane.l)
+                {
+                    lane.ray = r;
+                    lane.st = s;
+                    self.next.push(i);
+                }
+            }
+            if let Some(k) = &mut self.kernel {
+                k.run(scene, it, &mut self.lanes, &mut self.next, counters);
+            }
+            std::mem::swap(&mut self.active, &mut self.next);
+        }
+        for (lane, &pos) in self.lanes.iter().zip(&self.pos) {
+            emit(pos, lane.l);
+        }
+    }
+}
