@@ -464,7 +464,7 @@ impl Shape {
 
     /// `1 / area()` (kept by meshes).
     #[inline]
-    fn inv_area(&self) -> f32 {
+    pub(crate) fn inv_area(&self) -> f32 {
         match &self.geometry {
             ShapeGeometry::Mesh(m) => m.inv_area,
             _ => 1.0 / self.area(),

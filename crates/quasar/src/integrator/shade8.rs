@@ -1,38 +1,555 @@
-//! Eight-lane shading for [`super::wavefront`] (stub).
+//! Eight-lane shading of the common vertex for [`super::wavefront`]: a
+//! diffuse surface of constant reflectance, next-event estimation towards
+//! a mesh emitter sampled by area, the power heuristic, cosine-weighted
+//! direction sampling, the ray offsets and Russian roulette (AVX through
+//! `std::arch`, x86-64 only; elsewhere, or without AVX2 and FMA, every
+//! vertex takes the scalar code).
+//!
+//! Each lane performs the IEEE operations of [`super::path`]'s scalar code
+//! in the same order (glam's `dot` is `x x' + y y' + z z'` from the left;
+//! no fused multiply-add; `f32::max` and `min`, which return the operand
+//! that is not NaN, by [`fmax`]-style selects), so the results are the
+//! same bit for bit. What needs a table, a search or a transcendental
+//! (the light choice, the point on the light, the concentric disk's
+//! `sin_cos`) is computed per lane by the scalar functions when the lane
+//! is admitted, and so are the shadow rays.
 
-use super::path::PathIntegrator;
+use super::path::{PathIntegrator, PathState};
 use super::wavefront::Lane;
 use super::Counters;
 use crate::sampling::BounceSample;
 use crate::scene::light::LightContext;
 use crate::scene::{Intersection, Scene};
 
-/// The eight-wide kernel and its pending lanes.
-pub(crate) struct Kernel {}
+#[cfg(target_arch = "x86_64")]
+pub(crate) use x86::Kernel;
 
+/// Without x86-64 there is no kernel: every vertex is scalar.
+#[cfg(not(target_arch = "x86_64"))]
+pub(crate) struct Kernel;
+
+#[cfg(not(target_arch = "x86_64"))]
 impl Kernel {
-    pub(crate) fn new(_it: &PathIntegrator) -> Option<Kernel> {
+    pub(crate) fn new(_: &PathIntegrator, _: usize) -> Option<Kernel> {
         None
     }
     pub(crate) fn begin(&mut self) {}
     pub(crate) fn admit(
         &mut self,
-        _scene: &Scene,
-        _lights: &LightContext,
-        _i: u32,
-        _its: &Intersection,
-        _lane: &Lane,
-        _u: BounceSample,
+        _: &Scene,
+        _: &LightContext,
+        _: u32,
+        _: &Intersection,
+        _: &Lane,
+        _: BounceSample,
     ) -> bool {
         false
     }
     pub(crate) fn run(
         &mut self,
-        _scene: &Scene,
-        _it: &PathIntegrator,
-        _lanes: &mut [Lane],
-        _next: &mut Vec<u32>,
-        _counters: &mut Counters,
+        _: &Scene,
+        _: &PathIntegrator,
+        _: &mut [Lane],
+        _: &mut Vec<u32>,
+        _: &mut Counters,
     ) {
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+mod x86 {
+    use super::*;
+    use crate::geometry::mesh_solid_angle::may_sample_solid_angle;
+    use crate::geometry::ray::{RAY_EPSILON, SHADOW_EPSILON};
+    use crate::geometry::{Ray, ShapeGeometry};
+    use crate::integrator::hemisphere::Hemisphere;
+    use crate::integrator::mis::Mis;
+    use crate::integrator::roulette::RussianRoulette;
+    use crate::sampling::warp;
+    use crate::scene::light::LightSampler;
+    use crate::scene::texture::Texture;
+    use glam::Vec3;
+    use std::arch::x86_64::*;
+    use std::f32::consts::FRAC_1_PI;
+
+    type Row = [f32; 8];
+    type Row3 = [Row; 3];
+
+    /// The inputs of up to eight admitted lanes, one row per scalar.
+    #[derive(Clone, Copy, Default)]
+    #[repr(C, align(32))]
+    struct Block {
+        /// Hit point, geometric normal, shading frame (s, t, n).
+        p: Row3,
+        ng: Row3,
+        fs: Row3,
+        ft: Row3,
+        fnn: Row3,
+        /// −ray direction.
+        wiw: Row3,
+        /// Point on the light, its normal, its radiance.
+        lp: Row3,
+        ln: Row3,
+        le: Row3,
+        /// The light's 1 / area and the probability of choosing it.
+        inv_area: Row,
+        pmf: Row,
+        /// Diffuse reflectance.
+        rho: Row3,
+        /// Path throughput, branch weight, relative index.
+        beta: Row3,
+        split: Row,
+        eta: Row,
+        /// The cosine-weighted direction (local), the roulette sample.
+        wo: Row3,
+        u_rr: Row,
+        /// Survival probability by reflectance (RussianRoulette::Reflectance).
+        q_refl: Row,
+        /// All ones where the roulette applies at this vertex.
+        rr_on: [u32; 8],
+    }
+
+    /// What the kernel gives back for a block.
+    #[derive(Clone, Copy, Default)]
+    #[repr(C, align(32))]
+    struct Out {
+        /// Shadow ray origin and direction (`t_max = 1 − SHADOW_EPSILON`).
+        so: Row3,
+        sd: Row3,
+        /// The light sample's contribution, where unoccluded.
+        contrib: Row3,
+        /// The next ray and throughput, and the sampled direction's pdf.
+        o: Row3,
+        d: Row3,
+        beta: Row3,
+        pdf: Row,
+        /// Bit k: lane k casts a shadow ray; lane k's path goes on.
+        shadow: u32,
+        alive: u32,
+    }
+
+    /// The eight-wide kernel: its settings and the lanes admitted this step.
+    pub(crate) struct Kernel {
+        rr: RussianRoulette,
+        rr_depth: u32,
+        light_sampler: LightSampler,
+        radiance_threshold: f32,
+        blocks: Vec<Block>,
+        /// The lanes of the blocks, eight a block; their states.
+        lanes: Vec<u32>,
+        states: Vec<PathState>,
+        p: Vec<Vec3>,
+    }
+
+    impl Kernel {
+        /// The kernel where the CPU has it and the settings are those it
+        /// implements (NEE on, power heuristic, cosine hemisphere).
+        pub(crate) fn new(it: &PathIntegrator, n: usize) -> Option<Kernel> {
+            let settings = it.nee && it.mis == Mis::Power && it.hemisphere == Hemisphere::Cosine;
+            (settings && crate::geometry::simd8::available()).then(|| Kernel {
+                rr: it.rr,
+                rr_depth: it.rr_depth,
+                light_sampler: it.light_sampler,
+                radiance_threshold: it.radiance_threshold,
+                blocks: vec![Block::default(); n.div_ceil(8)],
+                lanes: Vec::with_capacity(n),
+                states: Vec::with_capacity(n),
+                p: Vec::with_capacity(n),
+            })
+        }
+
+        /// Starts a step: no lane admitted.
+        pub(crate) fn begin(&mut self) {
+            self.lanes.clear();
+            self.states.clear();
+            self.p.clear();
+        }
+
+        /// Takes lane `i` (at the hit `its`, with the bounce's samples `u`)
+        /// into the kernel if its vertex is the common case; false leaves
+        /// it to the scalar code, the samples unused.
+        #[inline]
+        pub(crate) fn admit(
+            &mut self,
+            scene: &Scene,
+            lights: &LightContext,
+            i: u32,
+            its: &Intersection,
+            lane: &Lane,
+            u: BounceSample,
+        ) -> bool {
+            let Some(diffuse) = scene.diffuse_bsdf(its.shape) else {
+                return false;
+            };
+            let Texture::Constant(rho) = diffuse.reflectance else {
+                return false;
+            };
+            let hit = &its.hit;
+            let dist = scene.light_selection(self.light_sampler);
+            let Some((li, pmf)) = dist.sample(u.light_choice) else {
+                return false;
+            };
+            let Some(area) = scene.lights[li].as_area() else {
+                return false;
+            };
+            let shape = &lights.shapes[area.shape as usize];
+            let ShapeGeometry::Mesh(m) = &shape.geometry else {
+                return false;
+            };
+            if may_sample_solid_angle(m, hit.p) {
+                return false;
+            }
+            let (lp, ln) = shape.sample_area(u.light_point);
+            let wo = warp::square_to_cosine_hemisphere(u.bsdf_direction);
+            let k = self.lanes.len();
+            let b = &mut self.blocks[k / 8];
+            let j = k % 8;
+            let set = |r: &mut Row3, v: Vec3| {
+                r[0][j] = v.x;
+                r[1][j] = v.y;
+                r[2][j] = v.z;
+            };
+            set(&mut b.p, hit.p);
+            set(&mut b.ng, hit.n);
+            set(&mut b.fs, hit.shading.s);
+            set(&mut b.ft, hit.shading.t);
+            set(&mut b.fnn, hit.shading.n);
+            set(&mut b.wiw, -lane.ray.d);
+            set(&mut b.lp, lp);
+            set(&mut b.ln, ln);
+            set(&mut b.le, area.radiance);
+            b.inv_area[j] = shape.inv_area();
+            b.pmf[j] = pmf;
+            set(&mut b.rho, rho);
+            let st = &lane.st;
+            set(&mut b.beta, st.beta);
+            b.split[j] = st.split;
+            b.eta[j] = st.eta * 1.0;
+            set(&mut b.wo, wo);
+            b.u_rr[j] = u.russian_roulette;
+            let rr_on = st.depth + 1 >= self.rr_depth && self.rr != RussianRoulette::Off;
+            b.rr_on[j] = if rr_on { u32::MAX } else { 0 };
+            if self.rr == RussianRoulette::Reflectance {
+                b.q_refl[j] = self.rr.survival(Vec3::ZERO, 1.0, rho);
+            }
+            self.lanes.push(i);
+            self.states.push(*st);
+            self.p.push(hit.p);
+            true
+        }
+
+        /// Shades the lanes admitted this step: their light samples (and
+        /// shadow rays), next rays and roulette; lanes whose paths go on
+        /// are pushed to `next`.
+        pub(crate) fn run(
+            &mut self,
+            scene: &Scene,
+            _it: &PathIntegrator,
+            lanes: &mut [Lane],
+            next: &mut Vec<u32>,
+            counters: &mut Counters,
+        ) {
+            let n = self.lanes.len();
+            let mut out = Out::default();
+            for (bi, block) in self.blocks.iter().enumerate().take(n.div_ceil(8)) {
+                // SAFETY: the kernel exists only where AVX2 and FMA were
+                // detected (`Kernel::new`).
+                unsafe { shade(block, self.radiance_threshold, self.rr, &mut out) };
+                for j in 0..(n - bi * 8).min(8) {
+                    let k = bi * 8 + j;
+                    let i = self.lanes[k] as usize;
+                    let lane = &mut lanes[i];
+                    let get = |r: &Row3| Vec3::new(r[0][j], r[1][j], r[2][j]);
+                    if out.shadow >> j & 1 != 0 {
+                        let shadow = Ray {
+                            o: get(&out.so),
+                            d: get(&out.sd),
+                            t_max: 1.0 - SHADOW_EPSILON,
+                        };
+                        counters.rays += 1;
+                        if !scene.occluded(&shadow) {
+                            lane.l += get(&out.contrib);
+                        }
+                    }
+                    if out.alive >> j & 1 != 0 {
+                        let st = &self.states[k];
+                        let b_eta = block.eta[j];
+                        lane.ray = Ray::new(get(&out.o), get(&out.d));
+                        lane.st = PathState {
+                            beta: get(&out.beta),
+                            split: st.split,
+                            eta: b_eta,
+                            depth: st.depth + 1,
+                            index: st.index,
+                            prev_delta: false,
+                            prev_pdf: out.pdf[j],
+                            prev_p: self.p[k],
+                        };
+                        next.push(i as u32);
+                    }
+                }
+            }
+        }
+    }
+
+    #[derive(Clone, Copy)]
+    struct V(__m256);
+    #[derive(Clone, Copy)]
+    struct M(__m256);
+
+    #[inline(always)]
+    unsafe fn ld(r: &Row) -> V {
+        V(_mm256_load_ps(r.as_ptr()))
+    }
+    #[inline(always)]
+    unsafe fn ld3(r: &Row3) -> [V; 3] {
+        [ld(&r[0]), ld(&r[1]), ld(&r[2])]
+    }
+    #[inline(always)]
+    unsafe fn st(v: V, r: &mut Row) {
+        _mm256_store_ps(r.as_mut_ptr(), v.0)
+    }
+    #[inline(always)]
+    unsafe fn st3(v: [V; 3], r: &mut Row3) {
+        st(v[0], &mut r[0]);
+        st(v[1], &mut r[1]);
+        st(v[2], &mut r[2]);
+    }
+    #[inline(always)]
+    unsafe fn splat(x: f32) -> V {
+        V(_mm256_set1_ps(x))
+    }
+    #[inline(always)]
+    unsafe fn add(a: V, b: V) -> V {
+        V(_mm256_add_ps(a.0, b.0))
+    }
+    #[inline(always)]
+    unsafe fn sub(a: V, b: V) -> V {
+        V(_mm256_sub_ps(a.0, b.0))
+    }
+    #[inline(always)]
+    unsafe fn mul(a: V, b: V) -> V {
+        V(_mm256_mul_ps(a.0, b.0))
+    }
+    #[inline(always)]
+    unsafe fn div(a: V, b: V) -> V {
+        V(_mm256_div_ps(a.0, b.0))
+    }
+    #[inline(always)]
+    unsafe fn sqrt(a: V) -> V {
+        V(_mm256_sqrt_ps(a.0))
+    }
+    #[inline(always)]
+    unsafe fn abs(a: V) -> V {
+        V(_mm256_andnot_ps(_mm256_set1_ps(-0.0), a.0))
+    }
+    #[inline(always)]
+    unsafe fn neg(a: V) -> V {
+        V(_mm256_xor_ps(_mm256_set1_ps(-0.0), a.0))
+    }
+    #[inline(always)]
+    unsafe fn lt(a: V, b: V) -> M {
+        M(_mm256_cmp_ps::<_CMP_LT_OQ>(a.0, b.0))
+    }
+    #[inline(always)]
+    unsafe fn le(a: V, b: V) -> M {
+        M(_mm256_cmp_ps::<_CMP_LE_OQ>(a.0, b.0))
+    }
+    #[inline(always)]
+    unsafe fn gt(a: V, b: V) -> M {
+        M(_mm256_cmp_ps::<_CMP_GT_OQ>(a.0, b.0))
+    }
+    #[inline(always)]
+    unsafe fn ge(a: V, b: V) -> M {
+        M(_mm256_cmp_ps::<_CMP_GE_OQ>(a.0, b.0))
+    }
+    #[inline(always)]
+    unsafe fn eq(a: V, b: V) -> M {
+        M(_mm256_cmp_ps::<_CMP_EQ_OQ>(a.0, b.0))
+    }
+    #[inline(always)]
+    unsafe fn and(a: M, b: M) -> M {
+        M(_mm256_and_ps(a.0, b.0))
+    }
+    #[inline(always)]
+    unsafe fn or(a: M, b: M) -> M {
+        M(_mm256_or_ps(a.0, b.0))
+    }
+    /// `a & !b`.
+    #[inline(always)]
+    unsafe fn and_not(a: M, b: M) -> M {
+        M(_mm256_andnot_ps(b.0, a.0))
+    }
+    #[inline(always)]
+    unsafe fn bits(m: M) -> u32 {
+        _mm256_movemask_ps(m.0) as u32
+    }
+    /// `if m { a } else { b }` per lane.
+    #[inline(always)]
+    unsafe fn sel(m: M, a: V, b: V) -> V {
+        V(_mm256_blendv_ps(b.0, a.0, m.0))
+    }
+    #[inline(always)]
+    unsafe fn sel3(m: M, a: [V; 3], b: [V; 3]) -> [V; 3] {
+        [sel(m, a[0], b[0]), sel(m, a[1], b[1]), sel(m, a[2], b[2])]
+    }
+    /// `f32::max(a, b)`: the operand that is not NaN where one is.
+    #[inline(always)]
+    unsafe fn fmax(a: V, b: V) -> V {
+        // maxps returns its second operand where either is NaN.
+        let m = V(_mm256_max_ps(b.0, a.0));
+        sel(M(_mm256_cmp_ps::<_CMP_UNORD_Q>(a.0, a.0)), b, m)
+    }
+    /// `f32::min(a, c)` for a constant `c` that is not NaN.
+    #[inline(always)]
+    unsafe fn fmin_c(a: V, c: f32) -> V {
+        V(_mm256_min_ps(a.0, _mm256_set1_ps(c)))
+    }
+    /// `f32::max(a, c)` for a constant `c` that is not NaN.
+    #[inline(always)]
+    unsafe fn fmax_c(a: V, c: f32) -> V {
+        V(_mm256_max_ps(a.0, _mm256_set1_ps(c)))
+    }
+    /// glam's `Vec3::dot`.
+    #[inline(always)]
+    unsafe fn dot(a: [V; 3], b: [V; 3]) -> V {
+        add(add(mul(a[0], b[0]), mul(a[1], b[1])), mul(a[2], b[2]))
+    }
+    #[inline(always)]
+    unsafe fn sub3(a: [V; 3], b: [V; 3]) -> [V; 3] {
+        [sub(a[0], b[0]), sub(a[1], b[1]), sub(a[2], b[2])]
+    }
+    #[inline(always)]
+    unsafe fn add3(a: [V; 3], b: [V; 3]) -> [V; 3] {
+        [add(a[0], b[0]), add(a[1], b[1]), add(a[2], b[2])]
+    }
+    #[inline(always)]
+    unsafe fn mul3(a: [V; 3], b: [V; 3]) -> [V; 3] {
+        [mul(a[0], b[0]), mul(a[1], b[1]), mul(a[2], b[2])]
+    }
+    #[inline(always)]
+    unsafe fn scale3(a: [V; 3], s: V) -> [V; 3] {
+        [mul(a[0], s), mul(a[1], s), mul(a[2], s)]
+    }
+    #[inline(always)]
+    unsafe fn div3(a: [V; 3], s: V) -> [V; 3] {
+        [div(a[0], s), div(a[1], s), div(a[2], s)]
+    }
+    /// glam's `max_element`: `x.max(y.max(z))`.
+    #[inline(always)]
+    unsafe fn max_element(a: [V; 3]) -> V {
+        fmax(a[0], fmax(a[1], a[2]))
+    }
+    /// `v == Vec3::ZERO`.
+    #[inline(always)]
+    unsafe fn is_zero3(a: [V; 3]) -> M {
+        let z = splat(0.0);
+        and(and(eq(a[0], z), eq(a[1], z)), eq(a[2], z))
+    }
+    /// `Frame::to_local`.
+    #[inline(always)]
+    unsafe fn to_local(f: &[[V; 3]; 3], v: [V; 3]) -> [V; 3] {
+        [dot(v, f[0]), dot(v, f[1]), dot(v, f[2])]
+    }
+    /// `geometry::ray::offset_origin`, lane by lane.
+    #[inline(always)]
+    unsafe fn offset_origin(p: [V; 3], n: [V; 3], d: [V; 3]) -> [V; 3] {
+        let a = [abs(p[0]), abs(p[1]), abs(p[2])];
+        let mag = mul(add(splat(1.0), max_element(a)), splat(RAY_EPSILON));
+        let offset = scale3(n, mag);
+        let front = ge(dot(d, n), splat(0.0));
+        sel3(front, add3(p, offset), sub3(p, offset))
+    }
+
+    /// The kernel on one block (see the module documentation; the scalar
+    /// code it follows is `path::Tracer::scatter_with` with
+    /// `AreaLight::sample_li`, `Shape::sample_from`'s area case, the
+    /// diffuse BSDF and `spawn_ray`/`spawn_ray_to`).
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn shade(b: &Block, threshold: f32, rr: RussianRoulette, out: &mut Out) {
+        let zero = splat(0.0);
+        let p = ld3(&b.p);
+        let ng = ld3(&b.ng);
+        let frame = [ld3(&b.fs), ld3(&b.ft), ld3(&b.fnn)];
+        let wi = to_local(&frame, ld3(&b.wiw));
+        let rho = ld3(&b.rho);
+        let beta = ld3(&b.beta);
+
+        // Next-event estimation: the area sample as solid angle
+        // (`area_to_solid_angle_dist`), then `AreaLight::sample_li`.
+        let lp = ld3(&b.lp);
+        let ln = ld3(&b.ln);
+        let d = sub3(lp, p);
+        let d2 = dot(d, d);
+        let dist = sqrt(d2);
+        let cos = abs(div(dot(d, ln), dist));
+        let ok = and(gt(cos, zero), gt(d2, zero));
+        let pdf = div(mul(ld(&b.inv_area), d2), cos);
+        let ok = and_not(ok, le(dist, zero));
+        let ok = and(ok, and(gt(pdf, zero), lt(pdf, splat(f32::INFINITY))));
+        let wl = div3(d, dist);
+        let facing = gt(dot(ln, [neg(wl[0]), neg(wl[1]), neg(wl[2])]), zero);
+        let rad = sel3(facing, ld3(&b.le), [zero; 3]);
+        let ok = and_not(ok, is_zero3(rad));
+        // The diffuse BSDF's eval and pdf.
+        let wo = to_local(&frame, wl);
+        let front = and_not(
+            M(_mm256_castsi256_ps(_mm256_set1_epi32(-1))),
+            or(le(wi[2], zero), le(wo[2], zero)),
+        );
+        let f = sel3(front, scale3(rho, mul(splat(FRAC_1_PI), wo[2])), [zero; 3]);
+        let bsdf_pdf = sel(front, mul(fmax_c(wo[2], 0.0), splat(FRAC_1_PI)), zero);
+        let ok = and_not(ok, is_zero3(f));
+        // The shadow ray (`spawn_ray_to`).
+        let so = offset_origin(p, ng, sub3(lp, p));
+        let target = sel3(is_zero3(ln), lp, offset_origin(lp, ln, sub3(so, lp)));
+        st3(so, &mut out.so);
+        st3(sub3(target, so), &mut out.sd);
+        // The power heuristic and the contribution.
+        let light_pdf = mul(ld(&b.pmf), pdf);
+        let (a2, b2) = (mul(light_pdf, light_pdf), mul(bsdf_pdf, bsdf_pdf));
+        let w = sel(
+            eq(a2, zero),
+            zero,
+            sel(eq(a2, splat(f32::INFINITY)), splat(1.0), div(a2, add(a2, b2))),
+        );
+        let s = div(mul(w, ld(&b.split)), light_pdf);
+        st3(scale3(mul3(mul3(beta, f), rad), s), &mut out.contrib);
+        out.shadow = bits(ok);
+
+        // Direction sampling (`Diffuse::sample`, the warp done per lane).
+        let alive = M(_mm256_cmp_ps::<_CMP_NLE_UQ>(wi[2].0, zero.0));
+        let ws = ld3(&b.wo);
+        let pdf_s = mul(fmax_c(ws[2], 0.0), splat(FRAC_1_PI));
+        let alive = and(alive, gt(pdf_s, zero));
+        let ww = [
+            add(add(mul(frame[0][0], ws[0]), mul(frame[1][0], ws[1])), mul(frame[2][0], ws[2])),
+            add(add(mul(frame[0][1], ws[0]), mul(frame[1][1], ws[1])), mul(frame[2][1], ws[2])),
+            add(add(mul(frame[0][2], ws[0]), mul(frame[1][2], ws[1])), mul(frame[2][2], ws[2])),
+        ];
+        let mut nb = mul3(beta, rho);
+        st3(offset_origin(p, ng, ww), &mut out.o);
+        st3(ww, &mut out.d);
+        st(pdf_s, &mut out.pdf);
+        // Russian roulette.
+        let rr_on = M(_mm256_load_ps(b.rr_on.as_ptr() as *const f32));
+        let mut alive = alive;
+        if rr != RussianRoulette::Off {
+            let eta = ld(&b.eta);
+            let q = match rr {
+                RussianRoulette::Reflectance => ld(&b.q_refl),
+                _ => fmin_c(mul(mul(max_element(nb), eta), eta), 0.95),
+            };
+            let dead = and(rr_on, ge(ld(&b.u_rr), q));
+            alive = and_not(alive, dead);
+            nb = sel3(rr_on, div3(nb, q), nb);
+        }
+        let m = max_element(nb);
+        alive = and_not(alive, le(m, zero));
+        if threshold > 0.0 {
+            alive = and_not(alive, lt(m, splat(threshold)));
+        }
+        st3(nb, &mut out.beta);
+        out.alive = bits(alive);
     }
 }

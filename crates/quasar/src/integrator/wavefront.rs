@@ -68,7 +68,7 @@ impl<'a> Wavefront<'a> {
             pos: Vec::with_capacity(n),
             active: Vec::with_capacity(n),
             next: Vec::with_capacity(n),
-            kernel: Kernel::new(integrator),
+            kernel: Kernel::new(integrator, n),
         }
     }
 
