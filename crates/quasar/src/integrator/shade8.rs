@@ -26,7 +26,9 @@ pub(crate) use x86::Kernel;
 
 /// Without x86-64 there is no kernel: every vertex is scalar.
 #[cfg(not(target_arch = "x86_64"))]
-pub(crate) struct Kernel;
+pub(crate) struct Kernel {
+    pub(crate) admitted: u64,
+}
 
 #[cfg(not(target_arch = "x86_64"))]
 impl Kernel {
@@ -135,6 +137,8 @@ mod x86 {
         light_sampler: LightSampler,
         radiance_threshold: f32,
         blocks: Vec<Block>,
+        /// Vertices shaded so far.
+        pub(crate) admitted: u64,
         /// The lanes of the blocks, eight a block; their states.
         lanes: Vec<u32>,
         states: Vec<PathState>,
@@ -152,6 +156,7 @@ mod x86 {
                 light_sampler: it.light_sampler,
                 radiance_threshold: it.radiance_threshold,
                 blocks: vec![Block::default(); n.div_ceil(8)],
+                admitted: 0,
                 lanes: Vec::with_capacity(n),
                 states: Vec::with_capacity(n),
                 p: Vec::with_capacity(n),
@@ -232,6 +237,7 @@ mod x86 {
             if self.rr == RussianRoulette::Reflectance {
                 b.q_refl[j] = self.rr.survival(Vec3::ZERO, 1.0, rho);
             }
+            self.admitted += 1;
             self.lanes.push(i);
             self.states.push(*st);
             self.p.push(hit.p);

@@ -81,6 +81,11 @@ impl<'a> Wavefront<'a> {
         }
     }
 
+    /// Vertices the eight-wide kernel has shaded (0 without it).
+    pub fn kernel_vertices(&self) -> u64 {
+        self.kernel.as_ref().map_or(0, |k| k.admitted)
+    }
+
     /// Traces sample `index` of the pixels `(x0..x0 + w, y0..y0 + h)` and
     /// hands each path's film position and radiance (maybe not finite) to
     /// `emit`, in (y, x) order: what [`crate::render::sample_splat`] computes

@@ -1,0 +1,172 @@
+//! The wavefront path tracer (`integrator::wavefront`, the default) renders
+//! exactly the image of the scalar one (`wavefront = false`): the same
+//! fixed-point film sums, pixel by pixel, on scenes that take the
+//! eight-wide kernel (the Cornell box, a diffuse bunny box) and on scenes
+//! where many vertices take the scalar code (spheres, rough and smooth
+//! BSDFs, textures, an environment map), with the independent and the
+//! Sobol' samplers, at 1 and 2 threads, and with the switches the kernel
+//! reads (Russian roulette, light sampler, radiance threshold) or leaves
+//! to the scalar code (MIS, hemisphere, hidden emitters).
+
+use quasar::film::Film;
+use quasar::integrator::wavefront::Wavefront;
+use quasar::integrator::{Counters, Integrator};
+use quasar::load::{load_cornell_box, load_scene_file, LoadOptions, LoadedScene};
+use quasar::render::{render, RenderOptions};
+use quasar::sampling::{make_sampler, SamplerConfig};
+use std::sync::atomic::AtomicBool;
+
+/// A crop of `size`² pixels in the middle of the film (the full film's
+/// pixels, so the camera is unchanged).
+fn cropped(mut s: LoadedScene, size: u32) -> LoadedScene {
+    let (w, h) = (s.film.width, s.film.height);
+    let size = size.min(w).min(h);
+    s.film.crop_offset = ((w - size) / 2, (h - size) / 2);
+    s.film.crop_size = (size, size);
+    s
+}
+
+fn scene_file(rel: &str) -> Option<LoadedScene> {
+    let path = format!("{}/{rel}", env!("CARGO_MANIFEST_DIR"));
+    if !std::path::Path::new(&path).is_file() {
+        eprintln!("skipped: {path} is absent");
+        return None;
+    }
+    Some(load_scene_file(path.as_ref(), &LoadOptions::default()).unwrap())
+}
+
+fn set_sampler(s: &mut LoadedScene, name: &str, spp: u32) {
+    let config = SamplerConfig {
+        spp,
+        seed: 5,
+        resolution: (s.film.width, s.film.height),
+        ..Default::default()
+    };
+    s.sampler = make_sampler(name, &config, &mut Vec::new()).unwrap();
+}
+
+fn render_with(s: &LoadedScene, wavefront: bool, spp: u32, threads: usize) -> Film {
+    let mut it = s.integrator.clone();
+    it.set("wavefront", if wavefront { "on" } else { "off" })
+        .unwrap();
+    let job = quasar::render::RenderJob {
+        integrator: &it,
+        ..s.job()
+    };
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
+    let options = RenderOptions {
+        sample_range: (0, spp),
+        tile_size: 16,
+        time_limit: None,
+    };
+    pool.install(|| render(&job, &options, &|_| {}, &AtomicBool::new(false)))
+        .0
+}
+
+/// The wavefront film at 1 and 2 threads equals the scalar one, bit for
+/// bit, and is not empty.
+fn assert_same(name: &str, s: &LoadedScene, spp: u32) {
+    let scalar = render_with(s, false, spp, 1);
+    assert!(s.film.splats(), "{name}: the wavefront runs where samples are splatted");
+    let splat = scalar.splat.as_ref().unwrap();
+    assert!(splat.iter().any(|c| c.sum.iter().any(|&v| v != 0)), "{name}: black");
+    for threads in [1, 2] {
+        let wave = render_with(s, true, spp, threads);
+        assert!(
+            wave.pixels == scalar.pixels,
+            "{name}, {threads} threads: pixel sums differ"
+        );
+        assert!(
+            wave.splat == scalar.splat,
+            "{name}, {threads} threads: splat sums differ"
+        );
+    }
+}
+
+#[test]
+fn cornell_box_is_bit_identical() {
+    let mut s = cropped(load_cornell_box(&LoadOptions::default()).unwrap(), 48);
+    assert_same("cornell", &s, 3);
+    set_sampler(&mut s, "sobol", 4);
+    assert_same("cornell sobol", &s, 4);
+    let base = s.integrator.clone();
+    for opts in [
+        &[("rr", "reflectance"), ("rr_depth", "1")][..],
+        &[("light_sampler", "power"), ("max_depth", "4")],
+        &[("rr", "off"), ("max_depth", "5"), ("radiance_threshold", "0.05")],
+        &[("mis", "balance"), ("hide_emitters", "true")],
+        &[("hemisphere", "uniform")],
+        &[("nee", "off")],
+    ] {
+        s.integrator = base.clone();
+        for (k, v) in opts {
+            s.integrator.set(k, v).unwrap();
+        }
+        assert_same(&format!("cornell {opts:?}"), &s, 2);
+    }
+}
+
+#[test]
+fn mixed_scenes_are_bit_identical() {
+    for (rel, size) in [
+        ("../../scenes/materials.xml", 40),
+        ("../../scenes/envmap-hdr.xml", 40),
+        ("../../scenes/lights-textures.xml", 40),
+        ("../../scenes/bunny-box.xml", 40),
+        ("../../../shared/scenes/cbox-spheres/scene.xml", 40),
+    ] {
+        let Some(s) = scene_file(rel) else {
+            continue;
+        };
+        let mut s = cropped(s, size);
+        assert_same(rel, &s, 2);
+        set_sampler(&mut s, "sobol", 2);
+        assert_same(&format!("{rel} sobol"), &s, 2);
+    }
+}
+
+/// The Cornell box's vertices take the eight-wide kernel where the CPU
+/// has it (the identity tests above would pass with no kernel at all).
+#[test]
+fn cornell_box_takes_the_kernel() {
+    let s = load_cornell_box(&LoadOptions::default()).unwrap();
+    let Integrator::Path(path) = &s.integrator else {
+        panic!("the Cornell box uses the path integrator");
+    };
+    let lights = s.scene.light_context();
+    let mut wf = Wavefront::new(16 * 16, path);
+    let mut counters = Counters::default();
+    let mut n = 0;
+    wf.trace_splat(
+        path,
+        &s.scene,
+        &s.camera,
+        (s.film.width, s.film.height),
+        &lights,
+        s.sampler.as_ref(),
+        (120, 120, 16, 16),
+        0,
+        &mut counters,
+        |_, _| n += 1,
+    );
+    assert_eq!(n, 256);
+    let kernel = wf.kernel_vertices();
+    #[cfg(target_arch = "x86_64")]
+    let simd = quasar::geometry::simd8::available();
+    #[cfg(not(target_arch = "x86_64"))]
+    let simd = false;
+    if simd {
+        assert!(
+            kernel > 256,
+            "only {kernel} vertices in the kernel, {} rays",
+            counters.rays
+        );
+    } else {
+        assert_eq!(kernel, 0);
+    }
+    let scalar = Wavefront::scalar(256);
+    assert_eq!(scalar.kernel_vertices(), 0);
+}
