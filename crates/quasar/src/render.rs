@@ -336,7 +336,7 @@ fn render_tile(
             if let Integrator::Path(path) = job.integrator {
                 if path.wavefront {
                     // The same paths in lockstep, splatted in the same order.
-                    let mut wf = Wavefront::new((tile.w * tile.h) as usize, path);
+                    let mut wf = Wavefront::new((tile.w * tile.h) as usize, path, job.scene);
                     for index in s0..s1 {
                         let mut i = 0;
                         wf.trace_splat(

@@ -137,7 +137,7 @@ fn cornell_box_takes_the_kernel() {
         panic!("the Cornell box uses the path integrator");
     };
     let lights = s.scene.light_context();
-    let mut wf = Wavefront::new(16 * 16, path);
+    let mut wf = Wavefront::new(16 * 16, path, &s.scene);
     let mut counters = Counters::default();
     let mut n = 0;
     wf.trace_splat(

@@ -32,7 +32,7 @@ pub(crate) struct Kernel {
 
 #[cfg(not(target_arch = "x86_64"))]
 impl Kernel {
-    pub(crate) fn new(_: &PathIntegrator, _: usize) -> Option<Kernel> {
+    pub(crate) fn new(_: &PathIntegrator, _: usize, _: &Scene) -> Option<Kernel> {
         None
     }
     pub(crate) fn begin(&mut self) {}
@@ -111,6 +111,19 @@ mod x86 {
         rr_on: [u32; 8],
     }
 
+    thread_local! {
+        /// Each thread's blocks, kept between tiles (a block is 1.3 kB).
+        static BLOCKS: std::cell::Cell<Vec<Block>> = const { std::cell::Cell::new(Vec::new()) };
+    }
+
+    impl Drop for Kernel {
+        fn drop(&mut self) {
+            let blocks = std::mem::take(&mut self.blocks);
+            // Where the thread is exiting, the blocks are dropped instead.
+            let _ = BLOCKS.try_with(|b| b.set(blocks));
+        }
+    }
+
     /// What the kernel gives back for a block.
     #[derive(Clone, Copy, Default)]
     #[repr(C, align(32))]
@@ -137,6 +150,9 @@ mod x86 {
         light_sampler: LightSampler,
         radiance_threshold: f32,
         blocks: Vec<Block>,
+        /// Per light: its shape and radiance where it is an area light on
+        /// a mesh (what the kernel samples).
+        area_lights: Vec<Option<(u32, Vec3)>>,
         /// Vertices shaded so far.
         pub(crate) admitted: u64,
         /// The lanes of the blocks, eight a block; their states.
@@ -148,14 +164,29 @@ mod x86 {
     impl Kernel {
         /// The kernel where the CPU has it and the settings are those it
         /// implements (NEE on, power heuristic, cosine hemisphere).
-        pub(crate) fn new(it: &PathIntegrator, n: usize) -> Option<Kernel> {
+        pub(crate) fn new(it: &PathIntegrator, n: usize, scene: &Scene) -> Option<Kernel> {
             let settings = it.nee && it.mis == Mis::Power && it.hemisphere == Hemisphere::Cosine;
-            (settings && crate::geometry::simd8::available()).then(|| Kernel {
+            if !(settings && crate::geometry::simd8::available()) {
+                return None;
+            }
+            let mut blocks = BLOCKS.with(|b| b.take());
+            blocks.resize(n.div_ceil(8), Block::default());
+            let area_lights = scene
+                .lights
+                .iter()
+                .map(|l| {
+                    let a = l.as_area()?;
+                    let shape = &scene.shapes[a.shape as usize];
+                    matches!(shape.geometry, ShapeGeometry::Mesh(_)).then_some((a.shape, a.radiance))
+                })
+                .collect();
+            Some(Kernel {
+                area_lights,
                 rr: it.rr,
                 rr_depth: it.rr_depth,
                 light_sampler: it.light_sampler,
                 radiance_threshold: it.radiance_threshold,
-                blocks: vec![Block::default(); n.div_ceil(8)],
+                blocks,
                 admitted: 0,
                 lanes: Vec::with_capacity(n),
                 states: Vec::with_capacity(n),
@@ -194,10 +225,10 @@ mod x86 {
             let Some((li, pmf)) = dist.sample(u.light_choice) else {
                 return false;
             };
-            let Some(area) = scene.lights[li].as_area() else {
+            let Some((shape, radiance)) = self.area_lights[li] else {
                 return false;
             };
-            let shape = &lights.shapes[area.shape as usize];
+            let shape = &lights.shapes[shape as usize];
             let ShapeGeometry::Mesh(m) = &shape.geometry else {
                 return false;
             };
@@ -222,7 +253,7 @@ mod x86 {
             set(&mut b.wiw, -lane.ray.d);
             set(&mut b.lp, lp);
             set(&mut b.ln, ln);
-            set(&mut b.le, area.radiance);
+            set(&mut b.le, radiance);
             b.inv_area[j] = shape.inv_area();
             b.pmf[j] = pmf;
             set(&mut b.rho, rho);

@@ -61,14 +61,14 @@ pub struct Wavefront<'a> {
 impl<'a> Wavefront<'a> {
     /// Room for `n` paths; the eight-wide kernel where the CPU has AVX2 and
     /// the integrator's settings are the ones it implements.
-    pub fn new(n: usize, integrator: &PathIntegrator) -> Self {
+    pub fn new(n: usize, integrator: &PathIntegrator, scene: &Scene) -> Self {
         Wavefront {
             streams: Vec::with_capacity(n),
             lanes: Vec::with_capacity(n),
             pos: Vec::with_capacity(n),
             active: Vec::with_capacity(n),
             next: Vec::with_capacity(n),
-            kernel: Kernel::new(integrator, n),
+            kernel: Kernel::new(integrator, n, scene),
         }
     }
 
@@ -76,8 +76,12 @@ impl<'a> Wavefront<'a> {
     /// vertex by the scalar code, in lockstep (for measurements and tests).
     pub fn scalar(n: usize) -> Self {
         Wavefront {
+            streams: Vec::with_capacity(n),
+            lanes: Vec::with_capacity(n),
+            pos: Vec::with_capacity(n),
+            active: Vec::with_capacity(n),
+            next: Vec::with_capacity(n),
             kernel: None,
-            ..Self::new(n, &PathIntegrator::default())
         }
     }
 
