@@ -70,9 +70,15 @@ fn render_with(s: &LoadedScene, wavefront: bool, spp: u32, threads: usize) -> Fi
 /// bit, and is not empty.
 fn assert_same(name: &str, s: &LoadedScene, spp: u32) {
     let scalar = render_with(s, false, spp, 1);
-    assert!(s.film.splats(), "{name}: the wavefront runs where samples are splatted");
+    assert!(
+        s.film.splats(),
+        "{name}: the wavefront runs where samples are splatted"
+    );
     let splat = scalar.splat.as_ref().unwrap();
-    assert!(splat.iter().any(|c| c.sum.iter().any(|&v| v != 0)), "{name}: black");
+    assert!(
+        splat.iter().any(|c| c.sum.iter().any(|&v| v != 0)),
+        "{name}: black"
+    );
     for threads in [1, 2] {
         let wave = render_with(s, true, spp, threads);
         assert!(
@@ -96,7 +102,11 @@ fn cornell_box_is_bit_identical() {
     for opts in [
         &[("rr", "reflectance"), ("rr_depth", "1")][..],
         &[("light_sampler", "power"), ("max_depth", "4")],
-        &[("rr", "off"), ("max_depth", "5"), ("radiance_threshold", "0.05")],
+        &[
+            ("rr", "off"),
+            ("max_depth", "5"),
+            ("radiance_threshold", "0.05"),
+        ],
         &[("mis", "balance"), ("hide_emitters", "true")],
         &[("hemisphere", "uniform")],
         &[("nee", "off")],

@@ -177,7 +177,8 @@ mod x86 {
                 .map(|l| {
                     let a = l.as_area()?;
                     let shape = &scene.shapes[a.shape as usize];
-                    matches!(shape.geometry, ShapeGeometry::Mesh(_)).then_some((a.shape, a.radiance))
+                    matches!(shape.geometry, ShapeGeometry::Mesh(_))
+                        .then_some((a.shape, a.radiance))
                 })
                 .collect();
             Some(Kernel {
@@ -548,7 +549,11 @@ mod x86 {
         let w = sel(
             eq(a2, zero),
             zero,
-            sel(eq(a2, splat(f32::INFINITY)), splat(1.0), div(a2, add(a2, b2))),
+            sel(
+                eq(a2, splat(f32::INFINITY)),
+                splat(1.0),
+                div(a2, add(a2, b2)),
+            ),
         );
         let s = div(mul(w, ld(&b.split)), light_pdf);
         st3(scale3(mul3(mul3(beta, f), rad), s), &mut out.contrib);
@@ -560,9 +565,18 @@ mod x86 {
         let pdf_s = mul(fmax_c(ws[2], 0.0), splat(FRAC_1_PI));
         let alive = and(alive, gt(pdf_s, zero));
         let ww = [
-            add(add(mul(frame[0][0], ws[0]), mul(frame[1][0], ws[1])), mul(frame[2][0], ws[2])),
-            add(add(mul(frame[0][1], ws[0]), mul(frame[1][1], ws[1])), mul(frame[2][1], ws[2])),
-            add(add(mul(frame[0][2], ws[0]), mul(frame[1][2], ws[1])), mul(frame[2][2], ws[2])),
+            add(
+                add(mul(frame[0][0], ws[0]), mul(frame[1][0], ws[1])),
+                mul(frame[2][0], ws[2]),
+            ),
+            add(
+                add(mul(frame[0][1], ws[0]), mul(frame[1][1], ws[1])),
+                mul(frame[2][1], ws[2]),
+            ),
+            add(
+                add(mul(frame[0][2], ws[0]), mul(frame[1][2], ws[1])),
+                mul(frame[2][2], ws[2]),
+            ),
         ];
         let mut nb = mul3(beta, rho);
         st3(offset_origin(p, ng, ww), &mut out.o);
