@@ -110,6 +110,11 @@ struct RenderBenchArgs {
     /// Also render on one thread and report the speed-up.
     #[arg(long)]
     scaling: bool,
+    /// Render this many times (with `--scaling`, alternating the N-thread
+    /// and 1-thread renders) and report the best time of each: a short
+    /// stall of the machine then costs one round, not the figure.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
+    rounds: u32,
     /// Print JSON.
     #[arg(long)]
     json: bool,
@@ -516,12 +521,22 @@ fn bench_render(args: RenderBenchArgs) -> Result<(), Failure> {
         let (_, stats) = pool.install(|| render(&job, &options, &|_| {}, &cancel));
         Ok((stats.elapsed.as_secs_f64(), stats.samples, stats.rays, n))
     };
-    let (secs, samples, rays, threads) = run(args.threads.unwrap_or(0))?;
-    let single = if args.scaling && threads > 1 {
-        Some(run(1)?.0)
-    } else {
-        None
-    };
+    // Best of the rounds, the N-thread and 1-thread renders alternating so
+    // that both see the same drift of the machine's load.
+    let (mut secs, samples, rays, threads) = run(args.threads.unwrap_or(0))?;
+    let mut times = vec![secs];
+    let mut times_1t = Vec::new();
+    for round in 0..args.rounds {
+        if round > 0 {
+            let t = run(args.threads.unwrap_or(0))?.0;
+            times.push(t);
+            secs = secs.min(t);
+        }
+        if args.scaling && threads > 1 {
+            times_1t.push(run(1)?.0);
+        }
+    }
+    let single = times_1t.iter().copied().reduce(f64::min);
     let (w, h) = loaded.film.crop_size;
     if args.json {
         let mut out = serde_json::json!({
@@ -539,6 +554,13 @@ fn bench_render(args: RenderBenchArgs) -> Result<(), Failure> {
             out["render_1t_s"] = s1.into();
             out["speedup"] = (s1 / secs).into();
         }
+        if args.rounds > 1 {
+            out["rounds"] = args.rounds.into();
+            out["render_s_rounds"] = times.clone().into();
+            if !times_1t.is_empty() {
+                out["render_1t_s_rounds"] = times_1t.clone().into();
+            }
+        }
         println!("{}", serde_json::to_string_pretty(&out).expect("json"));
     } else {
         println!(
@@ -549,6 +571,23 @@ fn bench_render(args: RenderBenchArgs) -> Result<(), Failure> {
         );
         if let Some(s1) = single {
             println!("1 thread: {s1:.3} s, speed-up {:.2}x", s1 / secs);
+        }
+        if args.rounds > 1 {
+            let list = |v: &[f64]| {
+                v.iter()
+                    .map(|t| format!("{t:.3}"))
+                    .collect::<Vec<_>>()
+                    .join(" ")
+            };
+            print!(
+                "best of {} rounds; {threads} threads: {} s",
+                args.rounds,
+                list(&times)
+            );
+            if !times_1t.is_empty() {
+                print!("; 1 thread: {} s", list(&times_1t));
+            }
+            println!();
         }
     }
     Ok(())

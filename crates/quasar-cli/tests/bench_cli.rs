@@ -133,3 +133,58 @@ fn bench_rays_takes_a_scenes_triangles() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("bad.xml"));
 }
+
+#[test]
+fn bench_render_rounds_alternate_and_report_the_best() {
+    let d = temp_dir("render-rounds");
+    let scene = r#"<scene version="3.0.0">
+  <sensor type="perspective">
+    <float name="fov" value="40"/>
+    <transform name="to_world"><lookat origin="0,0,5" target="0,0,0" up="0,1,0"/></transform>
+    <film type="hdrfilm"><integer name="width" value="16"/><integer name="height" value="16"/></film>
+  </sensor>
+  <shape type="sphere"><emitter type="area"><rgb name="radiance" value="1"/></emitter></shape>
+  <shape type="rectangle"><transform name="to_world"><translate z="-2"/><scale value="4"/></transform></shape>
+</scene>"#;
+    std::fs::write(d.join("s.xml"), scene).unwrap();
+    let a = json(&quasar(
+        &[
+            "bench",
+            "render",
+            "s.xml",
+            "--spp",
+            "2",
+            "--threads",
+            "2",
+            "--scaling",
+            "--rounds",
+            "3",
+            "--json",
+        ],
+        &d,
+    ));
+    assert_eq!(a["rounds"], 3);
+    let times: Vec<f64> = a["render_s_rounds"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|t| t.as_f64().unwrap())
+        .collect();
+    let times_1t: Vec<f64> = a["render_1t_s_rounds"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|t| t.as_f64().unwrap())
+        .collect();
+    assert_eq!((times.len(), times_1t.len()), (3, 3));
+    let best = times.iter().cloned().fold(f64::INFINITY, f64::min);
+    let best_1t = times_1t.iter().cloned().fold(f64::INFINITY, f64::min);
+    assert_eq!(a["render_s"].as_f64().unwrap(), best);
+    assert_eq!(a["render_1t_s"].as_f64().unwrap(), best_1t);
+    assert_eq!(a["speedup"].as_f64().unwrap(), best_1t / best);
+    // Every sample casts at least its camera ray.
+    assert!(a["rays"].as_u64().unwrap() >= 16 * 16 * 2);
+
+    let out = quasar(&["bench", "render", "s.xml", "--rounds", "0"], &d);
+    assert_eq!(out.status.code(), Some(2));
+}

@@ -225,7 +225,7 @@ pub enum SampleSource<'a, 'b> {
 /// With a splatting film ([`crate::render::FilmSpec::splats`]) the samples
 /// are splatted as in [`crate::render::render`] and the image is made of
 /// the splats, while the decisions read each pixel's own samples (see
-/// [`sample_adaptively_splatted`]); pixels of a crop window's margin are
+/// [`sample_adaptively`] with [`SampleSource::Splat`]); pixels of a crop window's margin are
 /// sampled too and count in the budget, as in a uniform render.
 pub fn render_adaptive(
     job: &RenderJob,

@@ -37,8 +37,8 @@ pub(crate) const BLOCK: usize = 4;
 /// triangle instead of 53.0. It makes more small nodes to split (on the
 /// bunny 37,063 binary nodes instead of 27,045, 15,552 of them of four
 /// primitives instead of 7,877), which made the build 13 % costlier until
-/// the search for small nodes got cheaper ([`exhaustive_split`], the
-/// three-axis sweep of [`best_split`]): the build now takes 9 % fewer
+/// the search for small nodes got cheaper (`exhaustive_split`, the
+/// three-axis sweep of `best_split`): the build now takes 9 % fewer
 /// instructions than it did at 1. A cost of 0 renders 2 % faster still but
 /// builds with 8 % more instructions than ¼ and 56.6 bytes a triangle.
 /// See docs/performance.md ("Small-node split search").
