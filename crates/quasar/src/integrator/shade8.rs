@@ -109,6 +109,8 @@ mod x86 {
         q_refl: Row,
         /// All ones where the roulette applies at this vertex.
         rr_on: [u32; 8],
+        /// The lanes' indices in the batch.
+        lane: [u32; 8],
     }
 
     thread_local! {
@@ -155,10 +157,8 @@ mod x86 {
         area_lights: Vec<Option<(u32, Vec3)>>,
         /// Vertices shaded so far.
         pub(crate) admitted: u64,
-        /// The lanes of the blocks, eight a block; their states.
-        lanes: Vec<u32>,
-        states: Vec<PathState>,
-        p: Vec<Vec3>,
+        /// Lanes admitted this step (eight a block).
+        count: usize,
     }
 
     impl Kernel {
@@ -189,17 +189,13 @@ mod x86 {
                 radiance_threshold: it.radiance_threshold,
                 blocks,
                 admitted: 0,
-                lanes: Vec::with_capacity(n),
-                states: Vec::with_capacity(n),
-                p: Vec::with_capacity(n),
+                count: 0,
             })
         }
 
         /// Starts a step: no lane admitted.
         pub(crate) fn begin(&mut self) {
-            self.lanes.clear();
-            self.states.clear();
-            self.p.clear();
+            self.count = 0;
         }
 
         /// Takes lane `i` (at the hit `its`, with the bounce's samples `u`)
@@ -238,7 +234,7 @@ mod x86 {
             }
             let (lp, ln) = shape.sample_area(u.light_point);
             let wo = warp::square_to_cosine_hemisphere(u.bsdf_direction);
-            let k = self.lanes.len();
+            let k = self.count;
             let b = &mut self.blocks[k / 8];
             let j = k % 8;
             let set = |r: &mut Row3, v: Vec3| {
@@ -270,9 +266,8 @@ mod x86 {
                 b.q_refl[j] = self.rr.survival(Vec3::ZERO, 1.0, rho);
             }
             self.admitted += 1;
-            self.lanes.push(i);
-            self.states.push(*st);
-            self.p.push(hit.p);
+            b.lane[j] = i;
+            self.count += 1;
             true
         }
 
@@ -287,15 +282,14 @@ mod x86 {
             next: &mut Vec<u32>,
             counters: &mut Counters,
         ) {
-            let n = self.lanes.len();
+            let n = self.count;
             let mut out = Out::default();
             for (bi, block) in self.blocks.iter().enumerate().take(n.div_ceil(8)) {
                 // SAFETY: the kernel exists only where AVX2 and FMA were
                 // detected (`Kernel::new`).
                 unsafe { shade(block, self.radiance_threshold, self.rr, &mut out) };
                 for j in 0..(n - bi * 8).min(8) {
-                    let k = bi * 8 + j;
-                    let i = self.lanes[k] as usize;
+                    let i = block.lane[j] as usize;
                     let lane = &mut lanes[i];
                     let get = |r: &Row3| Vec3::new(r[0][j], r[1][j], r[2][j]);
                     if out.shadow >> j & 1 != 0 {
@@ -310,18 +304,18 @@ mod x86 {
                         }
                     }
                     if out.alive >> j & 1 != 0 {
-                        let st = &self.states[k];
-                        let b_eta = block.eta[j];
+                        // The lane still holds the state it arrived with.
+                        let st = lane.st;
                         lane.ray = Ray::new(get(&out.o), get(&out.d));
                         lane.st = PathState {
                             beta: get(&out.beta),
                             split: st.split,
-                            eta: b_eta,
+                            eta: block.eta[j],
                             depth: st.depth + 1,
                             index: st.index,
                             prev_delta: false,
                             prev_pdf: out.pdf[j],
-                            prev_p: self.p[k],
+                            prev_p: get(&block.p),
                         };
                         next.push(i as u32);
                     }
