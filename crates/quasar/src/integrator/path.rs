@@ -169,11 +169,51 @@ impl Tracer<'_, '_, '_> {
     /// Follows one path from `ray`, adding its contributions to `l`; at a
     /// branching vertex recurses into each branch.
     fn trace(&mut self, mut ray: Ray, mut st: PathState, l: &mut Vec3) {
+        let scene = self.scene;
+        let lights = self.lights;
+        let it = self.it;
+        let dist = scene.light_selection(it.light_sampler);
         loop {
-            let Some(its) = self.hit(&ray, &st, l) else {
+            self.counters.rays += 1;
+            let visible = !(st.depth == 0 && it.hide_emitters);
+            let Some(its) = scene.intersect_shading(&ray) else {
+                if visible {
+                    for &li in &scene.infinite_lights {
+                        let light = &scene.lights[li as usize];
+                        let (le, w) = if st.prev_delta || !it.nee {
+                            (light.environment(ray.d), 1.0)
+                        } else {
+                            let (le, pdf) = light.environment_pdf(lights, st.prev_p, ray.d);
+                            let pdf = dist.pmf(li as usize) * pdf;
+                            (le, it.mis.bsdf_weight(st.prev_pdf, pdf))
+                        };
+                        *l += st.beta * le * (w * st.split);
+                    }
+                }
                 return;
             };
+            let shape = &scene.shapes[its.shape as usize];
+            let hit = &its.hit;
             let wi_world = -ray.d;
+
+            // Emission found by BSDF sampling (or seen by the camera).
+            if let (Some(li), true) = (shape.light, visible) {
+                let light = &scene.lights[li as usize];
+                let le = light.radiance(hit.shading.n, wi_world);
+                if le != Vec3::ZERO {
+                    let w = if st.prev_delta || !it.nee {
+                        1.0
+                    } else {
+                        let pdf =
+                            dist.pmf(li as usize) * light.pdf_li(lights, st.prev_p, hit.p, hit.n);
+                        it.mis.bsdf_weight(st.prev_pdf, pdf)
+                    };
+                    *l += st.beta * le * (w * st.split);
+                }
+            }
+            if st.depth + 1 >= self.max_depth {
+                return;
+            }
             let branches = self.branching.branches_at(st.depth);
             if branches == 1 {
                 match self.scatter(&its, wi_world, &st, st.index, st.split, l) {
@@ -196,10 +236,14 @@ impl Tracer<'_, '_, '_> {
         }
     }
 
-    /// The first half of a vertex: casts `ray`, adds what it finds by
-    /// chance (the environment where it escapes, an emitter where it hits
-    /// one) to `l`, and gives the hit where the path goes on to scatter
-    /// (None where it escaped or reached `max_depth`).
+    /// The first half of a vertex, for the wavefront: casts `ray`, adds
+    /// what it finds by chance (the environment where it escapes, an
+    /// emitter where it hits one) to `l`, and gives the hit where the path
+    /// goes on to scatter (None where it escaped or reached `max_depth`).
+    /// The same operations as the top of [`Self::trace`]'s loop, which
+    /// keeps its own copy: calling this there cost the scalar tracer 0.7 %
+    /// more instructions (callgrind, Cornell box); `tests/wavefront.rs`
+    /// checks that the two agree.
     #[inline(always)]
     pub(crate) fn hit(
         &mut self,
@@ -273,9 +317,25 @@ impl Tracer<'_, '_, '_> {
         self.scatter_u(its, wi_world, st, edge, split, u, l)
     }
 
-    /// [`Self::scatter`] with the bounce's samples `u` already drawn.
+    /// [`Self::scatter_u`] out of line: the wavefront's call for the
+    /// vertices its kernel does not take, kept out of its loop.
     #[allow(clippy::too_many_arguments)]
-    #[inline]
+    #[inline(never)]
+    pub(crate) fn scatter_u_outlined(
+        &mut self,
+        its: &crate::scene::Intersection,
+        wi_world: Vec3,
+        st: &PathState,
+        u: BounceSample,
+        l: &mut Vec3,
+    ) -> Option<(Ray, PathState)> {
+        self.scatter_u(its, wi_world, st, st.index, st.split, u, l)
+    }
+
+    /// [`Self::scatter`] with the bounce's samples `u` already drawn
+    /// (inlined there, so that the scalar tracer makes no extra call).
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
     pub(crate) fn scatter_u(
         &mut self,
         its: &crate::scene::Intersection,
@@ -295,8 +355,11 @@ impl Tracer<'_, '_, '_> {
         self.scatter_with(bsdf, its, wi_world, st, edge, split, u, l)
     }
 
-    /// [`Self::scatter`] at a surface with the BSDF `bsdf`.
+    /// [`Self::scatter`] at a surface with the BSDF `bsdf` (inlined, as the
+    /// compiler did before `scatter_u` was split off: an out-of-line call
+    /// here cost 4 % of the scalar tracer's instructions).
     #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
     fn scatter_with<B: Bsdf + ?Sized>(
         &mut self,
         bsdf: &B,

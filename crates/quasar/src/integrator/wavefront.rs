@@ -174,9 +174,7 @@ impl<'a> Wavefront<'a> {
                     }
                 }
                 let st = lane.st;
-                if let Some((r, s)) =
-                    t.scatter_u(&its, wi_world, &st, st.index, st.split, u, &mut lane.l)
-                {
+                if let Some((r, s)) = t.scatter_u_outlined(&its, wi_world, &st, u, &mut lane.l) {
                     lane.ray = r;
                     lane.st = s;
                     self.next.push(i);
