@@ -30,7 +30,7 @@ use super::stochastic::Branching;
 use super::Counters;
 use crate::geometry::ray::{spawn_ray, spawn_ray_to};
 use crate::geometry::Ray;
-use crate::sampling::{BounceSample, SampleStream};
+use crate::sampling::SampleStream;
 use crate::scene::bsdf::{Bsdf, BsdfContext};
 use crate::scene::light::{Light, LightContext, LightSampler};
 use crate::scene::Scene;
@@ -297,6 +297,19 @@ impl Tracer<'_, '_, '_> {
         Some(its)
     }
 
+    /// [`Self::scatter`] of a path (no branching) out of line: the
+    /// wavefront's call for the vertices its kernel does not take.
+    #[inline(never)]
+    pub(crate) fn scatter_path(
+        &mut self,
+        its: &crate::scene::Intersection,
+        wi_world: Vec3,
+        st: &PathState,
+        l: &mut Vec3,
+    ) -> Option<(Ray, PathState)> {
+        self.scatter(its, wi_world, st, st.index, st.split, l)
+    }
+
     /// One branch leaving the vertex `its`: next-event estimation, then
     /// the sampled direction of the next segment and Russian roulette.
     /// `edge` numbers the branch among those leaving vertices of this
@@ -311,55 +324,17 @@ impl Tracer<'_, '_, '_> {
         split: f32,
         l: &mut Vec3,
     ) -> Option<(Ray, PathState)> {
-        let u = self
-            .stream
-            .next_bounce(self.branching.block(st.depth, edge));
-        self.scatter_u(its, wi_world, st, edge, split, u, l)
-    }
-
-    /// [`Self::scatter_u`] out of line: the wavefront's call for the
-    /// vertices its kernel does not take, kept out of its loop.
-    #[allow(clippy::too_many_arguments)]
-    #[inline(never)]
-    pub(crate) fn scatter_u_outlined(
-        &mut self,
-        its: &crate::scene::Intersection,
-        wi_world: Vec3,
-        st: &PathState,
-        u: BounceSample,
-        l: &mut Vec3,
-    ) -> Option<(Ray, PathState)> {
-        self.scatter_u(its, wi_world, st, st.index, st.split, u, l)
-    }
-
-    /// [`Self::scatter`] with the bounce's samples `u` already drawn
-    /// (inlined there, so that the scalar tracer makes no extra call).
-    #[allow(clippy::too_many_arguments)]
-    #[inline(always)]
-    pub(crate) fn scatter_u(
-        &mut self,
-        its: &crate::scene::Intersection,
-        wi_world: Vec3,
-        st: &PathState,
-        edge: u32,
-        split: f32,
-        u: BounceSample,
-        l: &mut Vec3,
-    ) -> Option<(Ray, PathState)> {
         // The commonest BSDF without dynamic dispatch (the same operations).
         if let Some(diffuse) = self.scene.diffuse_bsdf(its.shape) {
-            return self.scatter_with(diffuse, its, wi_world, st, edge, split, u, l);
+            return self.scatter_with(diffuse, its, wi_world, st, edge, split, l);
         }
         let shape = &self.scene.shapes[its.shape as usize];
         let bsdf = self.scene.bsdfs[shape.bsdf as usize].as_ref();
-        self.scatter_with(bsdf, its, wi_world, st, edge, split, u, l)
+        self.scatter_with(bsdf, its, wi_world, st, edge, split, l)
     }
 
-    /// [`Self::scatter`] at a surface with the BSDF `bsdf` (inlined, as the
-    /// compiler did before `scatter_u` was split off: an out-of-line call
-    /// here cost 4 % of the scalar tracer's instructions).
+    /// [`Self::scatter`] at a surface with the BSDF `bsdf`.
     #[allow(clippy::too_many_arguments)]
-    #[inline(always)]
     fn scatter_with<B: Bsdf + ?Sized>(
         &mut self,
         bsdf: &B,
@@ -368,7 +343,6 @@ impl Tracer<'_, '_, '_> {
         st: &PathState,
         edge: u32,
         split: f32,
-        u: BounceSample,
         l: &mut Vec3,
     ) -> Option<(Ray, PathState)> {
         let scene = self.scene;
@@ -381,6 +355,9 @@ impl Tracer<'_, '_, '_> {
         };
         let frame = &hit.shading;
         let wi = frame.to_local(wi_world);
+        let u = self
+            .stream
+            .next_bounce(self.branching.block(st.depth, edge));
         let (u_light, u_light_point) = (u.light_choice, u.light_point);
         let (u_lobe, u_dir, u_rr) = (u.bsdf_lobe, u.bsdf_direction, u.russian_roulette);
         let beta = st.beta;

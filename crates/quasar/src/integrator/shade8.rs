@@ -17,7 +17,7 @@
 use super::path::{PathIntegrator, PathState};
 use super::wavefront::Lane;
 use super::Counters;
-use crate::sampling::BounceSample;
+use crate::sampling::SampleStream;
 use crate::scene::light::LightContext;
 use crate::scene::{Intersection, Scene};
 
@@ -43,7 +43,7 @@ impl Kernel {
         _: u32,
         _: &Intersection,
         _: &Lane,
-        _: BounceSample,
+        _: &mut SampleStream,
     ) -> bool {
         false
     }
@@ -67,7 +67,7 @@ mod x86 {
     use crate::integrator::hemisphere::Hemisphere;
     use crate::integrator::mis::Mis;
     use crate::integrator::roulette::RussianRoulette;
-    use crate::sampling::warp;
+    use crate::sampling::{dims, warp};
     use crate::scene::light::LightSampler;
     use crate::scene::texture::Texture;
     use glam::Vec3;
@@ -198,9 +198,11 @@ mod x86 {
             self.count = 0;
         }
 
-        /// Takes lane `i` (at the hit `its`, with the bounce's samples `u`)
-        /// into the kernel if its vertex is the common case; false leaves
-        /// it to the scalar code, the samples unused.
+        /// Takes lane `i` (at the hit `its`) into the kernel if its vertex
+        /// is the common case, drawing the bounce's samples from `stream`;
+        /// false leaves it to the scalar code, which draws them (again,
+        /// where they were drawn to choose the light: the same values, a
+        /// sample being a pure function of its dimension).
         #[inline]
         pub(crate) fn admit(
             &mut self,
@@ -209,7 +211,7 @@ mod x86 {
             i: u32,
             its: &Intersection,
             lane: &Lane,
-            u: BounceSample,
+            stream: &mut SampleStream,
         ) -> bool {
             let Some(diffuse) = scene.diffuse_bsdf(its.shape) else {
                 return false;
@@ -218,6 +220,7 @@ mod x86 {
                 return false;
             };
             let hit = &its.hit;
+            let u = stream.next_bounce(dims::bounce(lane.st.depth));
             let dist = scene.light_selection(self.light_sampler);
             let Some((li, pmf)) = dist.sample(u.light_choice) else {
                 return false;

@@ -166,15 +166,13 @@ impl<'a> Wavefront<'a> {
                 let Some(its) = t.hit(&lane.ray, &lane.st, &mut lane.l) else {
                     continue;
                 };
-                let wi_world = -lane.ray.d;
-                let u = t.stream.next_bounce(dims::bounce(lane.st.depth));
                 if let Some(k) = &mut self.kernel {
-                    if k.admit(scene, lights, i, &its, lane, u) {
+                    if k.admit(scene, lights, i, &its, lane, t.stream) {
                         continue;
                     }
                 }
-                let st = lane.st;
-                if let Some((r, s)) = t.scatter_u_outlined(&its, wi_world, &st, u, &mut lane.l) {
+                let (wi_world, st) = (-lane.ray.d, lane.st);
+                if let Some((r, s)) = t.scatter_path(&its, wi_world, &st, &mut lane.l) {
                     lane.ray = r;
                     lane.st = s;
                     self.next.push(i);
