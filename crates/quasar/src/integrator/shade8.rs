@@ -8,13 +8,13 @@
 //! Each lane performs the IEEE operations of [`super::path`]'s scalar code
 //! in the same order (glam's `dot` is `x x' + y y' + z z'` from the left;
 //! no fused multiply-add; `f32::max` and `min`, which return the operand
-//! that is not NaN, by [`fmax`]-style selects), so the results are the
+//! that is not NaN, by selects: `fmax`), so the results are the
 //! same bit for bit. What needs a table, a search or a transcendental
 //! (the light choice, the point on the light, the concentric disk's
 //! `sin_cos`) is computed per lane by the scalar functions when the lane
 //! is admitted, and so are the shadow rays.
 
-use super::path::{PathIntegrator, PathState};
+use super::path::PathIntegrator;
 use super::wavefront::Lane;
 use super::Counters;
 use crate::sampling::SampleStream;
@@ -47,15 +47,7 @@ impl Kernel {
     ) -> bool {
         false
     }
-    pub(crate) fn run(
-        &mut self,
-        _: &Scene,
-        _: &PathIntegrator,
-        _: &mut [Lane],
-        _: &mut Vec<u32>,
-        _: &mut Counters,
-    ) {
-    }
+    pub(crate) fn run(&mut self, _: &Scene, _: &mut [Lane], _: &mut Vec<u32>, _: &mut Counters) {}
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -66,6 +58,7 @@ mod x86 {
     use crate::geometry::{Ray, ShapeGeometry};
     use crate::integrator::hemisphere::Hemisphere;
     use crate::integrator::mis::Mis;
+    use crate::integrator::path::PathState;
     use crate::integrator::roulette::RussianRoulette;
     use crate::sampling::{dims, warp};
     use crate::scene::light::LightSampler;
@@ -280,7 +273,6 @@ mod x86 {
         pub(crate) fn run(
             &mut self,
             scene: &Scene,
-            _it: &PathIntegrator,
             lanes: &mut [Lane],
             next: &mut Vec<u32>,
             counters: &mut Counters,

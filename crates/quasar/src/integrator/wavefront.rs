@@ -179,7 +179,7 @@ impl<'a> Wavefront<'a> {
                 }
             }
             if let Some(k) = &mut self.kernel {
-                k.run(scene, it, &mut self.lanes, &mut self.next, counters);
+                k.run(scene, &mut self.lanes, &mut self.next, counters);
             }
             std::mem::swap(&mut self.active, &mut self.next);
         }
