@@ -37,6 +37,10 @@ use std::path::Path;
 
 const FIX_SCALE: f64 = (1u64 << 40) as f64;
 
+/// Scaled values below this in magnitude convert to fixed point through
+/// an i64 ([`to_fixed`]).
+const I64_FIXED_LIMIT: f64 = 9.0e18;
+
 /// 1 in fixed point: `to_fixed(1.0)`.
 const FIX_ONE: i128 = 1 << 40;
 
@@ -48,7 +52,7 @@ const FIX_ONE: i128 = 1 << 40;
 #[inline]
 pub(crate) fn to_fixed(v: f64) -> i128 {
     let y = v * FIX_SCALE;
-    if y.abs() < 9.0e18 {
+    if y.abs() < I64_FIXED_LIMIT {
         // SAFETY: |y + ½| < 9e18 + 1 < 2^63, finite (NaN fails the test
         // above): in i64's range, where the saturating `as` checks nothing.
         unsafe { (y + HALF_BELOW.copysign(y)).to_int_unchecked::<i64>() as i128 }

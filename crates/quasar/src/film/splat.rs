@@ -84,6 +84,10 @@ pub(crate) fn margin_of_radius(radius: f32) -> u32 {
 /// `MI_FILTER_RESOLUTION`.
 pub const MITSUBA_FILTER_RESOLUTION: usize = 31;
 
+// The table's n + 1 entries are a power of two, so that masking an index
+// that is at most n by n leaves it unchanged (and drops the bounds check).
+const _: () = assert!((MITSUBA_FILTER_RESOLUTION + 1).is_power_of_two());
+
 /// The 1D filter as Mitsuba 3 splats it on the CPU
 /// (`ReconstructionFilter::eval_discretized` in `ImageBlock::put`): a
 /// staircase of [`MITSUBA_FILTER_RESOLUTION`] steps over [0, r], each the
@@ -106,7 +110,7 @@ pub struct SplatKernel {
     /// ⌊|x| · n / r⌋, with the f32 quotient as Mitsuba computes it.
     scale: f32,
     /// The n steps and the 0 from r on.
-    table: Vec<f32>,
+    table: [f32; MITSUBA_FILTER_RESOLUTION + 1],
 }
 
 impl SplatKernel {
@@ -114,10 +118,10 @@ impl SplatKernel {
     pub fn new(filter: &Filter) -> SplatKernel {
         let radius = filter.radius();
         let n = MITSUBA_FILTER_RESOLUTION;
-        let table = (0..n)
-            .map(|i| filter.eval_1d(radius * i as f32 / n as f32))
-            .chain([0.0])
-            .collect();
+        let mut table = [0.0; MITSUBA_FILTER_RESOLUTION + 1];
+        for (i, t) in table.iter_mut().take(n).enumerate() {
+            *t = filter.eval_1d(radius * i as f32 / n as f32);
+        }
         SplatKernel {
             radius,
             margin: margin_of_radius(radius),
@@ -288,12 +292,72 @@ impl SplatTile {
     /// not depend on how the sample range is split (one fixed-point
     /// conversion per cell and index instead of per splat).
     pub fn flush(&mut self) {
+        #[cfg(target_arch = "x86_64")]
+        if self.avx {
+            // SAFETY: the CPU has AVX (checked in `new`).
+            unsafe { self.flush_avx() };
+            return;
+        }
+        self.flush_scalar();
+    }
+
+    /// [`SplatTile::flush`] without SIMD.
+    fn flush_scalar(&mut self) {
         for (c, p) in self.cells.iter_mut().zip(self.pending.iter_mut()) {
             if *p != DVec4::ZERO {
                 for (sum, v) in c.sum.iter_mut().zip([p.x, p.y, p.z]) {
                     *sum += to_fixed(v);
                 }
                 c.weight += to_fixed(p.w);
+            }
+            *p = DVec4::ZERO;
+        }
+    }
+
+    /// [`SplatTile::flush`] with a cell's four sums in one 256-bit
+    /// register: the zero test, the scaling and `to_fixed`'s rounding
+    /// offset are one operation each, the same IEEE operations; only the
+    /// conversions to i64 are per lane (AVX has none for f64 lanes). A cell
+    /// with a sum beyond an i64 takes `to_fixed` lane by lane.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    fn flush_avx(&mut self) {
+        use super::{FIX_SCALE, HALF_BELOW, I64_FIXED_LIMIT};
+        use std::arch::x86_64::*;
+        let zero = _mm256_setzero_pd();
+        let sign = _mm256_set1_pd(-0.0);
+        for (c, p) in self.cells.iter_mut().zip(self.pending.iter_mut()) {
+            // SAFETY: `DVec4` is `repr(C)`, four f64.
+            let v = unsafe { _mm256_loadu_pd((p as *const DVec4).cast()) };
+            // `!=` as `DVec4`'s: a lane unequal to 0 (or NaN).
+            if _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_NEQ_UQ>(v, zero)) != 0 {
+                let y = _mm256_mul_pd(v, _mm256_set1_pd(FIX_SCALE));
+                let small = _mm256_cmp_pd::<_CMP_LT_OQ>(
+                    _mm256_andnot_pd(sign, y),
+                    _mm256_set1_pd(I64_FIXED_LIMIT),
+                );
+                if _mm256_movemask_pd(small) == 0b1111 {
+                    let half = _mm256_or_pd(_mm256_and_pd(sign, y), _mm256_set1_pd(HALF_BELOW));
+                    let r = _mm256_add_pd(y, half);
+                    let (lo, hi) = (_mm256_castpd256_pd128(r), _mm256_extractf128_pd::<1>(r));
+                    // Each lane is finite and below 2^63 in magnitude
+                    // (checked above), as in `to_fixed`.
+                    let q = [
+                        _mm_cvttsd_si64(lo),
+                        _mm_cvttsd_si64(_mm_unpackhi_pd(lo, lo)),
+                        _mm_cvttsd_si64(hi),
+                        _mm_cvttsd_si64(_mm_unpackhi_pd(hi, hi)),
+                    ];
+                    for (sum, q) in c.sum.iter_mut().zip(q) {
+                        *sum += q as i128;
+                    }
+                    c.weight += q[3] as i128;
+                } else {
+                    for (sum, v) in c.sum.iter_mut().zip([p.x, p.y, p.z]) {
+                        *sum += to_fixed(v);
+                    }
+                    c.weight += to_fixed(p.w);
+                }
             }
             *p = DVec4::ZERO;
         }
@@ -324,12 +388,119 @@ impl SplatTile {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx")]
     fn splat_8_avx(&mut self, kernel: &SplatKernel, pos: Vec2, l: Vec3) {
-        self.splat_n::<8>(kernel, pos, l);
+        // SAFETY: this function has AVX.
+        if let Some((start, fx, fy)) = unsafe { self.footprint_4x4_avx(kernel, pos) } {
+            let l1 = Vec4::new(l.x, l.y, l.z, 1.0);
+            // SAFETY: as above.
+            unsafe { self.add_4x4_avx(start, fx, &fy, l1) };
+            return;
+        }
+        self.splat_with::<8, true>(kernel, pos, l);
+    }
+
+    /// The footprint of a sample at `pos` when it is 4 × 4 pixels inside
+    /// the buffer and the film (the gaussian of radius 2 away from the
+    /// edges): the first cell and the x and y weights, both axes in one
+    /// go, as `footprint` computes them (`floor_i64`/`ceil_i64` in i32
+    /// lanes, exact below 2^23; the same f32 operations for the weights);
+    /// None for any other footprint.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    #[inline]
+    unsafe fn footprint_4x4_avx(
+        &self,
+        kernel: &SplatKernel,
+        pos: Vec2,
+    ) -> Option<(usize, std::arch::x86_64::__m128, [f32; 4])> {
+        use std::arch::x86_64::*;
+        const LIMIT: f32 = (1 << 22) as f32;
+        if !(pos.x >= 0.0 && pos.y >= 0.0 && pos.x < LIMIT && pos.y < LIMIT) {
+            return None;
+        }
+        let r = kernel.radius;
+        // [x, y] − r − ½ and [x, y] + r − ½ (p − r = p + (−r) exactly).
+        let p = _mm_setr_ps(pos.x, pos.y, pos.x, pos.y);
+        let e = _mm_sub_ps(_mm_add_ps(p, _mm_setr_ps(-r, -r, r, r)), _mm_set1_ps(0.5));
+        let t = _mm_cvttps_epi32(e);
+        let tf = _mm_cvtepi32_ps(t);
+        // Masks are −1: floor = t − (tf > e), ceil = t + (tf < e).
+        let floor = _mm_add_epi32(t, _mm_castps_si128(_mm_cmpgt_ps(tf, e)));
+        let ceil = _mm_sub_epi32(t, _mm_castps_si128(_mm_cmplt_ps(tf, e)));
+        let (lo_x, lo_y) = (
+            _mm_cvtsi128_si32(floor) as i64 + 1,
+            _mm_extract_epi32::<1>(floor) as i64 + 1,
+        );
+        let (hi_x, hi_y) = (
+            _mm_extract_epi32::<2>(ceil) as i64 - 1,
+            _mm_extract_epi32::<3>(ceil) as i64 - 1,
+        );
+        let inside = hi_x - lo_x == 3
+            && hi_y - lo_y == 3
+            && lo_x >= self.x0.max(0)
+            && lo_y >= self.y0.max(0)
+            && hi_x < (self.film.0 as i64).min(self.x0 + self.w as i64)
+            && hi_y < (self.film.1 as i64).min(self.y0 + self.h as i64);
+        if !inside {
+            return None;
+        }
+        // Pixel centres q + ½ − p, x in the low lanes, y in the high.
+        let q = _mm256_add_ps(
+            _mm256_cvtepi32_ps(_mm256_setr_epi32(
+                lo_x as i32,
+                lo_x as i32,
+                lo_x as i32,
+                lo_x as i32,
+                lo_y as i32,
+                lo_y as i32,
+                lo_y as i32,
+                lo_y as i32,
+            )),
+            _mm256_setr_ps(0.0, 1.0, 2.0, 3.0, 0.0, 1.0, 2.0, 3.0),
+        );
+        let x = _mm256_sub_ps(
+            _mm256_add_ps(q, _mm256_set1_ps(0.5)),
+            _mm256_setr_ps(pos.x, pos.x, pos.x, pos.x, pos.y, pos.y, pos.y, pos.y),
+        );
+        let a = _mm256_andnot_ps(_mm256_set1_ps(-0.0), x);
+        let rv = _mm256_set1_ps(r);
+        let w = if kernel.is_box {
+            _mm256_and_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(a, rv), _mm256_set1_ps(1.0))
+        } else {
+            // As `eval_4`: the index is at most n (NaN: n), a valid entry.
+            let n = _mm256_set1_ps(MITSUBA_FILTER_RESOLUTION as f32);
+            let i = _mm256_cvttps_epi32(_mm256_min_ps(
+                _mm256_mul_ps(a, _mm256_set1_ps(kernel.scale)),
+                n,
+            ));
+            let mut idx = [0u32; 8];
+            _mm256_storeu_si256(idx.as_mut_ptr().cast(), i);
+            let t = idx.map(|i| kernel.table[i as usize & MITSUBA_FILTER_RESOLUTION]);
+            _mm256_and_ps(
+                _mm256_cmp_ps::<_CMP_LT_OQ>(a, rv),
+                _mm256_loadu_ps(t.as_ptr()),
+            )
+        };
+        let mut fy = [0f32; 4];
+        _mm_storeu_ps(fy.as_mut_ptr(), _mm256_extractf128_ps::<1>(w));
+        let start = (lo_y - self.y0) as usize * self.w + (lo_x - self.x0) as usize;
+        Some((start, _mm256_castps256_ps128(w), fy))
     }
 
     /// [`SplatTile::splat`] with footprints of at most `N` pixels an axis.
     #[inline(always)]
     fn splat_n<const N: usize>(&mut self, kernel: &SplatKernel, pos: Vec2, l: Vec3) {
+        self.splat_with::<N, false>(kernel, pos, l);
+    }
+
+    /// [`SplatTile::splat_n`]; `AVX`: the caller has AVX, and the 4 × 4
+    /// footprint takes [`SplatTile::add_4x4_avx`].
+    #[inline(always)]
+    fn splat_with<const N: usize, const AVX: bool>(
+        &mut self,
+        kernel: &SplatKernel,
+        pos: Vec2,
+        l: Vec3,
+    ) {
         let mut wx = [0f32; N];
         let mut wy = [0f32; N];
         let (qx, nx) = footprint(kernel, pos.x, self.film.0, self.x0, self.w, &mut wx);
@@ -340,6 +511,17 @@ impl SplatTile {
         if nx == 4 && ny == 4 {
             // The usual footprint (the gaussian of radius 2 away from the
             // edges), unrolled: the same products and sums as below.
+            #[cfg(target_arch = "x86_64")]
+            if AVX {
+                let (fx, fy) = (&wx[..4], &wy[..4]);
+                // SAFETY: AVX is checked by the caller (`AVX` is only set
+                // from `splat_8_avx`).
+                unsafe {
+                    let fx = std::arch::x86_64::_mm_loadu_ps(fx.as_ptr());
+                    self.add_4x4_avx(start, fx, fy.try_into().unwrap(), l1);
+                }
+                return;
+            }
             for (j, &fy) in wy[..4].iter().enumerate() {
                 if fy == 0.0 {
                     continue;
@@ -359,6 +541,53 @@ impl SplatTile {
             let start = row + (qx - self.x0) as usize;
             for (p, &fx) in self.pending[start..start + nx].iter_mut().zip(&wx) {
                 *p += (l1 * (fx * fy)).as_dvec4();
+            }
+        }
+    }
+
+    /// Adds (f L, f), f = `wx[i] · wy[j]`, to the 4 × 4 pending cells from
+    /// `start` (row j at `start + j w`): per cell the f32 products of
+    /// `splat_n`'s loop, one 128-bit multiply, widened by one conversion
+    /// and added by one 256-bit f64 addition (glam's `DVec4` is four
+    /// scalars), so the same IEEE operations and sums.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    #[inline]
+    unsafe fn add_4x4_avx(
+        &mut self,
+        start: usize,
+        fx: std::arch::x86_64::__m128,
+        wy: &[f32; 4],
+        l1: Vec4,
+    ) {
+        use std::arch::x86_64::*;
+        let w = self.w;
+        // One bounds check for the 16 cells.
+        let cells = &mut self.pending[start..start + 3 * w + 4];
+        let base = cells.as_mut_ptr().cast::<f64>();
+        let l1 = _mm_loadu_ps(l1.as_ref().as_ptr());
+        for (j, &fy) in wy.iter().enumerate() {
+            if fy == 0.0 {
+                continue;
+            }
+            let f = _mm_mul_ps(fx, _mm_set1_ps(fy));
+            // SAFETY: cells j w .. j w + 4 of `cells` (j ≤ 3); `DVec4` is
+            // `repr(C)`, four f64.
+            unsafe {
+                let row = base.add(4 * j * w);
+                // A macro, not a closure: the intrinsics need this
+                // function's target feature.
+                macro_rules! add {
+                    ($k:expr, $lane:expr) => {
+                        let v = _mm256_cvtps_pd(_mm_mul_ps(l1, _mm_shuffle_ps::<$lane>(f, f)));
+                        let p = row.add(4 * $k);
+                        _mm256_storeu_pd(p, _mm256_add_pd(_mm256_loadu_pd(p), v));
+                    };
+                }
+                add!(0, 0x00);
+                add!(1, 0x55);
+                add!(2, 0xaa);
+                add!(3, 0xff);
             }
         }
     }
@@ -462,6 +691,70 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn the_4x4_fast_path_takes_interior_gaussian_samples() {
+        // `every_splat_path_gives_the_reference_sums` checks its sums; this
+        // checks that it is the path taken away from the edges, and not
+        // at them.
+        if !std::arch::is_x86_feature_detected!("avx") {
+            return;
+        }
+        let k = SplatKernel::new(&Filter::parse("gaussian").unwrap());
+        let t = SplatTile::new((8, 8), (8, 8), &k, (32, 32));
+        let fast = |x: f32, y: f32| unsafe { t.footprint_4x4_avx(&k, Vec2::new(x, y)) }.is_some();
+        assert!(fast(10.3, 12.7) && fast(8.0, 15.99));
+        // Footprints clipped by the buffer (margin 2 around 8..16: pixels
+        // 6..18), off the film, of 3 pixels (p − r − ½ an integer) and NaN
+        // take the general path.
+        assert!(!fast(6.3, 10.0) && !fast(10.0, 17.7) && !fast(-0.5, 10.0));
+        assert!(!fast(10.5, 10.25) && !fast(f32::NAN, 10.0));
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn avx_flush_equals_the_scalar_flush() {
+        if !std::arch::is_x86_feature_detected!("avx") {
+            return;
+        }
+        let k = SplatKernel::new(&Filter::parse("gaussian").unwrap());
+        let mut rng = crate::sampling::pcg32::Pcg32::new(9, 4);
+        let (mut a, mut b) = (
+            SplatTile::new((0, 0), (6, 5), &k, (6, 5)),
+            SplatTile::new((0, 0), (6, 5), &k, (6, 5)),
+        );
+        let specials = [
+            0.0,
+            -0.0,
+            1e-13,
+            -1e-13,
+            0.5 / FIX,
+            1.5 / FIX,
+            -2.5 / FIX,
+            9e6,
+            -8.5e6,
+            1e7,
+            1e300,
+        ];
+        const FIX: f64 = (1u64 << 40) as f64;
+        for round in 0..20 {
+            for (pa, pb) in a.pending.iter_mut().zip(b.pending.iter_mut()) {
+                let mut lane = || match rng.next_u32() % 3 {
+                    0 => specials[(rng.next_u32() % specials.len() as u32) as usize],
+                    1 => 0.0,
+                    _ => (rng.next_f32() as f64 - 0.3) * 10f64.powi(rng.next_u32() as i32 % 9 - 4),
+                };
+                *pa = DVec4::new(lane(), lane(), lane(), lane());
+                *pb = *pa;
+            }
+            a.flush();
+            b.flush_scalar();
+            assert_eq!(a.cells, b.cells, "round {round}");
+            assert!(a.pending.iter().all(|p| *p == DVec4::ZERO));
+        }
+        assert!(a.cells.iter().any(|c| c.weight != 0));
     }
 
     #[test]

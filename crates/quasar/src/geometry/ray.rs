@@ -40,14 +40,28 @@ impl Ray {
 /// points to, by an amount relative to the magnitude of `p` so that the new
 /// ray cannot hit the surface it leaves (no acne) however far from the
 /// origin it lies.
+///
+/// `p − n m` is computed as `p + n (−m)`, the same IEEE result, without a
+/// branch.
 #[inline]
 pub fn offset_origin(p: Vec3, n: Vec3, d: Vec3) -> Vec3 {
-    let mag = (1.0 + p.abs().max_element()) * RAY_EPSILON;
-    let offset = n * mag;
-    if d.dot(n) >= 0.0 {
-        p + offset
+    let mag = (1.0 + max_abs(p)) * RAY_EPSILON;
+    let mag = if d.dot(n) >= 0.0 { mag } else { -mag };
+    p + n * mag
+}
+
+/// max(|p.x|, |p.y|, |p.z|) by comparisons (one `maxss` each), where
+/// `f32::max` adds a NaN check to each: the same value for every `p`
+/// without a NaN component (a NaN component makes the offset origin NaN
+/// either way).
+#[inline]
+fn max_abs(p: Vec3) -> f32 {
+    let a = p.abs();
+    let m = if a.x > a.y { a.x } else { a.y };
+    if m > a.z {
+        m
     } else {
-        p - offset
+        a.z
     }
 }
 
@@ -74,5 +88,55 @@ pub fn spawn_ray_to(p: Vec3, n: Vec3, target: Vec3, target_n: Vec3) -> Ray {
         o,
         d,
         t_max: 1.0 - SHADOW_EPSILON,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sampling::pcg32::Pcg32;
+
+    /// `offset_origin` as first written.
+    fn offset_origin_reference(p: Vec3, n: Vec3, d: Vec3) -> Vec3 {
+        let mag = (1.0 + p.abs().max_element()) * RAY_EPSILON;
+        let offset = n * mag;
+        if d.dot(n) >= 0.0 {
+            p + offset
+        } else {
+            p - offset
+        }
+    }
+
+    #[test]
+    fn offset_origin_equals_the_reference_bit_for_bit() {
+        let mut rng = Pcg32::new(5, 17);
+        let special = [
+            0.0f32,
+            -0.0,
+            1.0,
+            -1.0,
+            1e-30,
+            -1e30,
+            f32::INFINITY,
+            f32::MIN_POSITIVE,
+        ];
+        let value = |rng: &mut Pcg32| -> f32 {
+            match rng.next_u32() % 4 {
+                0 => special[(rng.next_u32() % special.len() as u32) as usize],
+                // Magnitudes from 1e-6 to 1e6, both signs.
+                1 => (rng.next_f32() - 0.5) * 10f32.powi(rng.next_u32() as i32 % 13 - 6),
+                2 => f32::from_bits(rng.next_u32() & !0x4000_0000), // any finite bits below 2
+                _ => rng.next_f32() * 4.0 - 2.0,
+            }
+        };
+        let bits = |v: Vec3| [v.x.to_bits(), v.y.to_bits(), v.z.to_bits()];
+        for _ in 0..200_000 {
+            let p = Vec3::new(value(&mut rng), value(&mut rng), value(&mut rng));
+            let n = Vec3::new(value(&mut rng), value(&mut rng), value(&mut rng));
+            let d = Vec3::new(value(&mut rng), value(&mut rng), value(&mut rng));
+            let (a, b) = (offset_origin(p, n, d), offset_origin_reference(p, n, d));
+            assert_eq!(bits(a), bits(b), "p {p} n {n} d {d}");
+            assert_eq!(max_abs(p).to_bits(), p.abs().max_element().to_bits());
+        }
     }
 }
