@@ -61,6 +61,55 @@ pub(crate) fn to_fixed(v: f64) -> i128 {
     }
 }
 
+/// [`to_fixed`] of eight values where every one fits an i64 (the path of
+/// every sample), None otherwise: on x86-64 the scaling, range test and
+/// rounding offset take two lanes an SSE2 operation (the same IEEE
+/// operations, so the same integers) and one branch for all eight.
+#[inline(always)]
+fn to_fixed_i64_x8(v: [f64; 8]) -> Option<[i64; 8]> {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::*;
+        // SAFETY: SSE2 is part of x86-64; the intrinsics read registers.
+        unsafe {
+            let sign = _mm_set1_pd(-0.0);
+            let scale = _mm_set1_pd(FIX_SCALE);
+            let limit = _mm_set1_pd(I64_FIXED_LIMIT);
+            let y = [0, 2, 4, 6].map(|i| _mm_mul_pd(_mm_set_pd(v[i + 1], v[i]), scale));
+            // |y| < limit, false for NaN.
+            let small = y.map(|y| _mm_cmplt_pd(_mm_andnot_pd(sign, y), limit));
+            let all = _mm_and_pd(
+                _mm_and_pd(small[0], small[1]),
+                _mm_and_pd(small[2], small[3]),
+            );
+            if _mm_movemask_pd(all) != 0b11 {
+                return None;
+            }
+            let half = _mm_set1_pd(HALF_BELOW);
+            let r = y.map(|y| _mm_add_pd(y, _mm_or_pd(_mm_and_pd(sign, y), half)));
+            let mut q = [0i64; 8];
+            for (k, r) in r.into_iter().enumerate() {
+                q[2 * k] = _mm_cvttsd_si64(r);
+                q[2 * k + 1] = _mm_cvttsd_si64(_mm_unpackhi_pd(r, r));
+            }
+            Some(q)
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        let mut q = [0i64; 8];
+        for (q, v) in q.iter_mut().zip(v) {
+            let y = v * FIX_SCALE;
+            if !(y.abs() < I64_FIXED_LIMIT) {
+                return None;
+            }
+            // SAFETY: as in `to_fixed`.
+            *q = unsafe { (y + HALF_BELOW.copysign(y)).to_int_unchecked::<i64>() };
+        }
+        Some(q)
+    }
+}
+
 /// [`to_fixed`] beyond an i64 (saturating, NaN to 0), out of the hot path.
 #[cold]
 #[inline(never)]
@@ -93,6 +142,26 @@ impl PixelStats {
     /// Adds a sample of radiance `l` with filter weight `w`.
     #[inline]
     pub fn add(&mut self, l: Vec3, w: f32) {
+        let x = [0, 1, 2].map(|c| (w * l[c]) as f64);
+        let v = [
+            x[0],
+            x[1],
+            x[2],
+            x[0] * x[0],
+            x[1] * x[1],
+            x[2] * x[2],
+            w as f64,
+            0.0,
+        ];
+        if let Some(q) = to_fixed_i64_x8(v) {
+            for c in 0..3 {
+                self.sum[c] += q[c] as i128;
+                self.sum_sq[c] = self.sum_sq[c].saturating_add(q[3 + c] as i128);
+            }
+            self.weight += q[6] as i128;
+            self.count += 1;
+            return;
+        }
         for c in 0..3 {
             let x = (w * l[c]) as f64;
             self.sum[c] += to_fixed(x);
@@ -107,6 +176,26 @@ impl PixelStats {
     /// weight's fixed-point 1 as a constant.
     #[inline]
     pub fn add_unit_weight(&mut self, l: Vec3) {
+        let x = [0, 1, 2].map(|c| l[c] as f64);
+        let v = [
+            x[0],
+            x[1],
+            x[2],
+            x[0] * x[0],
+            x[1] * x[1],
+            x[2] * x[2],
+            0.0,
+            0.0,
+        ];
+        if let Some(q) = to_fixed_i64_x8(v) {
+            for c in 0..3 {
+                self.sum[c] += q[c] as i128;
+                self.sum_sq[c] = self.sum_sq[c].saturating_add(q[3 + c] as i128);
+            }
+            self.weight += FIX_ONE;
+            self.count += 1;
+            return;
+        }
         for c in 0..3 {
             let x = l[c] as f64;
             self.sum[c] += to_fixed(x);
@@ -439,9 +528,62 @@ mod tests {
             let k = (rng.next_u32() as u64) << (rng.next_u32() % 31);
             ys.push(k as f64 + 0.5 * (rng.next_u32() % 3) as f64);
         }
-        for y in ys {
-            let v = y / FIX_SCALE;
+        let vs: Vec<f64> = ys.iter().map(|y| y / FIX_SCALE).collect();
+        for &v in &vs {
             assert_eq!(to_fixed(v), reference(v), "v = {v:e}");
+        }
+        // Eight at a time: the same integers where all fit an i64, None
+        // where one does not.
+        let (mut some, mut none) = (0, 0);
+        for (k, chunk) in vs.chunks_exact(8).enumerate() {
+            let mut v: [f64; 8] = chunk.try_into().unwrap();
+            if k % 2 == 0 {
+                // Mostly in range, as samples are.
+                for x in &mut v {
+                    *x = x.clamp(-1e6, 1e6);
+                }
+            }
+            match to_fixed_i64_x8(v) {
+                Some(q) => {
+                    some += 1;
+                    for (q, v) in q.iter().zip(v) {
+                        assert_eq!(*q as i128, reference(v), "v = {v:e}");
+                    }
+                }
+                None => {
+                    none += 1;
+                    assert!(v.iter().any(|&v| !((v * FIX_SCALE).abs() < 9.0e18)));
+                }
+            }
+        }
+        assert!(some > 1000 && none > 1000, "{some} {none}");
+    }
+
+    #[test]
+    fn add_equals_the_per_value_rule() {
+        // `add` as first written: `to_fixed` value by value.
+        fn add_reference(s: &mut PixelStats, l: Vec3, w: f32) {
+            for c in 0..3 {
+                let x = (w * l[c]) as f64;
+                s.sum[c] += to_fixed(x);
+                s.sum_sq[c] = s.sum_sq[c].saturating_add(to_fixed(x * x));
+            }
+            s.weight += to_fixed(w as f64);
+            s.count += 1;
+        }
+        let mut rng = crate::sampling::pcg32::Pcg32::new(8, 1);
+        let (mut a, mut b) = (PixelStats::default(), PixelStats::default());
+        for k in 0..20_000 {
+            let mut c = || match rng.next_u32() % 4 {
+                // Any finite f32, mostly radiance-sized.
+                0 => f32::from_bits(rng.next_u32() % 0x7f80_0000),
+                _ => 10.0 * rng.next_f32(),
+            };
+            let l = Vec3::new(c(), c(), if k % 7 == 0 { 0.0 } else { c() });
+            let w = [1.0, -0.25, 1.7, 0.0][k % 4];
+            a.add(l, w);
+            add_reference(&mut b, l, w);
+            assert_eq!(a, b, "sample {k}: {l} {w}");
         }
     }
 
