@@ -61,12 +61,12 @@ pub(crate) fn to_fixed(v: f64) -> i128 {
     }
 }
 
-/// [`to_fixed`] of eight values where every one fits an i64 (the path of
+/// [`to_fixed`] of `2 P` values where every one fits an i64 (the path of
 /// every sample), None otherwise: on x86-64 the scaling, range test and
 /// rounding offset take two lanes an SSE2 operation (the same IEEE
-/// operations, so the same integers) and one branch for all eight.
+/// operations, so the same integers) and one branch for all.
 #[inline(always)]
-fn to_fixed_i64_x8(v: [f64; 8]) -> Option<[i64; 8]> {
+fn to_fixed_i64_pairs<const P: usize>(v: [[f64; 2]; P]) -> Option<[[i64; 2]; P]> {
     #[cfg(target_arch = "x86_64")]
     {
         use std::arch::x86_64::*;
@@ -75,30 +75,27 @@ fn to_fixed_i64_x8(v: [f64; 8]) -> Option<[i64; 8]> {
             let sign = _mm_set1_pd(-0.0);
             let scale = _mm_set1_pd(FIX_SCALE);
             let limit = _mm_set1_pd(I64_FIXED_LIMIT);
-            let y = [0, 2, 4, 6].map(|i| _mm_mul_pd(_mm_set_pd(v[i + 1], v[i]), scale));
+            let y = v.map(|v| _mm_mul_pd(_mm_set_pd(v[1], v[0]), scale));
             // |y| < limit, false for NaN.
-            let small = y.map(|y| _mm_cmplt_pd(_mm_andnot_pd(sign, y), limit));
-            let all = _mm_and_pd(
-                _mm_and_pd(small[0], small[1]),
-                _mm_and_pd(small[2], small[3]),
-            );
+            let all = y
+                .iter()
+                .fold(_mm_castsi128_pd(_mm_set1_epi32(-1)), |all, &y| {
+                    _mm_and_pd(all, _mm_cmplt_pd(_mm_andnot_pd(sign, y), limit))
+                });
             if _mm_movemask_pd(all) != 0b11 {
                 return None;
             }
             let half = _mm_set1_pd(HALF_BELOW);
-            let r = y.map(|y| _mm_add_pd(y, _mm_or_pd(_mm_and_pd(sign, y), half)));
-            let mut q = [0i64; 8];
-            for (k, r) in r.into_iter().enumerate() {
-                q[2 * k] = _mm_cvttsd_si64(r);
-                q[2 * k + 1] = _mm_cvttsd_si64(_mm_unpackhi_pd(r, r));
-            }
-            Some(q)
+            Some(y.map(|y| {
+                let r = _mm_add_pd(y, _mm_or_pd(_mm_and_pd(sign, y), half));
+                [_mm_cvttsd_si64(r), _mm_cvttsd_si64(_mm_unpackhi_pd(r, r))]
+            }))
         }
     }
     #[cfg(not(target_arch = "x86_64"))]
     {
-        let mut q = [0i64; 8];
-        for (q, v) in q.iter_mut().zip(v) {
+        let mut q = [[0i64; 2]; P];
+        for (q, v) in q.iter_mut().flatten().zip(v.iter().flatten()) {
             let y = v * FIX_SCALE;
             if !(y.abs() < I64_FIXED_LIMIT) {
                 return None;
@@ -125,6 +122,15 @@ pub(crate) fn from_fixed(v: i128) -> f64 {
     v as f64 / FIX_SCALE
 }
 
+/// `a.saturating_add(b)` for `b ≥ 0` (a sum of squares' term), where
+/// only the positive overflow can happen: one overflow branch instead of
+/// the signed saturation's selects.
+#[inline]
+fn add_nonnegative(a: i128, b: i128) -> i128 {
+    debug_assert!(b >= 0);
+    a.checked_add(b).unwrap_or(i128::MAX)
+}
+
 /// The statistics of one pixel.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct PixelStats {
@@ -144,21 +150,18 @@ impl PixelStats {
     pub fn add(&mut self, l: Vec3, w: f32) {
         let x = [0, 1, 2].map(|c| (w * l[c]) as f64);
         let v = [
-            x[0],
-            x[1],
-            x[2],
-            x[0] * x[0],
-            x[1] * x[1],
-            x[2] * x[2],
-            w as f64,
-            0.0,
+            [x[0], x[1]],
+            [x[2], w as f64],
+            [x[0] * x[0], x[1] * x[1]],
+            [x[2] * x[2], 0.0],
         ];
-        if let Some(q) = to_fixed_i64_x8(v) {
-            for c in 0..3 {
-                self.sum[c] += q[c] as i128;
-                self.sum_sq[c] = self.sum_sq[c].saturating_add(q[3 + c] as i128);
+        if let Some([[s0, s1], [s2, w], [q0, q1], [q2, _]]) = to_fixed_i64_pairs(v) {
+            for (c, (s, q)) in [(s0, q0), (s1, q1), (s2, q2)].into_iter().enumerate() {
+                self.sum[c] += s as i128;
+                // x² ≥ 0, so q ≥ 0.
+                self.sum_sq[c] = add_nonnegative(self.sum_sq[c], q as i128);
             }
-            self.weight += q[6] as i128;
+            self.weight += w as i128;
             self.count += 1;
             return;
         }
@@ -178,19 +181,15 @@ impl PixelStats {
     pub fn add_unit_weight(&mut self, l: Vec3) {
         let x = [0, 1, 2].map(|c| l[c] as f64);
         let v = [
-            x[0],
-            x[1],
-            x[2],
-            x[0] * x[0],
-            x[1] * x[1],
-            x[2] * x[2],
-            0.0,
-            0.0,
+            [x[0], x[1]],
+            [x[2], x[0] * x[0]],
+            [x[1] * x[1], x[2] * x[2]],
         ];
-        if let Some(q) = to_fixed_i64_x8(v) {
-            for c in 0..3 {
-                self.sum[c] += q[c] as i128;
-                self.sum_sq[c] = self.sum_sq[c].saturating_add(q[3 + c] as i128);
+        if let Some([[s0, s1], [s2, q0], [q1, q2]]) = to_fixed_i64_pairs(v) {
+            for (c, (s, q)) in [(s0, q0), (s1, q1), (s2, q2)].into_iter().enumerate() {
+                self.sum[c] += s as i128;
+                // x² ≥ 0, so q ≥ 0.
+                self.sum_sq[c] = add_nonnegative(self.sum_sq[c], q as i128);
             }
             self.weight += FIX_ONE;
             self.count += 1;
@@ -543,10 +542,11 @@ mod tests {
                     *x = x.clamp(-1e6, 1e6);
                 }
             }
-            match to_fixed_i64_x8(v) {
+            let pairs = [[v[0], v[1]], [v[2], v[3]], [v[4], v[5]], [v[6], v[7]]];
+            match to_fixed_i64_pairs(pairs) {
                 Some(q) => {
                     some += 1;
-                    for (q, v) in q.iter().zip(v) {
+                    for (q, v) in q.iter().flatten().zip(v) {
                         assert_eq!(*q as i128, reference(v), "v = {v:e}");
                     }
                 }

@@ -388,14 +388,48 @@ impl SplatTile {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx")]
     fn splat_8_avx(&mut self, kernel: &SplatKernel, pos: Vec2, l: Vec3) {
+        use std::arch::x86_64::*;
         // SAFETY: this function has AVX.
-        if let Some((start, fx, fy)) = unsafe { self.footprint_4x4_avx(kernel, pos) } {
-            let l1 = Vec4::new(l.x, l.y, l.z, 1.0);
-            // SAFETY: as above.
-            unsafe { self.add_4x4_avx(start, fx, &fy, l1) };
+        let Some((start, fx, wy)) = (unsafe { self.footprint_4x4_avx(kernel, pos) }) else {
+            self.splat_n::<8>(kernel, pos, l);
             return;
+        };
+        // (f L, f), f = fx[i] · wy[j], added to the 4 × 4 cells from
+        // `start` (row j at `start + j w`): per cell the f32 products of
+        // `splat_n`'s loop, one 128-bit multiply, widened by one conversion
+        // and added by one 256-bit f64 addition (glam's `DVec4` is four
+        // scalars), so the same IEEE operations and sums. Written here, not
+        // in a function of its own: a `target_feature` function is not
+        // inlined for sure, and the call cost a tenth of the splat.
+        let w = self.w;
+        // One bounds check for the 16 cells.
+        let cells = &mut self.pending[start..start + 3 * w + 4];
+        let base = cells.as_mut_ptr().cast::<f64>();
+        let l1 = _mm_setr_ps(l.x, l.y, l.z, 1.0);
+        for (j, &fy) in wy.iter().enumerate() {
+            if fy == 0.0 {
+                continue;
+            }
+            let f = _mm_mul_ps(fx, _mm_set1_ps(fy));
+            // SAFETY: cells j w .. j w + 4 of `cells` (j ≤ 3); `DVec4` is
+            // `repr(C)`, four f64.
+            unsafe {
+                let row = base.add(4 * j * w);
+                // A macro, not a closure: the intrinsics need this
+                // function's target feature.
+                macro_rules! add {
+                    ($k:expr, $lane:expr) => {
+                        let v = _mm256_cvtps_pd(_mm_mul_ps(l1, _mm_shuffle_ps::<$lane>(f, f)));
+                        let p = row.add(4 * $k);
+                        _mm256_storeu_pd(p, _mm256_add_pd(_mm256_loadu_pd(p), v));
+                    };
+                }
+                add!(0, 0x00);
+                add!(1, 0x55);
+                add!(2, 0xaa);
+                add!(3, 0xff);
+            }
         }
-        self.splat_with::<8, true>(kernel, pos, l);
     }
 
     /// The footprint of a sample at `pos` when it is 4 × 4 pixels inside
@@ -489,18 +523,6 @@ impl SplatTile {
     /// [`SplatTile::splat`] with footprints of at most `N` pixels an axis.
     #[inline(always)]
     fn splat_n<const N: usize>(&mut self, kernel: &SplatKernel, pos: Vec2, l: Vec3) {
-        self.splat_with::<N, false>(kernel, pos, l);
-    }
-
-    /// [`SplatTile::splat_n`]; `AVX`: the caller has AVX, and the 4 × 4
-    /// footprint takes [`SplatTile::add_4x4_avx`].
-    #[inline(always)]
-    fn splat_with<const N: usize, const AVX: bool>(
-        &mut self,
-        kernel: &SplatKernel,
-        pos: Vec2,
-        l: Vec3,
-    ) {
         let mut wx = [0f32; N];
         let mut wy = [0f32; N];
         let (qx, nx) = footprint(kernel, pos.x, self.film.0, self.x0, self.w, &mut wx);
@@ -511,17 +533,6 @@ impl SplatTile {
         if nx == 4 && ny == 4 {
             // The usual footprint (the gaussian of radius 2 away from the
             // edges), unrolled: the same products and sums as below.
-            #[cfg(target_arch = "x86_64")]
-            if AVX {
-                let (fx, fy) = (&wx[..4], &wy[..4]);
-                // SAFETY: AVX is checked by the caller (`AVX` is only set
-                // from `splat_8_avx`).
-                unsafe {
-                    let fx = std::arch::x86_64::_mm_loadu_ps(fx.as_ptr());
-                    self.add_4x4_avx(start, fx, fy.try_into().unwrap(), l1);
-                }
-                return;
-            }
             for (j, &fy) in wy[..4].iter().enumerate() {
                 if fy == 0.0 {
                     continue;
@@ -541,53 +552,6 @@ impl SplatTile {
             let start = row + (qx - self.x0) as usize;
             for (p, &fx) in self.pending[start..start + nx].iter_mut().zip(&wx) {
                 *p += (l1 * (fx * fy)).as_dvec4();
-            }
-        }
-    }
-
-    /// Adds (f L, f), f = `wx[i] · wy[j]`, to the 4 × 4 pending cells from
-    /// `start` (row j at `start + j w`): per cell the f32 products of
-    /// `splat_n`'s loop, one 128-bit multiply, widened by one conversion
-    /// and added by one 256-bit f64 addition (glam's `DVec4` is four
-    /// scalars), so the same IEEE operations and sums.
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx")]
-    #[inline]
-    unsafe fn add_4x4_avx(
-        &mut self,
-        start: usize,
-        fx: std::arch::x86_64::__m128,
-        wy: &[f32; 4],
-        l1: Vec4,
-    ) {
-        use std::arch::x86_64::*;
-        let w = self.w;
-        // One bounds check for the 16 cells.
-        let cells = &mut self.pending[start..start + 3 * w + 4];
-        let base = cells.as_mut_ptr().cast::<f64>();
-        let l1 = _mm_loadu_ps(l1.as_ref().as_ptr());
-        for (j, &fy) in wy.iter().enumerate() {
-            if fy == 0.0 {
-                continue;
-            }
-            let f = _mm_mul_ps(fx, _mm_set1_ps(fy));
-            // SAFETY: cells j w .. j w + 4 of `cells` (j ≤ 3); `DVec4` is
-            // `repr(C)`, four f64.
-            unsafe {
-                let row = base.add(4 * j * w);
-                // A macro, not a closure: the intrinsics need this
-                // function's target feature.
-                macro_rules! add {
-                    ($k:expr, $lane:expr) => {
-                        let v = _mm256_cvtps_pd(_mm_mul_ps(l1, _mm_shuffle_ps::<$lane>(f, f)));
-                        let p = row.add(4 * $k);
-                        _mm256_storeu_pd(p, _mm256_add_pd(_mm256_loadu_pd(p), v));
-                    };
-                }
-                add!(0, 0x00);
-                add!(1, 0x55);
-                add!(2, 0xaa);
-                add!(3, 0xff);
             }
         }
     }
