@@ -37,6 +37,10 @@ use std::path::Path;
 
 const FIX_SCALE: f64 = (1u64 << 40) as f64;
 
+/// Scaled values below this in magnitude convert to fixed point through
+/// an i64 ([`to_fixed`]).
+const I64_FIXED_LIMIT: f64 = 9.0e18;
+
 /// 1 in fixed point: `to_fixed(1.0)`.
 const FIX_ONE: i128 = 1 << 40;
 
@@ -48,12 +52,58 @@ const FIX_ONE: i128 = 1 << 40;
 #[inline]
 pub(crate) fn to_fixed(v: f64) -> i128 {
     let y = v * FIX_SCALE;
-    if y.abs() < 9.0e18 {
+    if y.abs() < I64_FIXED_LIMIT {
         // SAFETY: |y + ½| < 9e18 + 1 < 2^63, finite (NaN fails the test
         // above): in i64's range, where the saturating `as` checks nothing.
         unsafe { (y + HALF_BELOW.copysign(y)).to_int_unchecked::<i64>() as i128 }
     } else {
         to_fixed_wide(y)
+    }
+}
+
+/// [`to_fixed`] of `2 P` values where every one fits an i64 (the path of
+/// every sample), None otherwise: on x86-64 the scaling, range test and
+/// rounding offset take two lanes an SSE2 operation (the same IEEE
+/// operations, so the same integers) and one branch for all.
+#[inline(always)]
+fn to_fixed_i64_pairs<const P: usize>(v: [[f64; 2]; P]) -> Option<[[i64; 2]; P]> {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::*;
+        // SAFETY: SSE2 is part of x86-64; the intrinsics read registers.
+        unsafe {
+            let sign = _mm_set1_pd(-0.0);
+            let scale = _mm_set1_pd(FIX_SCALE);
+            let limit = _mm_set1_pd(I64_FIXED_LIMIT);
+            let y = v.map(|v| _mm_mul_pd(_mm_set_pd(v[1], v[0]), scale));
+            // |y| < limit, false for NaN.
+            let all = y
+                .iter()
+                .fold(_mm_castsi128_pd(_mm_set1_epi32(-1)), |all, &y| {
+                    _mm_and_pd(all, _mm_cmplt_pd(_mm_andnot_pd(sign, y), limit))
+                });
+            if _mm_movemask_pd(all) != 0b11 {
+                return None;
+            }
+            let half = _mm_set1_pd(HALF_BELOW);
+            Some(y.map(|y| {
+                let r = _mm_add_pd(y, _mm_or_pd(_mm_and_pd(sign, y), half));
+                [_mm_cvttsd_si64(r), _mm_cvttsd_si64(_mm_unpackhi_pd(r, r))]
+            }))
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        let mut q = [[0i64; 2]; P];
+        for (q, v) in q.iter_mut().flatten().zip(v.iter().flatten()) {
+            let y = v * FIX_SCALE;
+            if !(y.abs() < I64_FIXED_LIMIT) {
+                return None;
+            }
+            // SAFETY: as in `to_fixed`.
+            *q = unsafe { (y + HALF_BELOW.copysign(y)).to_int_unchecked::<i64>() };
+        }
+        Some(q)
     }
 }
 
@@ -70,6 +120,15 @@ const HALF_BELOW: f64 = 0.5 - 1.0 / (1u64 << 54) as f64;
 #[inline]
 pub(crate) fn from_fixed(v: i128) -> f64 {
     v as f64 / FIX_SCALE
+}
+
+/// `a.saturating_add(b)` for `b ≥ 0` (a sum of squares' term), where
+/// only the positive overflow can happen: one overflow branch instead of
+/// the signed saturation's selects.
+#[inline]
+fn add_nonnegative(a: i128, b: i128) -> i128 {
+    debug_assert!(b >= 0);
+    a.checked_add(b).unwrap_or(i128::MAX)
 }
 
 /// The statistics of one pixel.
@@ -89,6 +148,23 @@ impl PixelStats {
     /// Adds a sample of radiance `l` with filter weight `w`.
     #[inline]
     pub fn add(&mut self, l: Vec3, w: f32) {
+        let x = [0, 1, 2].map(|c| (w * l[c]) as f64);
+        let v = [
+            [x[0], x[1]],
+            [x[2], w as f64],
+            [x[0] * x[0], x[1] * x[1]],
+            [x[2] * x[2], 0.0],
+        ];
+        if let Some([[s0, s1], [s2, w], [q0, q1], [q2, _]]) = to_fixed_i64_pairs(v) {
+            for (c, (s, q)) in [(s0, q0), (s1, q1), (s2, q2)].into_iter().enumerate() {
+                self.sum[c] += s as i128;
+                // x² ≥ 0, so q ≥ 0.
+                self.sum_sq[c] = add_nonnegative(self.sum_sq[c], q as i128);
+            }
+            self.weight += w as i128;
+            self.count += 1;
+            return;
+        }
         for c in 0..3 {
             let x = (w * l[c]) as f64;
             self.sum[c] += to_fixed(x);
@@ -103,6 +179,22 @@ impl PixelStats {
     /// weight's fixed-point 1 as a constant.
     #[inline]
     pub fn add_unit_weight(&mut self, l: Vec3) {
+        let x = [0, 1, 2].map(|c| l[c] as f64);
+        let v = [
+            [x[0], x[1]],
+            [x[2], x[0] * x[0]],
+            [x[1] * x[1], x[2] * x[2]],
+        ];
+        if let Some([[s0, s1], [s2, q0], [q1, q2]]) = to_fixed_i64_pairs(v) {
+            for (c, (s, q)) in [(s0, q0), (s1, q1), (s2, q2)].into_iter().enumerate() {
+                self.sum[c] += s as i128;
+                // x² ≥ 0, so q ≥ 0.
+                self.sum_sq[c] = add_nonnegative(self.sum_sq[c], q as i128);
+            }
+            self.weight += FIX_ONE;
+            self.count += 1;
+            return;
+        }
         for c in 0..3 {
             let x = l[c] as f64;
             self.sum[c] += to_fixed(x);
@@ -435,9 +527,63 @@ mod tests {
             let k = (rng.next_u32() as u64) << (rng.next_u32() % 31);
             ys.push(k as f64 + 0.5 * (rng.next_u32() % 3) as f64);
         }
-        for y in ys {
-            let v = y / FIX_SCALE;
+        let vs: Vec<f64> = ys.iter().map(|y| y / FIX_SCALE).collect();
+        for &v in &vs {
             assert_eq!(to_fixed(v), reference(v), "v = {v:e}");
+        }
+        // Eight at a time: the same integers where all fit an i64, None
+        // where one does not.
+        let (mut some, mut none) = (0, 0);
+        for (k, chunk) in vs.chunks_exact(8).enumerate() {
+            let mut v: [f64; 8] = chunk.try_into().unwrap();
+            if k % 2 == 0 {
+                // Mostly in range, as samples are.
+                for x in &mut v {
+                    *x = x.clamp(-1e6, 1e6);
+                }
+            }
+            let pairs = [[v[0], v[1]], [v[2], v[3]], [v[4], v[5]], [v[6], v[7]]];
+            match to_fixed_i64_pairs(pairs) {
+                Some(q) => {
+                    some += 1;
+                    for (q, v) in q.iter().flatten().zip(v) {
+                        assert_eq!(*q as i128, reference(v), "v = {v:e}");
+                    }
+                }
+                None => {
+                    none += 1;
+                    assert!(v.iter().any(|&v| !((v * FIX_SCALE).abs() < 9.0e18)));
+                }
+            }
+        }
+        assert!(some > 1000 && none > 1000, "{some} {none}");
+    }
+
+    #[test]
+    fn add_equals_the_per_value_rule() {
+        // `add` as first written: `to_fixed` value by value.
+        fn add_reference(s: &mut PixelStats, l: Vec3, w: f32) {
+            for c in 0..3 {
+                let x = (w * l[c]) as f64;
+                s.sum[c] += to_fixed(x);
+                s.sum_sq[c] = s.sum_sq[c].saturating_add(to_fixed(x * x));
+            }
+            s.weight += to_fixed(w as f64);
+            s.count += 1;
+        }
+        let mut rng = crate::sampling::pcg32::Pcg32::new(8, 1);
+        let (mut a, mut b) = (PixelStats::default(), PixelStats::default());
+        for k in 0..20_000 {
+            let mut c = || match rng.next_u32() % 4 {
+                // Any finite f32, mostly radiance-sized.
+                0 => f32::from_bits(rng.next_u32() % 0x7f80_0000),
+                _ => 10.0 * rng.next_f32(),
+            };
+            let l = Vec3::new(c(), c(), if k % 7 == 0 { 0.0 } else { c() });
+            let w = [1.0, -0.25, 1.7, 0.0][k % 4];
+            a.add(l, w);
+            add_reference(&mut b, l, w);
+            assert_eq!(a, b, "sample {k}: {l} {w}");
         }
     }
 
