@@ -478,7 +478,10 @@ mod x86 {
     unsafe fn to_local(f: &[[V; 3]; 3], v: [V; 3]) -> [V; 3] {
         [dot(v, f[0]), dot(v, f[1]), dot(v, f[2])]
     }
-    /// `geometry::ray::offset_origin`, lane by lane.
+    /// `geometry::ray::offset_origin`, lane by lane: `p ± n m` (the scalar
+    /// code's `p + n (−m)` is the same IEEE result) with `m` from the
+    /// largest |p| component, which its comparisons and `f32::max` give
+    /// alike where no component is NaN.
     #[inline(always)]
     unsafe fn offset_origin(p: [V; 3], n: [V; 3], d: [V; 3]) -> [V; 3] {
         let a = [abs(p[0]), abs(p[1]), abs(p[2])];
