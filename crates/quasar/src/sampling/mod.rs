@@ -268,6 +268,9 @@ struct SequentialRng {
     /// The generator at dimension `at`.
     cur: Pcg32,
     at: u32,
+    /// `cur`'s offsets for [`Pcg32::next_f32x7_avx2`] where the CPU has AVX2.
+    #[cfg(target_arch = "x86_64")]
+    wide: Option<[u64; 8]>,
 }
 
 impl SequentialRng {
@@ -305,6 +308,8 @@ impl<'a> SampleStream<'a> {
             .sequential_rng(pixel, index)
             .map(|start| SequentialRng {
                 cur: start.clone(),
+                #[cfg(target_arch = "x86_64")]
+                wide: std::arch::is_x86_feature_detected!("avx2").then(|| start.steps8_offsets()),
                 start,
                 at: 0,
             });
@@ -367,9 +372,20 @@ impl<'a> SampleStream<'a> {
     pub fn next_bounce(&mut self, dim: u32) -> BounceSample {
         self.dim = dim;
         if let Some(rng) = &mut self.rng {
-            let g = rng.at(dim);
-            let mut u = [0.0f32; dims::PER_BOUNCE as usize];
-            for v in &mut u {
+            rng.at(dim);
+            let g = &mut rng.cur;
+            let mut u = [0.0f32; 8];
+            #[cfg(target_arch = "x86_64")]
+            if let Some(offsets) = &rng.wide {
+                // SAFETY: `wide` is set only where AVX2 was detected.
+                u = unsafe { g.next_f32x7_avx2(offsets) };
+            } else {
+                for v in &mut u[..dims::PER_BOUNCE as usize] {
+                    *v = g.next_f32();
+                }
+            }
+            #[cfg(not(target_arch = "x86_64"))]
+            for v in &mut u[..dims::PER_BOUNCE as usize] {
                 *v = g.next_f32();
             }
             rng.at = dim + dims::PER_BOUNCE;
