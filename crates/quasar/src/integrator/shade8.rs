@@ -80,8 +80,6 @@ mod x86 {
         fs: Row3,
         ft: Row3,
         fnn: Row3,
-        /// −ray direction.
-        wiw: Row3,
         /// Point on the light, its normal, its radiance.
         lp: Row3,
         ln: Row3,
@@ -91,18 +89,13 @@ mod x86 {
         pmf: Row,
         /// Diffuse reflectance.
         rho: Row3,
-        /// Path throughput, branch weight, relative index.
-        beta: Row3,
-        split: Row,
-        eta: Row,
         /// The cosine-weighted direction (local), the roulette sample.
         wo: Row3,
         u_rr: Row,
         /// Survival probability by reflectance (RussianRoulette::Reflectance).
         q_refl: Row,
-        /// All ones where the roulette applies at this vertex.
-        rr_on: [u32; 8],
-        /// The lanes' indices in the batch.
+        /// The lanes' indices in the batch (their ray and path state are
+        /// gathered from the batch's lanes, which keep them until `run`).
         lane: [u32; 8],
     }
 
@@ -243,21 +236,14 @@ mod x86 {
             set(&mut b.fs, hit.shading.s);
             set(&mut b.ft, hit.shading.t);
             set(&mut b.fnn, hit.shading.n);
-            set(&mut b.wiw, -lane.ray.d);
             set(&mut b.lp, lp);
             set(&mut b.ln, ln);
             set(&mut b.le, radiance);
             b.inv_area[j] = shape.inv_area();
             b.pmf[j] = pmf;
             set(&mut b.rho, rho);
-            let st = &lane.st;
-            set(&mut b.beta, st.beta);
-            b.split[j] = st.split;
-            b.eta[j] = st.eta * 1.0;
             set(&mut b.wo, wo);
             b.u_rr[j] = u.russian_roulette;
-            let rr_on = st.depth + 1 >= self.rr_depth && self.rr != RussianRoulette::Off;
-            b.rr_on[j] = if rr_on { u32::MAX } else { 0 };
             if self.rr == RussianRoulette::Reflectance {
                 b.q_refl[j] = self.rr.survival(Vec3::ZERO, 1.0, rho);
             }
@@ -279,10 +265,17 @@ mod x86 {
         ) {
             let n = self.count;
             let mut out = Out::default();
+            if n % 8 != 0 {
+                // The last block's unused lanes gather lane 0 (an index
+                // left from an earlier, larger batch could be past the end).
+                self.blocks[n / 8].lane[n % 8..].fill(0);
+            }
+            let settings = (self.radiance_threshold, self.rr, self.rr_depth);
             for (bi, block) in self.blocks.iter().enumerate().take(n.div_ceil(8)) {
                 // SAFETY: the kernel exists only where AVX2 and FMA were
-                // detected (`Kernel::new`).
-                unsafe { shade(block, self.radiance_threshold, self.rr, &mut out) };
+                // detected (`Kernel::new`); the block's lane indices are
+                // below `lanes.len()`.
+                unsafe { shade(block, lanes.as_ptr(), settings, &mut out) };
                 for j in 0..(n - bi * 8).min(8) {
                     let i = block.lane[j] as usize;
                     let lane = &mut lanes[i];
@@ -305,7 +298,7 @@ mod x86 {
                         lane.st = PathState {
                             beta: get(&out.beta),
                             split: st.split,
-                            eta: block.eta[j],
+                            eta: st.eta * 1.0,
                             depth: st.depth + 1,
                             index: st.index,
                             prev_delta: false,
@@ -496,14 +489,34 @@ mod x86 {
     /// `AreaLight::sample_li`, `Shape::sample_from`'s area case, the
     /// diffuse BSDF and `spawn_ray`/`spawn_ray_to`).
     #[target_feature(enable = "avx2,fma")]
-    unsafe fn shade(b: &Block, threshold: f32, rr: RussianRoulette, out: &mut Out) {
+    unsafe fn shade(
+        b: &Block,
+        lanes: *const Lane,
+        (threshold, rr, rr_depth): (f32, RussianRoulette, u32),
+        out: &mut Out,
+    ) {
+        use std::mem::{offset_of, size_of};
         let zero = splat(0.0);
+        // The lanes' ray and state, gathered (`Lane` is made of 4-byte
+        // fields, so its size and their offsets are multiples of 4).
+        let idx = _mm256_mullo_epi32(
+            _mm256_load_si256(b.lane.as_ptr() as *const __m256i),
+            _mm256_set1_epi32((size_of::<Lane>() / 4) as i32),
+        );
+        let base = lanes as *const f32;
+        let gather = |off: usize| V(_mm256_i32gather_ps::<4>(base.add(off / 4), idx));
+        let gather3 = |off: usize| [gather(off), gather(off + 4), gather(off + 8)];
+        let st_at = |off: usize| offset_of!(Lane, st) + off;
+        let ray_d = gather3(offset_of!(Lane, ray) + offset_of!(Ray, d));
+        let beta = gather3(st_at(offset_of!(PathState, beta)));
+        let split = gather(st_at(offset_of!(PathState, split)));
+        let depth = _mm256_castps_si256(gather(st_at(offset_of!(PathState, depth))).0);
+
         let p = ld3(&b.p);
         let ng = ld3(&b.ng);
         let frame = [ld3(&b.fs), ld3(&b.ft), ld3(&b.fnn)];
-        let wi = to_local(&frame, ld3(&b.wiw));
+        let wi = to_local(&frame, [neg(ray_d[0]), neg(ray_d[1]), neg(ray_d[2])]);
         let rho = ld3(&b.rho);
-        let beta = ld3(&b.beta);
 
         // Next-event estimation: the area sample as solid angle
         // (`area_to_solid_angle_dist`), then `AreaLight::sample_li`.
@@ -547,7 +560,7 @@ mod x86 {
                 div(a2, add(a2, b2)),
             ),
         );
-        let s = div(mul(w, ld(&b.split)), light_pdf);
+        let s = div(mul(w, split), light_pdf);
         st3(scale3(mul3(mul3(beta, f), rad), s), &mut out.contrib);
         out.shadow = bits(ok);
 
@@ -575,10 +588,13 @@ mod x86 {
         st3(ww, &mut out.d);
         st(pdf_s, &mut out.pdf);
         // Russian roulette.
-        let rr_on = M(_mm256_load_ps(b.rr_on.as_ptr() as *const f32));
         let mut alive = alive;
         if rr != RussianRoulette::Off {
-            let eta = ld(&b.eta);
+            // depth + 1 >= rr_depth (unsigned).
+            let d1 = _mm256_add_epi32(depth, _mm256_set1_epi32(1));
+            let rr_on = _mm256_cmpeq_epi32(_mm256_max_epu32(d1, _mm256_set1_epi32(rr_depth as i32)), d1);
+            let rr_on = M(_mm256_castsi256_ps(rr_on));
+            let eta = mul(gather(st_at(offset_of!(PathState, eta))), splat(1.0));
             let q = match rr {
                 RussianRoulette::Reflectance => ld(&b.q_refl),
                 _ => fmin_c(mul(mul(max_element(nb), eta), eta), 0.95),
