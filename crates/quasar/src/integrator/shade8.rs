@@ -80,20 +80,19 @@ mod x86 {
         fs: Row3,
         ft: Row3,
         fnn: Row3,
-        /// Point on the light, its normal, its radiance.
+        /// Point on the light, its normal.
         lp: Row3,
         ln: Row3,
-        le: Row3,
         /// The light's 1 / area and the probability of choosing it.
         inv_area: Row,
         pmf: Row,
-        /// Diffuse reflectance.
-        rho: Row3,
+        /// The shape hit and the light chosen (rows of `Kernel::surfaces`
+        /// and `Kernel::emission`, gathered by the kernel).
+        shape: [u32; 8],
+        light: [u32; 8],
         /// The cosine-weighted direction (local), the roulette sample.
         wo: Row3,
         u_rr: Row,
-        /// Survival probability by reflectance (RussianRoulette::Reflectance).
-        q_refl: Row,
         /// The lanes' indices in the batch (their ray and path state are
         /// gathered from the batch's lanes, which keep them until `run`).
         lane: [u32; 8],
@@ -141,6 +140,13 @@ mod x86 {
         /// Per light: its shape and radiance where it is an area light on
         /// a mesh (what the kernel samples).
         area_lights: Vec<Option<(u32, Vec3)>>,
+        /// Per shape: (reflectance, survival probability by reflectance)
+        /// where its BSDF is diffuse with a constant reflectance.
+        surfaces: Vec<[f32; 4]>,
+        /// Per shape: whether `surfaces` holds it.
+        diffuse: Vec<bool>,
+        /// Per light: the radiance of `area_lights` (zero elsewhere).
+        emission: Vec<[f32; 4]>,
         /// Vertices shaded so far.
         pub(crate) admitted: u64,
         /// Lanes admitted this step (eight a block).
@@ -157,7 +163,7 @@ mod x86 {
             }
             let mut blocks = BLOCKS.with(|b| b.take());
             blocks.resize(n.div_ceil(8), Block::default());
-            let area_lights = scene
+            let area_lights: Vec<Option<(u32, Vec3)>> = scene
                 .lights
                 .iter()
                 .map(|l| {
@@ -167,7 +173,32 @@ mod x86 {
                         .then_some((a.shape, a.radiance))
                 })
                 .collect();
+            let (mut surfaces, mut diffuse) = (Vec::new(), Vec::new());
+            for s in 0..scene.shapes.len() as u32 {
+                let rho = scene.diffuse_bsdf(s).and_then(|d| match d.reflectance {
+                    Texture::Constant(rho) => Some(rho),
+                    _ => None,
+                });
+                diffuse.push(rho.is_some());
+                let rho = rho.unwrap_or(Vec3::ZERO);
+                let q = if it.rr == RussianRoulette::Reflectance {
+                    it.rr.survival(Vec3::ZERO, 1.0, rho)
+                } else {
+                    0.0
+                };
+                surfaces.push([rho.x, rho.y, rho.z, q]);
+            }
+            let emission = area_lights
+                .iter()
+                .map(|a| {
+                    let e = a.map_or(Vec3::ZERO, |(_, e)| e);
+                    [e.x, e.y, e.z, 0.0]
+                })
+                .collect();
             Some(Kernel {
+                surfaces,
+                diffuse,
+                emission,
                 area_lights,
                 rr: it.rr,
                 rr_depth: it.rr_depth,
@@ -199,19 +230,16 @@ mod x86 {
             lane: &Lane,
             stream: &mut SampleStream,
         ) -> bool {
-            let Some(diffuse) = scene.diffuse_bsdf(its.shape) else {
+            if !self.diffuse[its.shape as usize] {
                 return false;
-            };
-            let Texture::Constant(rho) = diffuse.reflectance else {
-                return false;
-            };
+            }
             let hit = &its.hit;
             let u = stream.next_bounce(dims::bounce(lane.st.depth));
             let dist = scene.light_selection(self.light_sampler);
             let Some((li, pmf)) = dist.sample(u.light_choice) else {
                 return false;
             };
-            let Some((shape, radiance)) = self.area_lights[li] else {
+            let Some((shape, _)) = self.area_lights[li] else {
                 return false;
             };
             let shape = &lights.shapes[shape as usize];
@@ -238,15 +266,12 @@ mod x86 {
             set(&mut b.fnn, hit.shading.n);
             set(&mut b.lp, lp);
             set(&mut b.ln, ln);
-            set(&mut b.le, radiance);
             b.inv_area[j] = shape.inv_area();
             b.pmf[j] = pmf;
-            set(&mut b.rho, rho);
+            b.shape[j] = its.shape;
+            b.light[j] = li as u32;
             set(&mut b.wo, wo);
             b.u_rr[j] = u.russian_roulette;
-            if self.rr == RussianRoulette::Reflectance {
-                b.q_refl[j] = self.rr.survival(Vec3::ZERO, 1.0, rho);
-            }
             self.admitted += 1;
             b.lane[j] = i;
             self.count += 1;
@@ -271,11 +296,12 @@ mod x86 {
                 self.blocks[n / 8].lane[n % 8..].fill(0);
             }
             let settings = (self.radiance_threshold, self.rr, self.rr_depth);
+            let tables = (self.surfaces.as_ptr(), self.emission.as_ptr());
             for (bi, block) in self.blocks.iter().enumerate().take(n.div_ceil(8)) {
                 // SAFETY: the kernel exists only where AVX2 and FMA were
                 // detected (`Kernel::new`); the block's lane indices are
                 // below `lanes.len()`.
-                unsafe { shade(block, lanes.as_ptr(), settings, &mut out) };
+                unsafe { shade(block, lanes.as_ptr(), tables, settings, &mut out) };
                 for j in 0..(n - bi * 8).min(8) {
                     let i = block.lane[j] as usize;
                     let lane = &mut lanes[i];
@@ -492,6 +518,7 @@ mod x86 {
     unsafe fn shade(
         b: &Block,
         lanes: *const Lane,
+        (surfaces, emission): (*const [f32; 4], *const [f32; 4]),
         (threshold, rr, rr_depth): (f32, RussianRoulette, u32),
         out: &mut Out,
     ) {
@@ -516,7 +543,16 @@ mod x86 {
         let ng = ld3(&b.ng);
         let frame = [ld3(&b.fs), ld3(&b.ft), ld3(&b.fnn)];
         let wi = to_local(&frame, [neg(ray_d[0]), neg(ray_d[1]), neg(ray_d[2])]);
-        let rho = ld3(&b.rho);
+        // The reflectance (and survival probability) and the emission, by
+        // shape and light.
+        let table = |t: *const [f32; 4], rows: &[u32; 8]| {
+            let i = _mm256_slli_epi32::<2>(_mm256_load_si256(rows.as_ptr() as *const __m256i));
+            let t = t as *const f32;
+            [0, 1, 2, 3].map(|c| V(_mm256_i32gather_ps::<4>(t.add(c), i)))
+        };
+        let [r0, r1, r2, q_refl] = table(surfaces, &b.shape);
+        let rho = [r0, r1, r2];
+        let [e0, e1, e2, _] = table(emission, &b.light);
 
         // Next-event estimation: the area sample as solid angle
         // (`area_to_solid_angle_dist`), then `AreaLight::sample_li`.
@@ -532,7 +568,7 @@ mod x86 {
         let ok = and(ok, and(gt(pdf, zero), lt(pdf, splat(f32::INFINITY))));
         let wl = div3(d, dist);
         let facing = gt(dot(ln, [neg(wl[0]), neg(wl[1]), neg(wl[2])]), zero);
-        let rad = sel3(facing, ld3(&b.le), [zero; 3]);
+        let rad = sel3(facing, [e0, e1, e2], [zero; 3]);
         let ok = and_not(ok, is_zero3(rad));
         // The diffuse BSDF's eval and pdf.
         let wo = to_local(&frame, wl);
@@ -596,7 +632,7 @@ mod x86 {
             let rr_on = M(_mm256_castsi256_ps(rr_on));
             let eta = mul(gather(st_at(offset_of!(PathState, eta))), splat(1.0));
             let q = match rr {
-                RussianRoulette::Reflectance => ld(&b.q_refl),
+                RussianRoulette::Reflectance => q_refl,
                 _ => fmin_c(mul(mul(max_element(nb), eta), eta), 0.95),
             };
             let dead = and(rr_on, ge(ld(&b.u_rr), q));
