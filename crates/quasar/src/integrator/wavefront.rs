@@ -172,6 +172,13 @@ impl<'a> Wavefront<'a> {
                     }
                 }
                 let (wi_world, st) = (-lane.ray.d, lane.st);
+                // A tracer of its own for the (rare) scalar vertex: the one
+                // above never has its address taken, so it stays in registers.
+                let mut t = Tracer {
+                    stream: t.stream,
+                    counters: t.counters,
+                    ..t
+                };
                 if let Some((r, s)) = t.scatter_path(&its, wi_world, &st, &mut lane.l) {
                     lane.ray = r;
                     lane.st = s;
