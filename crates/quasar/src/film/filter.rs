@@ -14,7 +14,7 @@
 //! | `none` | every sample through the pixel centre (aliases) | |
 //!
 //! Mitchell and Lanczos have negative lobes: they are sampled from |f| and
-//! their samples carry signed weights ([`filter_table`]).
+//! their samples carry signed weights ([`super::filter_table`]).
 //! On the command line a filter is `NAME[:KEY=VALUE,...]`:
 //!
 //! ```

@@ -4,12 +4,12 @@
 //! bins on all three axes in one pass and split where the surface area
 //! heuristic (Goldsmith & Salmon 1987; binning after Wald 2007) is
 //! cheapest; the three axes' sweeps over the bins run together in SIMD
-//! lanes. Nodes of at most [`EXHAUSTIVE_MAX`] primitives (half the nodes)
+//! lanes. Nodes of at most `EXHAUSTIVE_MAX` (4) primitives (half the nodes)
 //! try every partition instead, which is exact and cheaper. Leaf
-//! costs count blocks of [`BLOCK`] primitives, the unit the SIMD triangle
+//! costs count blocks of `BLOCK` (4) primitives, the unit the SIMD triangle
 //! test works in (as Embree's builders do), so leaves come out nearly full.
 //! Subtrees with many primitives are built in parallel (`rayon::join`).
-//! Below depth [`SAH_DEPTH`] splits are object medians, which halve, so the
+//! Below depth `SAH_DEPTH` (48) splits are object medians, which halve, so the
 //! tree is never deeper than `SAH_DEPTH + log2(n)` levels.
 //!
 //! This binary tree is the build stage of [`super::bvh_wide::WideBvh`], the

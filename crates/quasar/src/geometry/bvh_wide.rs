@@ -11,7 +11,7 @@
 //! the largest surface area is replaced by its own two children until a
 //! node has four (Wald et al. 2008, "Getting rid of packets"; the BVH4 of
 //! Embree). Leaves own a run of *slots*, padded to whole packets of
-//! [`BLOCK`] primitives ([`WideBvh::slots`]); the triangles of the slots
+//! `BLOCK` (4) primitives ([`WideBvh::slots`]); the triangles of the slots
 //! are stored as [`TrianglePacket`]s in slot order.
 //!
 //! 4-wide nodes are 112 bytes: the six box planes of the four children as
