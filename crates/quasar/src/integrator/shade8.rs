@@ -628,7 +628,8 @@ mod x86 {
         if rr != RussianRoulette::Off {
             // depth + 1 >= rr_depth (unsigned).
             let d1 = _mm256_add_epi32(depth, _mm256_set1_epi32(1));
-            let rr_on = _mm256_cmpeq_epi32(_mm256_max_epu32(d1, _mm256_set1_epi32(rr_depth as i32)), d1);
+            let rr_on =
+                _mm256_cmpeq_epi32(_mm256_max_epu32(d1, _mm256_set1_epi32(rr_depth as i32)), d1);
             let rr_on = M(_mm256_castsi256_ps(rr_on));
             let eta = mul(gather(st_at(offset_of!(PathState, eta))), splat(1.0));
             let q = match rr {

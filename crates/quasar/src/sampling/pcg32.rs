@@ -201,7 +201,12 @@ mod tests {
         if !is_x86_feature_detected!("avx2") {
             return;
         }
-        for (seq, seed) in [(0u64, 0u64), (54, 42), (u64::MAX, 7), (123_456_789, u64::MAX)] {
+        for (seq, seed) in [
+            (0u64, 0u64),
+            (54, 42),
+            (u64::MAX, 7),
+            (123_456_789, u64::MAX),
+        ] {
             let mut a = Pcg32::new(seq, seed);
             let mut b = a.clone();
             let offsets = b.steps8_offsets();
