@@ -290,7 +290,7 @@ mod x86 {
         ) {
             let n = self.count;
             let mut out = Out::default();
-            if n % 8 != 0 {
+            if !n.is_multiple_of(8) {
                 // The last block's unused lanes gather lane 0 (an index
                 // left from an earlier, larger batch could be past the end).
                 self.blocks[n / 8].lane[n % 8..].fill(0);
