@@ -8,6 +8,7 @@ const DEFAULT_STREAM: u64 = 0xda3e_39cb_94b9_5bdb;
 
 /// `MULT^k` and `1 + MULT + ... + MULT^(k-1)`, k = 0..8: k steps take the
 /// state `s` to `a_k s + g_k inc` (the LCG's affine map composed k times).
+#[cfg(target_arch = "x86_64")]
 const JUMP: ([u64; 8], [u64; 8]) = {
     let (mut a, mut g) = ([1u64; 8], [0u64; 8]);
     let mut k = 1;
