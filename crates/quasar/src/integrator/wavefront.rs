@@ -1,7 +1,7 @@
 //! The wavefront execution of the `path` integrator: the paths of one tile
 //! at one sample index advance together, one bounce a step, and the
 //! shading of the common case (a diffuse surface lit by a mesh emitter
-//! sampled by area) runs eight paths at a time ([`super::shade8`]).
+//! sampled by area) runs eight paths at a time (`integrator/shade8.rs`).
 //!
 //! Every path computes exactly what [`super::path`]'s scalar tracer does:
 //! its samples come from its own [`SampleStream`] (a pure function of
