@@ -334,9 +334,13 @@ fn render_tile(
     match (kernel, &mut acc.splat) {
         (Some(k), Some(buf)) => {
             if let Integrator::Path(path) = job.integrator {
-                if path.wavefront {
-                    // The same paths in lockstep, splatted in the same order.
-                    let mut wf = Wavefront::new((tile.w * tile.h) as usize, path, job.scene);
+                // The same paths in lockstep, splatted in the same order,
+                // where the eight-lane kernel has vertices to shade.
+                let mut wf = path
+                    .wavefront
+                    .then(|| Wavefront::new((tile.w * tile.h) as usize, path, job.scene))
+                    .filter(Wavefront::has_kernel);
+                if let Some(wf) = &mut wf {
                     for index in s0..s1 {
                         let mut i = 0;
                         wf.trace_splat(

@@ -180,3 +180,79 @@ fn cornell_box_takes_the_kernel() {
     let scalar = Wavefront::scalar(256);
     assert_eq!(scalar.kernel_vertices(), 0);
 }
+
+/// Where no vertex can take the kernel (no mesh emitter: an environment
+/// map, delta lights) the render loop traces path by path, since the batch
+/// alone only adds work; the batch itself still gives each path exactly
+/// what `render::sample_splat` gives it, there and where the kernel runs.
+#[test]
+fn the_batch_without_the_kernel_equals_path_by_path() {
+    let mut scenes = vec![(
+        "cornell-box".to_string(),
+        load_cornell_box(&LoadOptions::default()).unwrap(),
+        true,
+    )];
+    for rel in [
+        "../../scenes/envmap-hdr.xml",
+        "../../scenes/lights-textures.xml",
+    ] {
+        if let Some(s) = scene_file(rel) {
+            scenes.push((rel.to_string(), s, false));
+        }
+    }
+    for (name, s, kernel) in &scenes {
+        let Integrator::Path(path) = &s.integrator else {
+            panic!("{name}: the path integrator");
+        };
+        let job = s.job();
+        let lights = s.scene.light_context();
+        #[cfg(target_arch = "x86_64")]
+        let simd = quasar::geometry::simd8::available();
+        #[cfg(not(target_arch = "x86_64"))]
+        let simd = false;
+        assert_eq!(
+            Wavefront::new(64, path, &s.scene).has_kernel(),
+            *kernel && simd,
+            "{name}"
+        );
+        let (x0, y0) = (s.film.width / 2 - 4, s.film.height / 2 - 4);
+        let mut wf = Wavefront::scalar(64);
+        let mut counters = Counters::default();
+        for index in 0..3 {
+            let mut got = Vec::new();
+            wf.trace_splat(
+                path,
+                &s.scene,
+                &s.camera,
+                (s.film.width, s.film.height),
+                &lights,
+                s.sampler.as_ref(),
+                (x0, y0, 8, 8),
+                index,
+                &mut counters,
+                |pos, l| got.push((pos, l)),
+            );
+            assert_eq!(got.len(), 64);
+            for (k, &(pos, l)) in got.iter().enumerate() {
+                let (px, py) = (x0 + k as u32 % 8, y0 + k as u32 / 8);
+                let want =
+                    quasar::render::sample_splat(&job, &lights, (px, py), index, &mut counters);
+                let Some((wpos, wl)) = want else {
+                    assert!(!l.is_finite(), "{name}: ({px}, {py}) dropped path by path");
+                    continue;
+                };
+                assert_eq!(
+                    (
+                        pos.to_array().map(f32::to_bits),
+                        l.to_array().map(f32::to_bits)
+                    ),
+                    (
+                        wpos.to_array().map(f32::to_bits),
+                        wl.to_array().map(f32::to_bits)
+                    ),
+                    "{name}: pixel ({px}, {py}), index {index}"
+                );
+            }
+        }
+    }
+}

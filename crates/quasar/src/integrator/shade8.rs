@@ -161,8 +161,6 @@ mod x86 {
             if !(settings && crate::geometry::simd8::available()) {
                 return None;
             }
-            let mut blocks = BLOCKS.with(|b| b.take());
-            blocks.resize(n.div_ceil(8), Block::default());
             let area_lights: Vec<Option<(u32, Vec3)>> = scene
                 .lights
                 .iter()
@@ -173,6 +171,21 @@ mod x86 {
                         .then_some((a.shape, a.radiance))
                 })
                 .collect();
+            // Without a mesh emitter or a diffuse surface of constant
+            // reflectance no vertex would be admitted, and the batch alone
+            // costs instructions (veach-mis: +2.5 %).
+            let constant_diffuse = |s: u32| {
+                scene
+                    .diffuse_bsdf(s)
+                    .is_some_and(|d| matches!(d.reflectance, Texture::Constant(_)))
+            };
+            if !area_lights.iter().any(Option::is_some)
+                || !(0..scene.shapes.len() as u32).any(constant_diffuse)
+            {
+                return None;
+            }
+            let mut blocks = BLOCKS.with(|b| b.take());
+            blocks.resize(n.div_ceil(8), Block::default());
             let (mut surfaces, mut diffuse) = (Vec::new(), Vec::new());
             for s in 0..scene.shapes.len() as u32 {
                 let rho = scene.diffuse_bsdf(s).and_then(|d| match d.reflectance {

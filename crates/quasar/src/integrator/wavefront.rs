@@ -85,6 +85,15 @@ impl<'a> Wavefront<'a> {
         }
     }
 
+    /// Whether the eight-wide kernel runs: the CPU has AVX2 and FMA, the
+    /// settings are those it implements, and the scene has a mesh emitter
+    /// and a diffuse surface of constant reflectance. Without it the
+    /// lockstep batch only adds work, so the render loop then traces path
+    /// by path (the same image).
+    pub fn has_kernel(&self) -> bool {
+        self.kernel.is_some()
+    }
+
     /// Vertices the eight-wide kernel has shaded (0 without it).
     pub fn kernel_vertices(&self) -> u64 {
         self.kernel.as_ref().map_or(0, |k| k.admitted)
