@@ -26,6 +26,14 @@ fn cropped(mut s: LoadedScene, size: u32) -> LoadedScene {
     s
 }
 
+/// Whether the eight-wide kernel can run on this CPU.
+fn simd8_available() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    return quasar::geometry::simd8::available();
+    #[cfg(not(target_arch = "x86_64"))]
+    return false;
+}
+
 fn scene_file(rel: &str) -> Option<LoadedScene> {
     let path = format!("{}/{rel}", env!("CARGO_MANIFEST_DIR"));
     if !std::path::Path::new(&path).is_file() {
@@ -164,10 +172,7 @@ fn cornell_box_takes_the_kernel() {
     );
     assert_eq!(n, 256);
     let kernel = wf.kernel_vertices();
-    #[cfg(target_arch = "x86_64")]
-    let simd = quasar::geometry::simd8::available();
-    #[cfg(not(target_arch = "x86_64"))]
-    let simd = false;
+    let simd = simd8_available();
     if simd {
         assert!(
             kernel > 256,
@@ -206,10 +211,7 @@ fn the_batch_without_the_kernel_equals_path_by_path() {
         };
         let job = s.job();
         let lights = s.scene.light_context();
-        #[cfg(target_arch = "x86_64")]
-        let simd = quasar::geometry::simd8::available();
-        #[cfg(not(target_arch = "x86_64"))]
-        let simd = false;
+        let simd = simd8_available();
         assert_eq!(
             Wavefront::new(64, path, &s.scene).has_kernel(),
             *kernel && simd,

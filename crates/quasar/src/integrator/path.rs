@@ -99,6 +99,23 @@ pub(crate) struct PathState {
     pub(crate) prev_p: glam::Vec3,
 }
 
+impl PathState {
+    /// The state of a path leaving the camera along `ray`.
+    #[inline]
+    pub(crate) fn camera(ray: &Ray) -> PathState {
+        PathState {
+            beta: Vec3::ONE,
+            split: 1.0,
+            eta: 1.0,
+            depth: 0,
+            index: 0,
+            prev_delta: true,
+            prev_pdf: 0.0,
+            prev_p: ray.o,
+        }
+    }
+}
+
 impl PathIntegrator {
     /// One path's estimate of the radiance arriving along `ray`.
     pub fn radiance(
@@ -127,16 +144,7 @@ impl PathIntegrator {
             return Vec3::ZERO;
         }
         let mut l = Vec3::ZERO;
-        let state = PathState {
-            beta: Vec3::ONE,
-            split: 1.0,
-            eta: 1.0,
-            depth: 0,
-            index: 0,
-            prev_delta: true,
-            prev_pdf: 0.0,
-            prev_p: ray.o,
-        };
+        let state = PathState::camera(&ray);
         let mut t = Tracer {
             it: self,
             scene,

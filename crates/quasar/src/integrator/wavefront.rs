@@ -62,26 +62,23 @@ impl<'a> Wavefront<'a> {
     /// Room for `n` paths; the eight-wide kernel where the CPU has AVX2 and
     /// the integrator's settings are the ones it implements.
     pub fn new(n: usize, integrator: &PathIntegrator, scene: &Scene) -> Self {
-        Wavefront {
-            streams: Vec::with_capacity(n),
-            lanes: Vec::with_capacity(n),
-            pos: Vec::with_capacity(n),
-            active: Vec::with_capacity(n),
-            next: Vec::with_capacity(n),
-            kernel: Kernel::new(integrator, n, scene),
-        }
+        Self::with_kernel(n, Kernel::new(integrator, n, scene))
     }
 
     /// The same as [`Wavefront::new`], without the eight-wide kernel: every
     /// vertex by the scalar code, in lockstep (for measurements and tests).
     pub fn scalar(n: usize) -> Self {
+        Self::with_kernel(n, None)
+    }
+
+    fn with_kernel(n: usize, kernel: Option<Kernel>) -> Self {
         Wavefront {
             streams: Vec::with_capacity(n),
             lanes: Vec::with_capacity(n),
             pos: Vec::with_capacity(n),
             active: Vec::with_capacity(n),
             next: Vec::with_capacity(n),
-            kernel: None,
+            kernel,
         }
     }
 
@@ -135,16 +132,7 @@ impl<'a> Wavefront<'a> {
                 }
                 self.lanes.push(Lane {
                     ray,
-                    st: PathState {
-                        beta: Vec3::ONE,
-                        split: 1.0,
-                        eta: 1.0,
-                        depth: 0,
-                        index: 0,
-                        prev_delta: true,
-                        prev_pdf: 0.0,
-                        prev_p: ray.o,
-                    },
+                    st: PathState::camera(&ray),
                     l: Vec3::ZERO,
                 });
                 self.streams.push(stream);
