@@ -145,6 +145,18 @@ pub struct PixelStats {
 }
 
 impl PixelStats {
+    /// Adds one sample already in fixed point: its weighted radiance `s`,
+    /// the squares `q` (≥ 0) and its weight.
+    #[inline(always)]
+    fn add_fixed(&mut self, s: [i64; 3], q: [i64; 3], weight: i128) {
+        for c in 0..3 {
+            self.sum[c] += s[c] as i128;
+            self.sum_sq[c] = add_nonnegative(self.sum_sq[c], q[c] as i128);
+        }
+        self.weight += weight;
+        self.count += 1;
+    }
+
     /// Adds a sample of radiance `l` with filter weight `w`.
     #[inline]
     pub fn add(&mut self, l: Vec3, w: f32) {
@@ -156,13 +168,7 @@ impl PixelStats {
             [x[2] * x[2], 0.0],
         ];
         if let Some([[s0, s1], [s2, w], [q0, q1], [q2, _]]) = to_fixed_i64_pairs(v) {
-            for (c, (s, q)) in [(s0, q0), (s1, q1), (s2, q2)].into_iter().enumerate() {
-                self.sum[c] += s as i128;
-                // x² ≥ 0, so q ≥ 0.
-                self.sum_sq[c] = add_nonnegative(self.sum_sq[c], q as i128);
-            }
-            self.weight += w as i128;
-            self.count += 1;
+            self.add_fixed([s0, s1, s2], [q0, q1, q2], w as i128);
             return;
         }
         for c in 0..3 {
@@ -186,13 +192,7 @@ impl PixelStats {
             [x[1] * x[1], x[2] * x[2]],
         ];
         if let Some([[s0, s1], [s2, q0], [q1, q2]]) = to_fixed_i64_pairs(v) {
-            for (c, (s, q)) in [(s0, q0), (s1, q1), (s2, q2)].into_iter().enumerate() {
-                self.sum[c] += s as i128;
-                // x² ≥ 0, so q ≥ 0.
-                self.sum_sq[c] = add_nonnegative(self.sum_sq[c], q as i128);
-            }
-            self.weight += FIX_ONE;
-            self.count += 1;
+            self.add_fixed([s0, s1, s2], [q0, q1, q2], FIX_ONE);
             return;
         }
         for c in 0..3 {

@@ -61,7 +61,7 @@ mod x86 {
     use crate::integrator::path::PathState;
     use crate::integrator::roulette::RussianRoulette;
     use crate::sampling::{dims, warp};
-    use crate::scene::light::LightSampler;
+    use crate::scene::light::{Light, LightSampler};
     use crate::scene::texture::Texture;
     use glam::Vec3;
     use std::arch::x86_64::*;
@@ -137,9 +137,9 @@ mod x86 {
         light_sampler: LightSampler,
         radiance_threshold: f32,
         blocks: Vec<Block>,
-        /// Per light: its shape and radiance where it is an area light on
-        /// a mesh (what the kernel samples).
-        area_lights: Vec<Option<(u32, Vec3)>>,
+        /// Per light: its shape where it is an area light on a mesh (what
+        /// the kernel samples).
+        area_lights: Vec<Option<u32>>,
         /// Per shape: (reflectance, survival probability by reflectance)
         /// where its BSDF is diffuse with a constant reflectance.
         surfaces: Vec<[f32; 4]>,
@@ -161,31 +161,16 @@ mod x86 {
             if !(settings && crate::geometry::simd8::available()) {
                 return None;
             }
-            let area_lights: Vec<Option<(u32, Vec3)>> = scene
+            let mesh_area = |l: &dyn Light| {
+                let a = l.as_area()?;
+                let shape = &scene.shapes[a.shape as usize];
+                matches!(shape.geometry, ShapeGeometry::Mesh(_)).then_some((a.shape, a.radiance))
+            };
+            let area_lights: Vec<Option<u32>> = scene
                 .lights
                 .iter()
-                .map(|l| {
-                    let a = l.as_area()?;
-                    let shape = &scene.shapes[a.shape as usize];
-                    matches!(shape.geometry, ShapeGeometry::Mesh(_))
-                        .then_some((a.shape, a.radiance))
-                })
+                .map(|l| mesh_area(l.as_ref()).map(|(shape, _)| shape))
                 .collect();
-            // Without a mesh emitter or a diffuse surface of constant
-            // reflectance no vertex would be admitted, and the batch alone
-            // costs instructions (veach-mis: +2.5 %).
-            let constant_diffuse = |s: u32| {
-                scene
-                    .diffuse_bsdf(s)
-                    .is_some_and(|d| matches!(d.reflectance, Texture::Constant(_)))
-            };
-            if !area_lights.iter().any(Option::is_some)
-                || !(0..scene.shapes.len() as u32).any(constant_diffuse)
-            {
-                return None;
-            }
-            let mut blocks = BLOCKS.with(|b| b.take());
-            blocks.resize(n.div_ceil(8), Block::default());
             let (mut surfaces, mut diffuse) = (Vec::new(), Vec::new());
             for s in 0..scene.shapes.len() as u32 {
                 let rho = scene.diffuse_bsdf(s).and_then(|d| match d.reflectance {
@@ -201,13 +186,22 @@ mod x86 {
                 };
                 surfaces.push([rho.x, rho.y, rho.z, q]);
             }
-            let emission = area_lights
+            // Without a mesh emitter or a diffuse surface of constant
+            // reflectance no vertex would be admitted, and the batch alone
+            // costs instructions (veach-mis: +2.5 %).
+            if !area_lights.iter().any(Option::is_some) || !diffuse.contains(&true) {
+                return None;
+            }
+            let emission = scene
+                .lights
                 .iter()
-                .map(|a| {
-                    let e = a.map_or(Vec3::ZERO, |(_, e)| e);
+                .map(|l| {
+                    let e = mesh_area(l.as_ref()).map_or(Vec3::ZERO, |(_, e)| e);
                     [e.x, e.y, e.z, 0.0]
                 })
                 .collect();
+            let mut blocks = BLOCKS.with(|b| b.take());
+            blocks.resize(n.div_ceil(8), Block::default());
             Some(Kernel {
                 surfaces,
                 diffuse,
@@ -252,7 +246,7 @@ mod x86 {
             let Some((li, pmf)) = dist.sample(u.light_choice) else {
                 return false;
             };
-            let Some((shape, _)) = self.area_lights[li] else {
+            let Some(shape) = self.area_lights[li] else {
                 return false;
             };
             let shape = &lights.shapes[shape as usize];
