@@ -7,9 +7,14 @@
 //! cumulative weight passes `k / n` of the total, so `u` is bracketed by
 //! entries `⌊u n⌋` and `⌊u n⌋ + 1`, usually one or two cells apart. The
 //! search inside the bracket finds exactly the cell a binary search over
-//! the whole table finds, in a few cache lines instead of `log2 n` scattered
-//! ones (an environment map's rows are 4 KiB of `f64` each). Each cell's
-//! sum, weight and guide entry share 16 bytes, so those lines are few.
+//! the whole table finds.
+//!
+//! Each guide entry carries its cell's cumulative sum and weight, so when
+//! the bracket is one or two cells (nearly every draw on an environment
+//! map) the two adjacent guide entries are all an inversion reads: one
+//! memory access, not the guide entry and then the table it points into
+//! (two dependent cache misses, most of the inversion's time). Wider
+//! brackets search the plain cumulative table.
 //!
 //! ```
 //! use glam::Vec2;
@@ -32,104 +37,153 @@ fn clean(w: f32) -> f32 {
     }
 }
 
-/// One entry of a table of `n` cells: the cumulative weight below cell
-/// `i`, cell `i`'s weight (0 for the closing entry `n`, whose `cdf` is the
-/// total) and guide entry `i`. Side by side, the bracket check, the search
-/// and the remainder read the same one or two cache lines instead of one in
-/// each of three parallel arrays: on matpreview-diffuse's environment map
-/// the row inversions miss the L1 cache 15 % less often (callgrind's cache
-/// model), for 10 % more instructions in the inversion.
+/// Guide entry `k` of a table of `n` cells: `cell`, the first cell whose
+/// cumulative weight passes `k / n` of the total (`n` when none), with that
+/// cell's cumulative weight below it and its weight (the total and 0 for
+/// `cell = n`). 16 bytes, so two adjacent entries share a cache line three
+/// times in four.
 #[derive(Clone, Copy, Debug, Default)]
 #[repr(C, align(16))]
-struct Entry {
+struct Guide {
     cdf: f64,
     weight: f32,
-    guide: u32,
+    cell: u32,
 }
 
-/// Appends the table of `weights` (`n + 1` entries): running sums from 0
-/// and the guide table.
-fn push_table(weights: &[f32], table: &mut Vec<Entry>) {
+/// One distribution's arrays, borrowed (a whole 1D distribution or one row
+/// of a 2D one).
+#[derive(Clone, Copy)]
+struct Table<'a> {
+    /// `n + 1` running sums from 0; the last is the total.
+    cdf: &'a [f64],
+    /// `n` weights.
+    weight: &'a [f32],
+    /// `n + 1` guide entries.
+    guide: &'a [Guide],
+}
+
+/// Appends the running sums of `weights` (`n + 1`), the weights and the
+/// guide table (`n + 1`).
+fn push_table(weights: &[f32], cdf: &mut Vec<f64>, weight: &mut Vec<f32>, guide: &mut Vec<Guide>) {
     let n = weights.len();
-    let start = table.len();
+    let start = cdf.len();
     let mut acc = 0.0f64;
     for &w in weights {
-        table.push(Entry {
-            cdf: acc,
-            weight: w,
-            guide: 0,
-        });
+        cdf.push(acc);
         acc += w as f64;
     }
-    table.push(Entry {
-        cdf: acc,
-        weight: 0.0,
-        guide: 0,
-    });
-    let t = &mut table[start..];
+    cdf.push(acc);
+    weight.extend_from_slice(weights);
+    let c = &cdf[start..];
     // guide[k]: the first cell i with cdf[i + 1] > k / n · total (n when
     // none), the cell a search for that target returns.
     let mut i = 0usize;
     for k in 0..=n {
         let target = acc * k as f64 / n.max(1) as f64;
-        while i < n && t[i + 1].cdf <= target {
+        while i < n && c[i + 1] <= target {
             i += 1;
         }
-        t[k].guide = i as u32;
+        guide.push(Guide {
+            cdf: c[i],
+            weight: if i < n { weights[i] } else { 0.0 },
+            cell: i as u32,
+        });
     }
 }
 
-/// Inverts one table (`n + 1` entries, `n >= 1`). Same contract as
+/// Inverts one table (`n >= 1` cells). Same contract as
 /// [`Distribution1D::sample`].
 #[inline]
-fn invert(table: &[Entry], u: f32) -> Option<(usize, f32, f32)> {
-    let n = table.len() - 1;
-    let total = table[n].cdf;
+fn invert(t: Table, u: f32) -> Option<(usize, f32, f32)> {
+    let n = t.weight.len();
+    let total = t.cdf[n];
     if !(total > 0.0) {
         return None;
     }
-    let target = (u as f64).clamp(0.0, 1.0) * total;
-    // The first cell whose upper bound exceeds the target, searched between
-    // the guide entries that bracket it (checked, so rounding in the
-    // bucket index can only cost a full search, never a different cell).
-    let k = ((target / total * n as f64) as usize).min(n - 1);
-    let (mut lo, mut hi) = (table[k].guide as usize, table[k + 1].guide as usize);
-    if !((lo == 0 || table[lo].cdf <= target) && (hi >= n || table[hi + 1].cdf > target)) {
-        (lo, hi) = (0, n);
+    let u = (u as f64).clamp(0.0, 1.0);
+    let target = u * total;
+    // The bucket of `target` (from `u`, before the total is known: any
+    // bucket gives the same cell, the bracket is checked below).
+    let k = ((u * n as f64) as usize).min(n - 1);
+    let (a, b) = (t.guide[k], t.guide[k + 1]);
+    let (lo, hi) = (a.cell as usize, b.cell as usize);
+    // Cell `c`'s upper bound `cdf[c + 1]` is `cdf[c] + weight[c]`, the sum
+    // push_table formed, so it is the same f64.
+    let lo_ok = lo == 0 || a.cdf <= target;
+    if lo_ok && hi < n && hi <= lo + 1 && b.cdf + b.weight as f64 > target {
+        // The first of lo, hi whose upper bound passes the target.
+        let (i, cdf, w) = if hi == lo || a.cdf + a.weight as f64 > target {
+            (lo, a.cdf, a.weight)
+        } else {
+            (hi, b.cdf, b.weight)
+        };
+        if w > 0.0 {
+            return Some(remainder(i, cdf, w, target, total));
+        }
     }
-    let mut i = (lo + table[lo + 1..hi + 1].partition_point(|e| e.cdf <= target)).min(n - 1);
-    while table[i].weight == 0.0 && i > 0 {
+    // The first cell whose upper bound exceeds the target, searched between
+    // the guide entries that bracket it (checked, so rounding in the bucket
+    // index can only cost a full search, never a different cell).
+    let (lo, hi) = if lo_ok && (hi >= n || t.cdf[hi + 1] > target) {
+        (lo, hi)
+    } else {
+        (0, n)
+    };
+    let mut i = (lo + t.cdf[lo + 1..hi + 1].partition_point(|&c| c <= target)).min(n - 1);
+    while t.weight[i] == 0.0 && i > 0 {
         i -= 1;
     }
-    while table[i].weight == 0.0 {
+    while t.weight[i] == 0.0 {
         i += 1;
     }
-    let w = table[i].weight as f64;
-    let frac = ((target - table[i].cdf) / w).clamp(0.0, 1.0 - f64::EPSILON / 2.0);
+    Some(remainder(i, t.cdf[i], t.weight[i], target, total))
+}
+
+/// Cell `i` (cumulative weight `cdf` below it, weight `w > 0`) holding
+/// `target` of `total`: `(i, position of the target in the cell, w / total)`.
+#[inline]
+fn remainder(i: usize, cdf: f64, w: f32, target: f64, total: f64) -> (usize, f32, f32) {
+    let w = w as f64;
+    let frac = ((target - cdf) / w).clamp(0.0, 1.0 - f64::EPSILON / 2.0);
     let frac = (frac as f32).min(1.0 - f32::EPSILON / 2.0);
-    Some((i, frac, (w / total) as f32))
+    (i, frac, (w / total) as f32)
 }
 
 /// A discrete distribution over `n` cells proportional to non-negative
 /// weights, sampled with a reusable remainder.
 #[derive(Clone, Debug, Default)]
 pub struct Distribution1D {
-    /// `n + 1` entries (none for the default, empty distribution).
-    table: Vec<Entry>,
+    /// `n + 1` running sums (none for the default, empty distribution).
+    cdf: Vec<f64>,
+    weight: Vec<f32>,
+    guide: Vec<Guide>,
 }
 
 impl Distribution1D {
     /// The distribution of `weights` (negative and NaN weights count as 0).
     pub fn new(weights: &[f32]) -> Self {
         let weights: Vec<f32> = weights.iter().map(|&w| clean(w)).collect();
-        let mut table = Vec::with_capacity(weights.len() + 1);
-        push_table(&weights, &mut table);
-        Distribution1D { table }
+        let n = weights.len();
+        let mut d = Distribution1D {
+            cdf: Vec::with_capacity(n + 1),
+            weight: Vec::with_capacity(n),
+            guide: Vec::with_capacity(n + 1),
+        };
+        push_table(&weights, &mut d.cdf, &mut d.weight, &mut d.guide);
+        d
+    }
+
+    fn table(&self) -> Table<'_> {
+        Table {
+            cdf: &self.cdf,
+            weight: &self.weight,
+            guide: &self.guide,
+        }
     }
 
     /// Number of cells.
     pub fn len(&self) -> usize {
-        self.table.len().saturating_sub(1)
+        self.weight.len()
     }
 
     /// True when there are no cells.
@@ -139,14 +193,14 @@ impl Distribution1D {
 
     /// Sum of the weights.
     pub fn total(&self) -> f64 {
-        self.table.last().map_or(0.0, |e| e.cdf)
+        self.cdf.last().copied().unwrap_or(0.0)
     }
 
     /// Probability of cell `i` (0 when the total is 0).
     pub fn pmf(&self, i: usize) -> f32 {
         let t = self.total();
         if t > 0.0 {
-            (self.table[i].weight as f64 / t) as f32
+            (self.weight[i] as f64 / t) as f32
         } else {
             0.0
         }
@@ -160,19 +214,23 @@ impl Distribution1D {
         if self.is_empty() {
             return None;
         }
-        invert(&self.table, u)
+        invert(self.table(), u)
     }
 }
 
 /// A piecewise-constant distribution over a `width × height` grid of cells
 /// (row-major weights), sampled as a marginal over rows then a conditional
-/// over columns. The rows' tables lie in one allocation, row after row.
+/// over columns. The rows' tables lie in one allocation each, row after row.
 #[derive(Clone, Debug, Default)]
 pub struct Distribution2D {
     width: usize,
     height: usize,
-    /// `width + 1` entries per row.
-    rows: Vec<Entry>,
+    /// `width + 1` running sums per row.
+    cdf: Vec<f64>,
+    /// `width` weights per row.
+    weight: Vec<f32>,
+    /// `width + 1` guide entries per row.
+    guide: Vec<Guide>,
     marginal: Distribution1D,
 }
 
@@ -181,16 +239,20 @@ impl Distribution2D {
     pub fn new(weights: &[f32], width: usize, height: usize) -> Self {
         assert_eq!(weights.len(), width * height);
         let weights: Vec<f32> = weights.iter().map(|&w| clean(w)).collect();
-        let mut rows = Vec::with_capacity((width + 1) * height);
+        let mut cdf = Vec::with_capacity((width + 1) * height);
+        let mut weight = Vec::with_capacity(width * height);
+        let mut guide = Vec::with_capacity((width + 1) * height);
         let mut totals = Vec::with_capacity(height);
         for row in weights.chunks(width.max(1)).take(height) {
-            push_table(row, &mut rows);
-            totals.push(rows.last().unwrap().cdf as f32);
+            push_table(row, &mut cdf, &mut weight, &mut guide);
+            totals.push(*cdf.last().unwrap() as f32);
         }
         Distribution2D {
             width,
             height,
-            rows,
+            cdf,
+            weight,
+            guide,
             marginal: Distribution1D::new(&totals),
         }
     }
@@ -205,6 +267,16 @@ impl Distribution2D {
         self.marginal.total()
     }
 
+    /// Row `j`'s table.
+    fn row(&self, j: usize) -> Table<'_> {
+        let (w, s) = (self.width, self.width + 1);
+        Table {
+            cdf: &self.cdf[j * s..(j + 1) * s],
+            weight: &self.weight[j * w..(j + 1) * w],
+            guide: &self.guide[j * s..(j + 1) * s],
+        }
+    }
+
     /// Chooses a cell with `u` in [0, 1)²: (column, row), the position in
     /// the cell as fractions in [0, 1)², and the cell's probability. With a
     /// total of 0 every probability is 0 and the cell is (0, 0).
@@ -212,9 +284,7 @@ impl Distribution2D {
         let Some((j, fy, py)) = self.marginal.sample(u.y) else {
             return ((0, 0), u, 0.0);
         };
-        let s = self.width + 1;
-        let (i, fx, px) =
-            invert(&self.rows[j * s..(j + 1) * s], u.x).expect("row of positive weight");
+        let (i, fx, px) = invert(self.row(j), u.x).expect("row of positive weight");
         ((i, j), Vec2::new(fx, fy), px * py)
     }
 
@@ -222,7 +292,7 @@ impl Distribution2D {
     pub fn pmf(&self, i: usize, j: usize) -> f32 {
         let t = self.total();
         if t > 0.0 {
-            (self.rows[j * (self.width + 1) + i].weight as f64 / t) as f32
+            (self.weight[j * self.width + i] as f64 / t) as f32
         } else {
             0.0
         }
@@ -236,25 +306,41 @@ mod tests {
 
     /// The cell a plain binary search over the whole table picks (the
     /// inversion before guide tables).
-    fn reference(d: &Distribution1D, u: f32) -> Option<(usize, f32, f32)> {
-        let total = d.total();
+    fn reference(t: Table, u: f32) -> Option<(usize, f32, f32)> {
+        let n = t.weight.len();
+        let total = t.cdf[n];
         if !(total > 0.0) {
             return None;
         }
         let target = (u as f64).clamp(0.0, 1.0) * total;
-        let cdf: Vec<f64> = d.table.iter().map(|e| e.cdf).collect();
-        let weights: Vec<f32> = d.table.iter().map(|e| e.weight).collect();
-        let mut i = cdf[1..].partition_point(|&c| c <= target).min(d.len() - 1);
-        while weights[i] == 0.0 && i > 0 {
+        let mut i = t.cdf[1..].partition_point(|&c| c <= target).min(n - 1);
+        while t.weight[i] == 0.0 && i > 0 {
             i -= 1;
         }
-        while weights[i] == 0.0 {
+        while t.weight[i] == 0.0 {
             i += 1;
         }
-        let w = weights[i] as f64;
-        let frac = ((target - cdf[i]) / w).clamp(0.0, 1.0 - f64::EPSILON / 2.0);
+        let w = t.weight[i] as f64;
+        let frac = ((target - t.cdf[i]) / w).clamp(0.0, 1.0 - f64::EPSILON / 2.0);
         let frac = (frac as f32).min(1.0 - f32::EPSILON / 2.0);
         Some((i, frac, (w / total) as f32))
+    }
+
+    /// Uniform numbers, the ends, and the values on `t`'s cell boundaries
+    /// (where the guide's bracket and the cell's bound meet).
+    fn test_points(t: Table, rng: &mut Pcg32, count: usize) -> Vec<f32> {
+        let total = t.cdf[t.weight.len()];
+        let mut us: Vec<f32> = (0..count).map(|_| rng.next_f32()).collect();
+        us.extend([0.0, 1.0, 1.0 - f32::EPSILON, 0.5]);
+        for &c in t.cdf.iter().take(200) {
+            let u = (c / total) as f32;
+            us.extend([
+                u,
+                f32::from_bits(u.to_bits().saturating_sub(1)),
+                f32::from_bits(u.to_bits() + 1),
+            ]);
+        }
+        us
     }
 
     #[test]
@@ -269,20 +355,44 @@ mod tests {
         let sparse: Vec<f32> = (0..n)
             .map(|i| if i % 97 < 90 { 0.0 } else { i as f32 })
             .collect();
+        let mut fast = 0usize;
+        let mut all = 0usize;
         for weights in [smooth, peaked, sparse, vec![2.0], vec![0.0, 5.0, 0.0]] {
             let d = Distribution1D::new(&weights);
-            let mut us: Vec<f32> = (0..20_000).map(|_| rng.next_f32()).collect();
-            // The ends and values on cell boundaries.
-            us.extend([0.0, 1.0, 1.0 - f32::EPSILON, 0.5]);
-            for k in 0..weights.len().min(200) {
-                us.push((d.table[k + 1].cdf / d.total()) as f32);
-            }
-            for u in us {
-                assert_eq!(d.sample(u), reference(&d, u), "u = {u}");
+            for u in test_points(d.table(), &mut rng, 20_000) {
+                assert_eq!(d.sample(u), reference(d.table(), u), "u = {u}");
+                let k = ((u as f64).clamp(0.0, 1.0) * d.len() as f64) as usize;
+                let k = k.min(d.len() - 1);
+                fast += (d.guide[k + 1].cell <= d.guide[k].cell + 1) as usize;
+                all += 1;
             }
         }
+        // Most draws are answered by the two guide entries alone.
+        assert!(fast * 10 > all * 8, "{fast} of {all}");
         assert!(Distribution1D::new(&[0.0, 0.0]).sample(0.3).is_none());
         assert!(Distribution1D::new(&[]).sample(0.3).is_none());
+    }
+
+    #[test]
+    fn rows_find_the_binary_search_cell() {
+        // Rows of a 2D table: smooth, with a sun, with zero runs, all zero.
+        let (w, h) = (64, 5);
+        let mut weights = vec![0.0f32; w * h];
+        for i in 0..w {
+            weights[i] = 1.0 + i as f32;
+            weights[w + i] = if i == 20 { 1e6 } else { 1e-2 };
+            weights[2 * w + i] = if i % 7 == 3 { 2.0 } else { 0.0 };
+            weights[4 * w + i] = (i as f32 * 0.3).sin().max(0.0);
+        }
+        let d = Distribution2D::new(&weights, w, h);
+        let mut rng = Pcg32::new(7, 2);
+        for j in [0, 1, 2, 4] {
+            let row = d.row(j);
+            for u in test_points(row, &mut rng, 5000) {
+                assert_eq!(invert(row, u), reference(row, u), "row {j}, u = {u}");
+            }
+        }
+        assert!(invert(d.row(3), 0.5).is_none());
     }
 
     #[test]

@@ -38,7 +38,7 @@
 use super::{luminance, Light, LightContext, LightSample};
 use crate::sampling::distribution::Distribution2D;
 use crate::sampling::warp;
-use glam::{Affine3A, Mat3, Vec2, Vec3};
+use glam::{Affine3A, Mat3, Vec2, Vec3, Vec4};
 use std::f32::consts::PI;
 
 /// Mitsuba's environment map emitter.
@@ -46,8 +46,16 @@ use std::f32::consts::PI;
 pub struct EnvironmentMap {
     width: usize,
     height: usize,
-    /// Linear RGB texels × scale, row-major, top row (+y pole) first.
-    texels: Vec<Vec3>,
+    /// Linear RGB texels × scale and their luminance (clamped at 0, as the
+    /// sampling weighs them) in the fourth lane, row-major, top row (+y
+    /// pole) first; `width + 1` per row, the last a copy of the first, so a
+    /// patch's corners are two adjacent pairs.
+    texels: Vec<Vec4>,
+    /// `width` and `0.5 / width` as f32, as the coordinates use them.
+    width_f: f32,
+    half_texel: f32,
+    /// `1 / width` when it is a power of two's inverse (then `x / width`
+    /// and `x * (1 / width)` round alike), else 0.
     to_world: Mat3,
     to_local: Mat3,
     /// Over the `width × (height − 1)` bilinear patches.
@@ -55,6 +63,7 @@ pub struct EnvironmentMap {
     /// `cos(π j / rows)` for the `rows + 1` row boundaries (f32, as the
     /// sampling computed them).
     boundary_cos: Vec<f32>,
+    inv_width: f32,
     /// ∫ luminance dω (per patch mean luminance × solid angle, summed).
     integral: f64,
 }
@@ -73,6 +82,10 @@ impl EnvironmentMap {
         assert!(width >= 1 && height >= 2 && texels.len() == width * height);
         let texels: Vec<Vec3> = texels.iter().map(|&t| Vec3::from(t) * scale).collect();
         let lum: Vec<f32> = texels.iter().map(|&t| luminance(t).max(0.0)).collect();
+        let padded: Vec<Vec4> = (0..height)
+            .flat_map(|j| (0..=width).map(move |i| j * width + i % width))
+            .map(|k| texels[k].extend(lum[k]))
+            .collect();
         let rows = height - 1;
         let dphi = 2.0 * std::f64::consts::PI / width as f64;
         let patch_omega: Vec<f64> = (0..rows).map(|j| dphi * band(j, rows)).collect();
@@ -97,7 +110,14 @@ impl EnvironmentMap {
         EnvironmentMap {
             width,
             height,
-            texels,
+            texels: padded,
+            width_f: width as f32,
+            half_texel: 0.5 / width as f32,
+            inv_width: if width.is_power_of_two() {
+                1.0 / width as f32
+            } else {
+                0.0
+            },
             to_world,
             to_local: to_world.inverse(),
             distribution: Distribution2D::new(&weights, width, rows),
@@ -118,37 +138,51 @@ impl EnvironmentMap {
 
     /// (Shifted u with texel centres at `(i + ½)/W` moved to `i/W`, in
     /// [0, 1); t in [0, 1]; cos θ) of a world direction.
+    #[inline]
     fn coords(&self, d: Vec3) -> (f32, f32, f32) {
         let v = (self.to_local * d).normalize_or_zero();
-        let u = v.x.atan2(-v.z) * (0.5 / PI) - 0.5 / self.width as f32;
-        let u = u - u.floor();
+        let u = v.x.atan2(-v.z) * (0.5 / PI) - self.half_texel;
+        // u − ⌊u⌋: u is in [−½ − ½/W, ½] and never −0 (a difference of two
+        // nonzero values), so ⌊u⌋ is −1 or 0 and u − (−1) is u + 1.
+        let u = if u < 0.0 { u + 1.0 } else { u };
         let z = v.y.clamp(-1.0, 1.0);
         let t = z.acos() / PI;
         (if u >= 1.0 { 0.0 } else { u }, t, z)
+    }
+
+    /// `x / width`, as a product where that rounds the same.
+    #[inline]
+    fn over_width(&self, x: f32) -> f32 {
+        if self.inv_width > 0.0 {
+            x * self.inv_width
+        } else {
+            x / self.width_f
+        }
     }
 
     /// The patch holding shifted coordinates `us`, `t`: its column and row
     /// and the position in it (bilinear weights of the radiance).
     #[inline]
     fn patch_at(&self, us: f32, t: f32) -> (usize, usize, f32, f32) {
-        let x = us * self.width as f32;
-        let y = t * (self.height - 1) as f32;
-        let i = (x as usize).min(self.width - 1);
-        let j = (y as usize).min(self.height - 2);
-        (i, j, x - i as f32, y - j as f32)
+        let x = us * self.width_f;
+        let y = t * (self.height - 1) as i32 as f32;
+        // As `(x as usize).min(width − 1)` for every x (NaN and negative
+        // give 0), in the cheaper i32 conversions.
+        let i = (x as i32).clamp(0, self.width as i32 - 1);
+        let j = (y as i32).clamp(0, self.height as i32 - 2);
+        (i as usize, j as usize, x - i as f32, y - j as f32)
     }
 
-    /// The texels at patch (`i`, `j`)'s corners in [`warp::bilinear`]'s
-    /// order: x along u, y from row `j` to row `j + 1`.
+    /// The texels (and luminances) at patch (`i`, `j`)'s corners in
+    /// [`warp::bilinear`]'s order: x along u, y from row `j` to row `j + 1`.
     #[inline]
-    fn corners(&self, i: usize, j: usize) -> [Vec3; 4] {
-        let (w, i1) = (self.width, (i + 1) % self.width);
-        [
-            self.texels[j * w + i],
-            self.texels[j * w + i1],
-            self.texels[(j + 1) * w + i],
-            self.texels[(j + 1) * w + i1],
-        ]
+    fn corners(&self, i: usize, j: usize) -> [Vec4; 4] {
+        let k = j * (self.width + 1) + i;
+        let (top, bottom) = (
+            &self.texels[k..k + 2],
+            &self.texels[k + self.width + 1..k + self.width + 3],
+        );
+        [top[0], top[1], bottom[0], bottom[1]]
     }
 
     /// Radiance and density per unit solid angle at shifted coordinates
@@ -167,7 +201,7 @@ impl EnvironmentMap {
         }
         let (c0, c1) = (self.boundary_cos[j], self.boundary_cos[j + 1]);
         let yc = ((c0 - z) / (c0 - c1)).clamp(0.0, 1.0);
-        let lum = c.map(|t| luminance(t).max(0.0));
+        let lum = c.map(|t| t.w);
         let b = warp::bilinear(Vec2::new(fx.clamp(0.0, 1.0), yc), lum);
         (radiance, (b as f64 / self.integral) as f32)
     }
@@ -182,6 +216,7 @@ impl EnvironmentMap {
     /// [`EnvironmentMap::eval`] and [`EnvironmentMap::pdf`] of `d` from one
     /// lookup of its coordinates (the `atan2` and `acos` are most of the
     /// cost of either).
+    #[inline]
     pub fn eval_pdf(&self, d: Vec3) -> (Vec3, f32) {
         let (us, t, z) = self.coords(d);
         self.lookup(us, t, z)
@@ -212,13 +247,13 @@ impl EnvironmentMap {
             return None;
         }
         // Bilinear in (u, cos θ) within the patch.
-        let lum = self.corners(i, j).map(|t| luminance(t).max(0.0));
+        let lum = self.corners(i, j).map(|t| t.w);
         let f = warp::square_to_bilinear(f, lum);
-        let us = (i as f32 + f.x) / self.width as f32;
+        let us = self.over_width(i as i32 as f32 + f.x);
         let (c0, c1) = (self.boundary_cos[j], self.boundary_cos[j + 1]);
         let cos_theta = (c0 + f.y * (c1 - c0)).clamp(-1.0, 1.0);
         let sin_theta = (1.0 - cos_theta * cos_theta).max(0.0).sqrt();
-        let phi = 2.0 * PI * (us + 0.5 / self.width as f32);
+        let phi = 2.0 * PI * (us + self.half_texel);
         let (s, c) = phi.sin_cos();
         let local = Vec3::new(s * sin_theta, cos_theta, -c * sin_theta);
         let d = (self.to_world * local).normalize();
@@ -231,10 +266,11 @@ impl EnvironmentMap {
 }
 
 /// The radiance interpolated between corner texels `c` ([`warp::bilinear`]'s
-/// order) at `(fx, fy)`: along each row, then between the rows.
+/// order) at `(fx, fy)`: along each row, then between the rows (four lanes
+/// at once, each rounded as the three-component sum was).
 #[inline]
-fn bilinear_radiance(c: &[Vec3; 4], fx: f32, fy: f32) -> Vec3 {
-    (c[0] * (1.0 - fx) + c[1] * fx) * (1.0 - fy) + (c[2] * (1.0 - fx) + c[3] * fx) * fy
+fn bilinear_radiance(c: &[Vec4; 4], fx: f32, fy: f32) -> Vec3 {
+    ((c[0] * (1.0 - fx) + c[1] * fx) * (1.0 - fy) + (c[2] * (1.0 - fx) + c[3] * fx) * fy).truncate()
 }
 
 /// cos θ_j − cos θ_{j+1} for row band `j` of `rows` bands over [0, π].
