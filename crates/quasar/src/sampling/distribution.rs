@@ -60,6 +60,8 @@ struct Table<'a> {
     weight: &'a [f32],
     /// `n + 1` guide entries.
     guide: &'a [Guide],
+    /// `cdf[n]`.
+    total: f64,
 }
 
 /// Appends the running sums of `weights` (`n + 1`), the weights and the
@@ -93,19 +95,19 @@ fn push_table(weights: &[f32], cdf: &mut Vec<f64>, weight: &mut Vec<f32>, guide:
 
 /// Inverts one table (`n >= 1` cells). Same contract as
 /// [`Distribution1D::sample`].
-#[inline]
+#[inline(always)]
 fn invert(t: Table, u: f32) -> Option<(usize, f32, f32)> {
-    let n = t.weight.len();
-    let total = t.cdf[n];
+    let (n, total) = (t.weight.len(), t.total);
     if !(total > 0.0) {
         return None;
     }
     let u = (u as f64).clamp(0.0, 1.0);
     let target = u * total;
-    // The bucket of `target` (from `u`, before the total is known: any
-    // bucket gives the same cell, the bracket is checked below).
-    let k = ((u * n as f64) as usize).min(n - 1);
-    let (a, b) = (t.guide[k], t.guide[k + 1]);
+    // The bucket of `target`, from `u` before the total is loaded: any
+    // bucket gives the same cell, as the bracket is checked below. (A
+    // table has fewer than 2³² cells: u32 conversions are the cheap ones.)
+    let k = ((u * n as u32 as f64) as u32 as usize).min(n - 1);
+    let &[a, b] = <&[Guide; 2]>::try_from(&t.guide[k..k + 2]).unwrap();
     let (lo, hi) = (a.cell as usize, b.cell as usize);
     // Cell `c`'s upper bound `cdf[c + 1]` is `cdf[c] + weight[c]`, the sum
     // push_table formed, so it is the same f64.
@@ -178,6 +180,7 @@ impl Distribution1D {
             cdf: &self.cdf,
             weight: &self.weight,
             guide: &self.guide,
+            total: self.total(),
         }
     }
 
@@ -231,6 +234,8 @@ pub struct Distribution2D {
     weight: Vec<f32>,
     /// `width + 1` guide entries per row.
     guide: Vec<Guide>,
+    /// Each row's sum (its last running sum), side by side.
+    row_total: Vec<f64>,
     marginal: Distribution1D,
 }
 
@@ -242,17 +247,19 @@ impl Distribution2D {
         let mut cdf = Vec::with_capacity((width + 1) * height);
         let mut weight = Vec::with_capacity(width * height);
         let mut guide = Vec::with_capacity((width + 1) * height);
-        let mut totals = Vec::with_capacity(height);
+        let mut row_total = Vec::with_capacity(height);
         for row in weights.chunks(width.max(1)).take(height) {
             push_table(row, &mut cdf, &mut weight, &mut guide);
-            totals.push(*cdf.last().unwrap() as f32);
+            row_total.push(*cdf.last().unwrap());
         }
+        let totals: Vec<f32> = row_total.iter().map(|&t| t as f32).collect();
         Distribution2D {
             width,
             height,
             cdf,
             weight,
             guide,
+            row_total,
             marginal: Distribution1D::new(&totals),
         }
     }
@@ -274,6 +281,7 @@ impl Distribution2D {
             cdf: &self.cdf[j * s..(j + 1) * s],
             weight: &self.weight[j * w..(j + 1) * w],
             guide: &self.guide[j * s..(j + 1) * s],
+            total: self.row_total[j],
         }
     }
 
@@ -309,6 +317,7 @@ mod tests {
     fn reference(t: Table, u: f32) -> Option<(usize, f32, f32)> {
         let n = t.weight.len();
         let total = t.cdf[n];
+        assert_eq!(total.to_bits(), t.total.to_bits());
         if !(total > 0.0) {
             return None;
         }
