@@ -37,11 +37,20 @@ fn clean(w: f32) -> f32 {
     }
 }
 
+/// Entry `i` of a table of `n` cells: the cumulative weight below cell
+/// `i` and its weight (for the closing entry `n`: the total and 0). Side by
+/// side, so a search reads the weight with the sums.
+#[derive(Clone, Copy, Debug, Default)]
+#[repr(C, align(16))]
+struct Entry {
+    cdf: f64,
+    weight: f32,
+}
+
 /// Guide entry `k` of a table of `n` cells: `cell`, the first cell whose
 /// cumulative weight passes `k / n` of the total (`n` when none), with that
-/// cell's cumulative weight below it and its weight (the total and 0 for
-/// `cell = n`). 16 bytes, so two adjacent entries share a cache line three
-/// times in four.
+/// cell's [`Entry`]. 16 bytes, so the two adjacent entries an inversion
+/// reads share a cache line three times in four.
 #[derive(Clone, Copy, Debug, Default)]
 #[repr(C, align(16))]
 struct Guide {
@@ -50,54 +59,59 @@ struct Guide {
     cell: u32,
 }
 
-/// One distribution's arrays, borrowed (a whole 1D distribution or one row
+/// One distribution's tables, borrowed (a whole 1D distribution or one row
 /// of a 2D one).
 #[derive(Clone, Copy)]
 struct Table<'a> {
-    /// `n + 1` running sums from 0; the last is the total.
-    cdf: &'a [f64],
-    /// `n` weights.
-    weight: &'a [f32],
+    /// `n + 1` entries.
+    entry: &'a [Entry],
     /// `n + 1` guide entries.
     guide: &'a [Guide],
-    /// `cdf[n]`.
+    /// `entry[n].cdf`.
     total: f64,
 }
 
-/// Appends the running sums of `weights` (`n + 1`), the weights and the
-/// guide table (`n + 1`).
-fn push_table(weights: &[f32], cdf: &mut Vec<f64>, weight: &mut Vec<f32>, guide: &mut Vec<Guide>) {
+/// Appends the table of `weights` (`n + 1` entries: running sums from 0)
+/// and its guide table (`n + 1`).
+fn push_table(weights: &[f32], entry: &mut Vec<Entry>, guide: &mut Vec<Guide>) {
     let n = weights.len();
-    let start = cdf.len();
+    let start = entry.len();
     let mut acc = 0.0f64;
     for &w in weights {
-        cdf.push(acc);
+        entry.push(Entry {
+            cdf: acc,
+            weight: w,
+        });
         acc += w as f64;
     }
-    cdf.push(acc);
-    weight.extend_from_slice(weights);
-    let c = &cdf[start..];
+    entry.push(Entry {
+        cdf: acc,
+        weight: 0.0,
+    });
+    let t = &entry[start..];
     // guide[k]: the first cell i with cdf[i + 1] > k / n · total (n when
     // none), the cell a search for that target returns.
     let mut i = 0usize;
     for k in 0..=n {
         let target = acc * k as f64 / n.max(1) as f64;
-        while i < n && c[i + 1] <= target {
+        while i < n && t[i + 1].cdf <= target {
             i += 1;
         }
         guide.push(Guide {
-            cdf: c[i],
-            weight: if i < n { weights[i] } else { 0.0 },
+            cdf: t[i].cdf,
+            weight: t[i].weight,
             cell: i as u32,
         });
     }
 }
 
 /// Inverts one table (`n >= 1` cells). Same contract as
-/// [`Distribution1D::sample`].
+/// [`Distribution1D::sample`]: the first cell whose upper bound `cdf[i +
+/// 1]` exceeds the target (rather its nearest neighbour of positive weight,
+/// for the last cells), as a binary search over the whole table finds it.
 #[inline(always)]
 fn invert(t: Table, u: f32) -> Option<(usize, f32, f32)> {
-    let (n, total) = (t.weight.len(), t.total);
+    let (n, total) = (t.entry.len() - 1, t.total);
     if !(total > 0.0) {
         return None;
     }
@@ -109,36 +123,43 @@ fn invert(t: Table, u: f32) -> Option<(usize, f32, f32)> {
     let k = ((u * n as u32 as f64) as u32 as usize).min(n - 1);
     let &[a, b] = <&[Guide; 2]>::try_from(&t.guide[k..k + 2]).unwrap();
     let (lo, hi) = (a.cell as usize, b.cell as usize);
-    // Cell `c`'s upper bound `cdf[c + 1]` is `cdf[c] + weight[c]`, the sum
-    // push_table formed, so it is the same f64.
+    // The cell is one of lo..=hi when cdf[lo] <= target < cdf[hi + 1].
+    // Cell c's upper bound cdf[c + 1] is cdf[c] + weight[c], the very sum
+    // push_table formed, so the two guide entries give the bounds of lo
+    // and hi; only a cell strictly between them needs the table. Each case
+    // has cdf[i] <= target < cdf[i + 1], so its weight is positive.
     let lo_ok = lo == 0 || a.cdf <= target;
-    if lo_ok && hi < n && hi <= lo + 1 && b.cdf + b.weight as f64 > target {
-        // The first of lo, hi whose upper bound passes the target.
-        let (i, cdf, w) = if hi == lo || a.cdf + a.weight as f64 > target {
-            (lo, a.cdf, a.weight)
-        } else {
-            (hi, b.cdf, b.weight)
-        };
-        if w > 0.0 {
-            return Some(remainder(i, cdf, w, target, total));
+    if lo_ok && lo < n {
+        if a.cdf + a.weight as f64 > target {
+            return Some(remainder(lo, a.cdf, a.weight, target, total));
+        }
+        if target < b.cdf {
+            // cdf[lo + 1] <= target < cdf[hi]: one of lo + 1..hi.
+            let i = lo + 1 + t.entry[lo + 2..hi + 1].partition_point(|e| e.cdf <= target);
+            let e = t.entry[i];
+            return Some(remainder(i, e.cdf, e.weight, target, total));
+        }
+        if hi < n && b.cdf + b.weight as f64 > target {
+            return Some(remainder(hi, b.cdf, b.weight, target, total));
         }
     }
-    // The first cell whose upper bound exceeds the target, searched between
-    // the guide entries that bracket it (checked, so rounding in the bucket
-    // index can only cost a full search, never a different cell).
-    let (lo, hi) = if lo_ok && (hi >= n || t.cdf[hi + 1] > target) {
+    // A bracket that rounding in the bucket index or zero weights at the
+    // end spoil: the general search, between the guide entries when they
+    // bracket the target, else over the whole table.
+    let (lo, hi) = if lo_ok && (hi >= n || t.entry[hi + 1].cdf > target) {
         (lo, hi)
     } else {
         (0, n)
     };
-    let mut i = (lo + t.cdf[lo + 1..hi + 1].partition_point(|&c| c <= target)).min(n - 1);
-    while t.weight[i] == 0.0 && i > 0 {
+    let mut i = (lo + t.entry[lo + 1..hi + 1].partition_point(|e| e.cdf <= target)).min(n - 1);
+    while t.entry[i].weight == 0.0 && i > 0 {
         i -= 1;
     }
-    while t.weight[i] == 0.0 {
+    while t.entry[i].weight == 0.0 {
         i += 1;
     }
-    Some(remainder(i, t.cdf[i], t.weight[i], target, total))
+    let e = t.entry[i];
+    Some(remainder(i, e.cdf, e.weight, target, total))
 }
 
 /// Cell `i` (cumulative weight `cdf` below it, weight `w > 0`) holding
@@ -156,8 +177,7 @@ fn remainder(i: usize, cdf: f64, w: f32, target: f64, total: f64) -> (usize, f32
 #[derive(Clone, Debug, Default)]
 pub struct Distribution1D {
     /// `n + 1` running sums (none for the default, empty distribution).
-    cdf: Vec<f64>,
-    weight: Vec<f32>,
+    entry: Vec<Entry>,
     guide: Vec<Guide>,
 }
 
@@ -167,18 +187,16 @@ impl Distribution1D {
         let weights: Vec<f32> = weights.iter().map(|&w| clean(w)).collect();
         let n = weights.len();
         let mut d = Distribution1D {
-            cdf: Vec::with_capacity(n + 1),
-            weight: Vec::with_capacity(n),
+            entry: Vec::with_capacity(n + 1),
             guide: Vec::with_capacity(n + 1),
         };
-        push_table(&weights, &mut d.cdf, &mut d.weight, &mut d.guide);
+        push_table(&weights, &mut d.entry, &mut d.guide);
         d
     }
 
     fn table(&self) -> Table<'_> {
         Table {
-            cdf: &self.cdf,
-            weight: &self.weight,
+            entry: &self.entry,
             guide: &self.guide,
             total: self.total(),
         }
@@ -186,7 +204,7 @@ impl Distribution1D {
 
     /// Number of cells.
     pub fn len(&self) -> usize {
-        self.weight.len()
+        self.entry.len().saturating_sub(1)
     }
 
     /// True when there are no cells.
@@ -196,14 +214,14 @@ impl Distribution1D {
 
     /// Sum of the weights.
     pub fn total(&self) -> f64 {
-        self.cdf.last().copied().unwrap_or(0.0)
+        self.entry.last().map_or(0.0, |e| e.cdf)
     }
 
     /// Probability of cell `i` (0 when the total is 0).
     pub fn pmf(&self, i: usize) -> f32 {
         let t = self.total();
         if t > 0.0 {
-            (self.weight[i] as f64 / t) as f32
+            (self.entry[i].weight as f64 / t) as f32
         } else {
             0.0
         }
@@ -228,10 +246,8 @@ impl Distribution1D {
 pub struct Distribution2D {
     width: usize,
     height: usize,
-    /// `width + 1` running sums per row.
-    cdf: Vec<f64>,
-    /// `width` weights per row.
-    weight: Vec<f32>,
+    /// `width + 1` entries per row.
+    entry: Vec<Entry>,
     /// `width + 1` guide entries per row.
     guide: Vec<Guide>,
     /// Each row's sum (its last running sum), side by side.
@@ -244,20 +260,18 @@ impl Distribution2D {
     pub fn new(weights: &[f32], width: usize, height: usize) -> Self {
         assert_eq!(weights.len(), width * height);
         let weights: Vec<f32> = weights.iter().map(|&w| clean(w)).collect();
-        let mut cdf = Vec::with_capacity((width + 1) * height);
-        let mut weight = Vec::with_capacity(width * height);
+        let mut entry = Vec::with_capacity((width + 1) * height);
         let mut guide = Vec::with_capacity((width + 1) * height);
         let mut row_total = Vec::with_capacity(height);
         for row in weights.chunks(width.max(1)).take(height) {
-            push_table(row, &mut cdf, &mut weight, &mut guide);
-            row_total.push(*cdf.last().unwrap());
+            push_table(row, &mut entry, &mut guide);
+            row_total.push(entry.last().unwrap().cdf);
         }
         let totals: Vec<f32> = row_total.iter().map(|&t| t as f32).collect();
         Distribution2D {
             width,
             height,
-            cdf,
-            weight,
+            entry,
             guide,
             row_total,
             marginal: Distribution1D::new(&totals),
@@ -276,10 +290,9 @@ impl Distribution2D {
 
     /// Row `j`'s table.
     fn row(&self, j: usize) -> Table<'_> {
-        let (w, s) = (self.width, self.width + 1);
+        let s = self.width + 1;
         Table {
-            cdf: &self.cdf[j * s..(j + 1) * s],
-            weight: &self.weight[j * w..(j + 1) * w],
+            entry: &self.entry[j * s..(j + 1) * s],
             guide: &self.guide[j * s..(j + 1) * s],
             total: self.row_total[j],
         }
@@ -300,7 +313,7 @@ impl Distribution2D {
     pub fn pmf(&self, i: usize, j: usize) -> f32 {
         let t = self.total();
         if t > 0.0 {
-            (self.weight[j * self.width + i] as f64 / t) as f32
+            (self.entry[j * (self.width + 1) + i].weight as f64 / t) as f32
         } else {
             0.0
         }
@@ -315,22 +328,24 @@ mod tests {
     /// The cell a plain binary search over the whole table picks (the
     /// inversion before guide tables).
     fn reference(t: Table, u: f32) -> Option<(usize, f32, f32)> {
-        let n = t.weight.len();
-        let total = t.cdf[n];
+        let cdf: Vec<f64> = t.entry.iter().map(|e| e.cdf).collect();
+        let weights: Vec<f32> = t.entry.iter().map(|e| e.weight).collect();
+        let n = cdf.len() - 1;
+        let total = cdf[n];
         assert_eq!(total.to_bits(), t.total.to_bits());
         if !(total > 0.0) {
             return None;
         }
         let target = (u as f64).clamp(0.0, 1.0) * total;
-        let mut i = t.cdf[1..].partition_point(|&c| c <= target).min(n - 1);
-        while t.weight[i] == 0.0 && i > 0 {
+        let mut i = cdf[1..].partition_point(|&c| c <= target).min(n - 1);
+        while weights[i] == 0.0 && i > 0 {
             i -= 1;
         }
-        while t.weight[i] == 0.0 {
+        while weights[i] == 0.0 {
             i += 1;
         }
-        let w = t.weight[i] as f64;
-        let frac = ((target - t.cdf[i]) / w).clamp(0.0, 1.0 - f64::EPSILON / 2.0);
+        let w = weights[i] as f64;
+        let frac = ((target - cdf[i]) / w).clamp(0.0, 1.0 - f64::EPSILON / 2.0);
         let frac = (frac as f32).min(1.0 - f32::EPSILON / 2.0);
         Some((i, frac, (w / total) as f32))
     }
@@ -338,11 +353,10 @@ mod tests {
     /// Uniform numbers, the ends, and the values on `t`'s cell boundaries
     /// (where the guide's bracket and the cell's bound meet).
     fn test_points(t: Table, rng: &mut Pcg32, count: usize) -> Vec<f32> {
-        let total = t.cdf[t.weight.len()];
         let mut us: Vec<f32> = (0..count).map(|_| rng.next_f32()).collect();
         us.extend([0.0, 1.0, 1.0 - f32::EPSILON, 0.5]);
-        for &c in t.cdf.iter().take(200) {
-            let u = (c / total) as f32;
+        for e in t.entry.iter().take(200) {
+            let u = (e.cdf / t.total) as f32;
             us.extend([
                 u,
                 f32::from_bits(u.to_bits().saturating_sub(1)),
@@ -364,20 +378,12 @@ mod tests {
         let sparse: Vec<f32> = (0..n)
             .map(|i| if i % 97 < 90 { 0.0 } else { i as f32 })
             .collect();
-        let mut fast = 0usize;
-        let mut all = 0usize;
         for weights in [smooth, peaked, sparse, vec![2.0], vec![0.0, 5.0, 0.0]] {
             let d = Distribution1D::new(&weights);
             for u in test_points(d.table(), &mut rng, 20_000) {
                 assert_eq!(d.sample(u), reference(d.table(), u), "u = {u}");
-                let k = ((u as f64).clamp(0.0, 1.0) * d.len() as f64) as usize;
-                let k = k.min(d.len() - 1);
-                fast += (d.guide[k + 1].cell <= d.guide[k].cell + 1) as usize;
-                all += 1;
             }
         }
-        // Most draws are answered by the two guide entries alone.
-        assert!(fast * 10 > all * 8, "{fast} of {all}");
         assert!(Distribution1D::new(&[0.0, 0.0]).sample(0.3).is_none());
         assert!(Distribution1D::new(&[]).sample(0.3).is_none());
     }
