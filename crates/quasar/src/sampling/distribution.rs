@@ -231,6 +231,7 @@ impl Distribution1D {
     /// within the cell's share of [0, 1) (a fresh uniform number) and its
     /// probability. Never returns a cell of zero weight when the total is
     /// positive. None when the total is 0.
+    #[inline]
     pub fn sample(&self, u: f32) -> Option<(usize, f32, f32)> {
         if self.is_empty() {
             return None;

@@ -168,8 +168,8 @@ impl EnvironmentMap {
         let y = t * (self.height - 1) as i32 as f32;
         // As `(x as usize).min(width − 1)` for every x (NaN and negative
         // give 0), in the cheaper i32 conversions.
-        let i = (x as i32).clamp(0, self.width as i32 - 1);
-        let j = (y as i32).clamp(0, self.height as i32 - 2);
+        let i = (x as i32).max(0).min(self.width as i32 - 1);
+        let j = (y as i32).max(0).min(self.height as i32 - 2);
         (i as usize, j as usize, x - i as f32, y - j as f32)
     }
 
