@@ -191,7 +191,7 @@ impl EnvironmentMap {
     /// the bilinear density inside it; as a patch's probability is its mean
     /// luminance times its solid angle over ∫L dω, that is the corner
     /// luminances interpolated at (u, cos θ) over ∫L dω.
-    #[inline]
+    #[inline(always)]
     fn lookup(&self, us: f32, t: f32, z: f32) -> (Vec3, f32) {
         let (i, j, fx, fy) = self.patch_at(us, t);
         let c = self.corners(i, j);
