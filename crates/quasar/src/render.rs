@@ -386,6 +386,40 @@ fn render_tile(
             }
         }
         _ => {
+            if let Integrator::Path(path) = job.integrator {
+                // The wavefront, index by index: each pixel still gets its
+                // samples in index order, so its sums are the same.
+                let mut wf = path
+                    .wavefront
+                    .then(|| Wavefront::new((tile.w * tile.h) as usize, path, job.scene))
+                    .filter(Wavefront::has_kernel);
+                if let Some(wf) = &mut wf {
+                    for index in s0..s1 {
+                        let mut i = 0;
+                        wf.trace_pixels(
+                            path,
+                            job.scene,
+                            job.camera,
+                            &job.film.filter,
+                            (job.film.width, job.film.height),
+                            lights,
+                            job.sampler,
+                            (tile.x0, tile.y0, tile.w, tile.h),
+                            index,
+                            counters,
+                            |l, w| {
+                                if l.is_finite() && w.is_finite() {
+                                    own[i].add(l, w);
+                                } else {
+                                    *dropped += 1;
+                                }
+                                i += 1;
+                            },
+                        );
+                    }
+                    return;
+                }
+            }
             for y in 0..tile.h {
                 for x in 0..tile.w {
                     // Pixel coordinates on the full film, so that a crop

@@ -11,7 +11,7 @@
 use quasar::film::Film;
 use quasar::integrator::wavefront::Wavefront;
 use quasar::integrator::{Counters, Integrator};
-use quasar::load::{load_cornell_box, load_scene_file, LoadOptions, LoadedScene};
+use quasar::load::{load_cornell_box, load_scene_file, load_scene_str, LoadOptions, LoadedScene};
 use quasar::render::{render, RenderOptions};
 use quasar::sampling::{make_sampler, SamplerConfig};
 use std::sync::atomic::AtomicBool;
@@ -78,15 +78,13 @@ fn render_with(s: &LoadedScene, wavefront: bool, spp: u32, threads: usize) -> Fi
 /// bit, and is not empty.
 fn assert_same(name: &str, s: &LoadedScene, spp: u32) {
     let scalar = render_with(s, false, spp, 1);
-    assert!(
-        s.film.splats(),
-        "{name}: the wavefront runs where samples are splatted"
-    );
-    let splat = scalar.splat.as_ref().unwrap();
-    assert!(
-        splat.iter().any(|c| c.sum.iter().any(|&v| v != 0)),
-        "{name}: black"
-    );
+    // Splatted (the filter's footprint) or filter-importance sampled.
+    assert_eq!(scalar.splat.is_some(), s.film.splats(), "{name}");
+    let lit = match &scalar.splat {
+        Some(splat) => splat.iter().any(|c| c.sum.iter().any(|&v| v != 0)),
+        None => scalar.pixels.iter().any(|p| p.sum.iter().any(|&v| v != 0)),
+    };
+    assert!(lit, "{name}: black");
     for threads in [1, 2] {
         let wave = render_with(s, true, spp, threads);
         assert!(
@@ -135,6 +133,8 @@ fn mixed_scenes_are_bit_identical() {
         ("../../scenes/lights-textures.xml", 40),
         ("../../scenes/bunny-box.xml", 40),
         ("../../../shared/scenes/cbox-spheres/scene.xml", 40),
+        ("../../scenes/spot-sky.xml", 32),
+        ("../../../shared/scenes/veach-mis/scene.xml", 32),
     ] {
         let Some(s) = scene_file(rel) else {
             continue;
@@ -186,10 +186,11 @@ fn cornell_box_takes_the_kernel() {
     assert_eq!(scalar.kernel_vertices(), 0);
 }
 
-/// Where no vertex can take the kernel (no mesh emitter: an environment
-/// map, delta lights) the render loop traces path by path, since the batch
-/// alone only adds work; the batch itself still gives each path exactly
-/// what `render::sample_splat` gives it, there and where the kernel runs.
+/// Where no vertex can take the kernel (no diffuse surface) the render
+/// loop traces path by path, since the batch alone only adds work; the
+/// batch itself still gives each path exactly what `render::sample_splat`
+/// gives it, there and where the kernel runs (a mesh emitter, an
+/// environment map, delta lights, textures).
 #[test]
 fn the_batch_without_the_kernel_equals_path_by_path() {
     let mut scenes = vec![(
@@ -197,12 +198,28 @@ fn the_batch_without_the_kernel_equals_path_by_path() {
         load_cornell_box(&LoadOptions::default()).unwrap(),
         true,
     )];
+    let no_diffuse = r#"<scene version="3.0.0">
+  <sensor type="perspective">
+    <transform name="to_world"><lookat origin="0,0,5" target="0,0,0" up="0,1,0"/></transform>
+    <film type="hdrfilm"><integer name="width" value="16"/><integer name="height" value="16"/></film>
+  </sensor>
+  <emitter type="point"><point name="position" x="0" y="3" z="3"/><rgb name="intensity" value="20"/></emitter>
+  <shape type="sphere"><bsdf type="roughconductor"/></shape>
+  <shape type="rectangle"><transform name="to_world"><translate z="-1"/><scale value="4"/></transform>
+    <bsdf type="plastic"/></shape>
+</scene>"#;
+    let s = load_scene_str(
+        no_diffuse,
+        std::path::Path::new("."),
+        &LoadOptions::default(),
+    );
+    scenes.push(("no diffuse surface".to_string(), s.unwrap(), false));
     for rel in [
         "../../scenes/envmap-hdr.xml",
         "../../scenes/lights-textures.xml",
     ] {
         if let Some(s) = scene_file(rel) {
-            scenes.push((rel.to_string(), s, false));
+            scenes.push((rel.to_string(), s, true));
         }
     }
     for (name, s, kernel) in &scenes {

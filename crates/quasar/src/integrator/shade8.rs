@@ -61,6 +61,7 @@ mod x86 {
     use crate::integrator::path::PathState;
     use crate::integrator::roulette::RussianRoulette;
     use crate::sampling::{dims, warp};
+    use crate::scene::bsdf::Diffuse;
     use crate::scene::light::{Light, LightSampler};
     use crate::scene::texture::Texture;
     use glam::Vec3;
@@ -86,17 +87,36 @@ mod x86 {
         /// The light's 1 / area and the probability of choosing it.
         inv_area: Row,
         pmf: Row,
-        /// The shape hit and the light chosen (rows of `Kernel::surfaces`
-        /// and `Kernel::emission`, gathered by the kernel).
-        shape: [u32; 8],
+        /// The surface hit and the light chosen (rows of
+        /// `Kernel::surfaces` and `Kernel::emission`, gathered by the
+        /// kernel).
+        surface: [u32; 8],
         light: [u32; 8],
+        /// Where the scalar code took the light sample (`SAMPLED`: every
+        /// light but a mesh emitter sampled by area), its direction,
+        /// radiance and density per solid angle.
+        wl: Row3,
+        rad: Row3,
+        pdf: Row,
         /// The cosine-weighted direction (local), the roulette sample.
         wo: Row3,
         u_rr: Row,
         /// The lanes' indices in the batch (their ray and path state are
         /// gathered from the batch's lanes, which keep them until `run`).
         lane: [u32; 8],
+        /// Per lane: `SAMPLED`, `LIGHT_OK`, `DELTA`, `INFINITE` (after the
+        /// rows, which stay 32-byte aligned).
+        flags: [u8; 8],
     }
+
+    /// The scalar code took the light sample (in `wl`, `rad`, `pdf`).
+    const SAMPLED: u8 = 1;
+    /// That sample exists, with radiance and density above zero.
+    const LIGHT_OK: u8 = 2;
+    /// It is of a delta light.
+    const DELTA: u8 = 4;
+    /// It lies at infinity (the shadow ray has no end).
+    const INFINITE: u8 = 8;
 
     thread_local! {
         /// Each thread's blocks, kept between tiles (a block is 1.3 kB).
@@ -115,7 +135,8 @@ mod x86 {
     #[derive(Clone, Copy, Default)]
     #[repr(C, align(32))]
     struct Out {
-        /// Shadow ray origin and direction (`t_max = 1 − SHADOW_EPSILON`).
+        /// Shadow ray origin and direction (`t_max = 1 − SHADOW_EPSILON`,
+        /// or ∞ for the lanes of `Block::infinite`).
         so: Row3,
         sd: Row3,
         /// The light sample's contribution, where unoccluded.
@@ -125,9 +146,34 @@ mod x86 {
         d: Row3,
         beta: Row3,
         pdf: Row,
-        /// Bit k: lane k casts a shadow ray; lane k's path goes on.
+        /// Bit k: lane k casts a shadow ray (to infinity); lane k's path
+        /// goes on.
         shadow: u32,
+        infinite: u32,
         alive: u32,
+    }
+
+    /// What the kernel knows of a shape's BSDF.
+    #[derive(Clone, Copy, PartialEq, Eq)]
+    enum Surface {
+        /// Not diffuse: the scalar code shades it.
+        Other,
+        /// Diffuse (`back`: on both sides, `TwoSided` of two diffuse BSDFs,
+        /// the back side's; where the direction of arrival is not above the
+        /// shading frame, the frame is flipped, which is `TwoSided`'s
+        /// `flip` of both directions exactly: each product of the dot
+        /// products changes sign, nothing is rounded differently).
+        Diffuse { front: Side, back: Option<Side> },
+    }
+
+    /// Where a side's reflectance and survival probability come from.
+    #[derive(Clone, Copy, PartialEq, Eq)]
+    enum Side {
+        /// A row of `Kernel::surfaces` (constant).
+        Row(u32),
+        /// `Kernel::textured[k]`: the side's BSDF and the front's (whose
+        /// albedo the roulette reads), evaluated at the hit.
+        Texture(u32),
     }
 
     /// The eight-wide kernel: its settings and the lanes admitted this step.
@@ -141,11 +187,20 @@ mod x86 {
         /// the kernel samples).
         area_lights: Vec<Option<u32>>,
         /// Per shape: (reflectance, survival probability by reflectance)
-        /// where its BSDF is diffuse with a constant reflectance.
+        /// where its BSDF is diffuse with a constant reflectance; then the
+        /// back sides of two-sided ones; then a row for each textured hit
+        /// admitted this step.
         surfaces: Vec<[f32; 4]>,
-        /// Per shape: whether `surfaces` holds it.
-        diffuse: Vec<bool>,
-        /// Per light: the radiance of `area_lights` (zero elsewhere).
+        /// Rows of `surfaces` kept from step to step (the shapes', then
+        /// the back sides' of two-sided surfaces).
+        fixed_rows: usize,
+        /// Per shape: its BSDF is diffuse (`surfaces` holds its
+        /// reflectance, or its texture is evaluated at the hit) or not.
+        diffuse: Vec<Surface>,
+        /// The BSDFs of `Side::Texture`: (the side's, the front's).
+        textured: Vec<(Diffuse, Diffuse)>,
+        /// Per light: the radiance of `area_lights` (zero elsewhere), and
+        /// a last row of zeros for the lanes without a light.
         emission: Vec<[f32; 4]>,
         /// Vertices shaded so far.
         pub(crate) admitted: u64,
@@ -171,25 +226,53 @@ mod x86 {
                 .iter()
                 .map(|l| mesh_area(l.as_ref()).map(|(shape, _)| shape))
                 .collect();
-            let (mut surfaces, mut diffuse) = (Vec::new(), Vec::new());
-            for s in 0..scene.shapes.len() as u32 {
-                let rho = scene.diffuse_bsdf(s).and_then(|d| match d.reflectance {
-                    Texture::Constant(rho) => Some(rho),
-                    _ => None,
-                });
-                diffuse.push(rho.is_some());
-                let rho = rho.unwrap_or(Vec3::ZERO);
-                let q = if it.rr == RussianRoulette::Reflectance {
-                    it.rr.survival(Vec3::ZERO, 1.0, rho)
-                } else {
-                    0.0
+            // One row per shape first (zero where unused), then the rows
+            // of the back sides of two-sided surfaces.
+            let n_shapes = scene.shapes.len();
+            let mut surfaces = vec![[0.0; 4]; n_shapes];
+            let (mut diffuse, mut textured) = (Vec::new(), Vec::new());
+            let mut side = |d: &Diffuse, front: &Diffuse, row: Option<usize>| match (
+                &d.reflectance,
+                &front.reflectance,
+            ) {
+                (Texture::Constant(rho), Texture::Constant(f)) => {
+                    let r = [rho.x, rho.y, rho.z, survival(it.rr, *f)];
+                    let row = row.unwrap_or_else(|| {
+                        surfaces.push([0.0; 4]);
+                        surfaces.len() - 1
+                    });
+                    surfaces[row] = r;
+                    Side::Row(row as u32)
+                }
+                _ => {
+                    textured.push((d.clone(), front.clone()));
+                    Side::Texture((textured.len() - 1) as u32)
+                }
+            };
+            for s in 0..n_shapes {
+                let two_sided = || {
+                    let b = scene.bsdfs.get(scene.shapes[s].bsdf as usize)?;
+                    let t = b.as_two_sided()?;
+                    Some((t.front.as_diffuse()?, t.back.as_diffuse()?))
                 };
-                surfaces.push([rho.x, rho.y, rho.z, q]);
+                let kind = if let Some(d) = scene.diffuse_bsdf(s as u32) {
+                    Surface::Diffuse {
+                        front: side(d, d, Some(s)),
+                        back: None,
+                    }
+                } else if let Some((front, back)) = two_sided() {
+                    Surface::Diffuse {
+                        front: side(front, front, Some(s)),
+                        back: Some(side(back, front, None)),
+                    }
+                } else {
+                    Surface::Other
+                };
+                diffuse.push(kind);
             }
-            // Without a mesh emitter or a diffuse surface of constant
-            // reflectance no vertex would be admitted, and the batch alone
-            // costs instructions (veach-mis: +2.5 %).
-            if !area_lights.iter().any(Option::is_some) || !diffuse.contains(&true) {
+            // Without a diffuse surface no vertex would be admitted, and
+            // the batch alone costs instructions (veach-mis: +2.5 %).
+            if !diffuse.iter().any(|&k| k != Surface::Other) {
                 return None;
             }
             let emission = scene
@@ -199,12 +282,15 @@ mod x86 {
                     let e = mesh_area(l.as_ref()).map_or(Vec3::ZERO, |(_, e)| e);
                     [e.x, e.y, e.z, 0.0]
                 })
+                .chain([[0.0; 4]])
                 .collect();
             let mut blocks = BLOCKS.with(|b| b.take());
             blocks.resize(n.div_ceil(8), Block::default());
             Some(Kernel {
+                fixed_rows: surfaces.len(),
                 surfaces,
                 diffuse,
+                textured,
                 emission,
                 area_lights,
                 rr: it.rr,
@@ -220,6 +306,7 @@ mod x86 {
         /// Starts a step: no lane admitted.
         pub(crate) fn begin(&mut self) {
             self.count = 0;
+            self.surfaces.truncate(self.fixed_rows);
         }
 
         /// Takes lane `i` (at the hit `its`) into the kernel if its vertex
@@ -227,7 +314,7 @@ mod x86 {
         /// false leaves it to the scalar code, which draws them (again,
         /// where they were drawn to choose the light: the same values, a
         /// sample being a pure function of its dimension).
-        #[inline]
+        #[inline(always)]
         pub(crate) fn admit(
             &mut self,
             scene: &Scene,
@@ -237,27 +324,17 @@ mod x86 {
             lane: &Lane,
             stream: &mut SampleStream,
         ) -> bool {
-            if !self.diffuse[its.shape as usize] {
+            let Surface::Diffuse { front, back } = self.diffuse[its.shape as usize] else {
                 return false;
-            }
+            };
             let hit = &its.hit;
+            // `TwoSided`: the back side where `wi.z > 0` fails (the same
+            // dot product as `Frame::to_local`'s).
+            let (side, flip) = match back {
+                Some(back) if !((-lane.ray.d).dot(hit.shading.n) > 0.0) => (back, true),
+                _ => (front, false),
+            };
             let u = stream.next_bounce(dims::bounce(lane.st.depth));
-            let dist = scene.light_selection(self.light_sampler);
-            let Some((li, pmf)) = dist.sample(u.light_choice) else {
-                return false;
-            };
-            let Some(shape) = self.area_lights[li] else {
-                return false;
-            };
-            let shape = &lights.shapes[shape as usize];
-            let ShapeGeometry::Mesh(m) = &shape.geometry else {
-                return false;
-            };
-            if may_sample_solid_angle(m, hit.p) {
-                return false;
-            }
-            let (lp, ln) = shape.sample_area(u.light_point);
-            let wo = warp::square_to_cosine_hemisphere(u.bsdf_direction);
             let k = self.count;
             let b = &mut self.blocks[k / 8];
             let j = k % 8;
@@ -266,17 +343,61 @@ mod x86 {
                 r[1][j] = v.y;
                 r[2][j] = v.z;
             };
+            b.surface[j] = match side {
+                Side::Row(row) => row,
+                Side::Texture(k) => {
+                    let (d, front) = &self.textured[k as usize];
+                    self.surfaces.push(textured(d, front, self.rr, hit.uv));
+                    (self.surfaces.len() - 1) as u32
+                }
+            };
+            // The light sample: a mesh emitter sampled by area in the
+            // kernel, any other by the scalar code (`scatter_with`'s).
+            let dist = scene.light_selection(self.light_sampler);
+            let chosen = dist.sample(u.light_choice);
+            let mesh = chosen.and_then(|(li, pmf)| {
+                let shape = &lights.shapes[self.area_lights[li]? as usize];
+                let ShapeGeometry::Mesh(m) = &shape.geometry else {
+                    return None;
+                };
+                (!may_sample_solid_angle(m, hit.p)).then_some((li, pmf, shape))
+            });
+            if let Some((li, pmf, shape)) = mesh {
+                let (lp, ln) = shape.sample_area(u.light_point);
+                set(&mut b.lp, lp);
+                set(&mut b.ln, ln);
+                b.inv_area[j] = shape.inv_area();
+                b.pmf[j] = pmf;
+                b.light[j] = li as u32;
+                b.flags[j] = 0;
+            } else {
+                let ls = chosen.and_then(|c| light_sample(scene, lights, c, hit.p, u.light_point));
+                if let Some((li, pmf, ls)) = ls {
+                    set(&mut b.lp, ls.p);
+                    set(&mut b.ln, ls.n);
+                    set(&mut b.wl, ls.wi);
+                    set(&mut b.rad, ls.radiance);
+                    b.pdf[j] = ls.pdf;
+                    b.pmf[j] = pmf;
+                    b.light[j] = li as u32;
+                    let flag = |on: bool, f: u8| if on { f } else { 0 };
+                    b.flags[j] =
+                        SAMPLED | LIGHT_OK | flag(ls.delta, DELTA) | flag(ls.infinite, INFINITE);
+                } else {
+                    // The emission table's last row, zero.
+                    b.light[j] = (self.emission.len() - 1) as u32;
+                    b.flags[j] = SAMPLED;
+                }
+            }
+            let wo = warp::square_to_cosine_hemisphere(u.bsdf_direction);
             set(&mut b.p, hit.p);
             set(&mut b.ng, hit.n);
             set(&mut b.fs, hit.shading.s);
             set(&mut b.ft, hit.shading.t);
-            set(&mut b.fnn, hit.shading.n);
-            set(&mut b.lp, lp);
-            set(&mut b.ln, ln);
-            b.inv_area[j] = shape.inv_area();
-            b.pmf[j] = pmf;
-            b.shape[j] = its.shape;
-            b.light[j] = li as u32;
+            set(
+                &mut b.fnn,
+                if flip { -hit.shading.n } else { hit.shading.n },
+            );
             set(&mut b.wo, wo);
             b.u_rr[j] = u.russian_roulette;
             self.admitted += 1;
@@ -300,7 +421,11 @@ mod x86 {
             if !n.is_multiple_of(8) {
                 // The last block's unused lanes gather lane 0 (an index
                 // left from an earlier, larger batch could be past the end).
-                self.blocks[n / 8].lane[n % 8..].fill(0);
+                // So could a light index (the blocks outlive a scene).
+                let last = &mut self.blocks[n / 8];
+                last.lane[n % 8..].fill(0);
+                last.light[n % 8..].fill(0);
+                last.surface[n % 8..].fill(0);
             }
             let settings = (self.radiance_threshold, self.rr, self.rr_depth);
             let tables = (self.surfaces.as_ptr(), self.emission.as_ptr());
@@ -317,7 +442,11 @@ mod x86 {
                         let shadow = Ray {
                             o: get(&out.so),
                             d: get(&out.sd),
-                            t_max: 1.0 - SHADOW_EPSILON,
+                            t_max: if out.infinite >> j & 1 != 0 {
+                                f32::INFINITY
+                            } else {
+                                1.0 - SHADOW_EPSILON
+                            },
                         };
                         counters.rays += 1;
                         if !scene.occluded(&shadow) {
@@ -342,6 +471,51 @@ mod x86 {
                     }
                 }
             }
+        }
+    }
+
+    /// The reflectance of a textured diffuse side `d` at `uv`, and the
+    /// survival probability by the front side's (out of line: the common
+    /// surface has a constant reflectance).
+    #[inline(never)]
+    fn textured(d: &Diffuse, front: &Diffuse, rr: RussianRoulette, uv: glam::Vec2) -> [f32; 4] {
+        let rho = d.reflectance.eval(uv);
+        let q = match rr {
+            RussianRoulette::Reflectance => survival(rr, front.reflectance.eval(uv)),
+            _ => 0.0,
+        };
+        [rho.x, rho.y, rho.z, q]
+    }
+
+    /// `scatter_with`'s light sample of the chosen light `(li, pmf)` at `p`
+    /// (None where it has no radiance or density), for the lights the
+    /// kernel does not sample itself; out of line, as it is rarer.
+    #[inline(never)]
+    fn light_sample(
+        scene: &Scene,
+        lights: &LightContext,
+        (li, pmf): (usize, f32),
+        p: Vec3,
+        u: glam::Vec2,
+    ) -> Option<(usize, f32, crate::scene::light::LightSample)> {
+        let light = &scene.lights[li];
+        let ls = match light.as_area() {
+            Some(area) => area.sample_li(lights, p, u),
+            None => light.sample_li(lights, p, u),
+        };
+        Some((
+            li,
+            pmf,
+            ls.filter(|ls| ls.radiance != Vec3::ZERO && ls.pdf > 0.0)?,
+        ))
+    }
+
+    /// The survival probability by reflectance (unused by the other rules).
+    fn survival(rr: RussianRoulette, rho: Vec3) -> f32 {
+        if rr == RussianRoulette::Reflectance {
+            rr.survival(Vec3::ZERO, 1.0, rho)
+        } else {
+            0.0
         }
     }
 
@@ -436,6 +610,11 @@ mod x86 {
     #[inline(always)]
     unsafe fn bits(m: M) -> u32 {
         _mm256_movemask_ps(m.0) as u32
+    }
+    /// `if m { a } else { b }` per lane, of masks.
+    #[inline(always)]
+    unsafe fn sel_m(m: M, a: M, b: M) -> M {
+        M(_mm256_blendv_ps(b.0, a.0, m.0))
     }
     /// `if m { a } else { b }` per lane.
     #[inline(always)]
@@ -551,18 +730,30 @@ mod x86 {
         let frame = [ld3(&b.fs), ld3(&b.ft), ld3(&b.fnn)];
         let wi = to_local(&frame, [neg(ray_d[0]), neg(ray_d[1]), neg(ray_d[2])]);
         // The reflectance (and survival probability) and the emission, by
-        // shape and light.
+        // surface and light.
         let table = |t: *const [f32; 4], rows: &[u32; 8]| {
             let i = _mm256_slli_epi32::<2>(_mm256_load_si256(rows.as_ptr() as *const __m256i));
             let t = t as *const f32;
             [0, 1, 2, 3].map(|c| V(_mm256_i32gather_ps::<4>(t.add(c), i)))
         };
-        let [r0, r1, r2, q_refl] = table(surfaces, &b.shape);
+        let [r0, r1, r2, q_refl] = table(surfaces, &b.surface);
         let rho = [r0, r1, r2];
         let [e0, e1, e2, _] = table(emission, &b.light);
+        // The lanes' flags as masks.
+        let flags = _mm256_cvtepu8_epi32(_mm_loadl_epi64(b.flags.as_ptr() as *const __m128i));
+        let mask = |f: u8| {
+            let f = _mm256_set1_epi32(f as i32);
+            M(_mm256_castsi256_ps(_mm256_cmpeq_epi32(
+                _mm256_and_si256(flags, f),
+                f,
+            )))
+        };
+        let sampled = mask(SAMPLED);
+        let infinite = mask(INFINITE);
 
-        // Next-event estimation: the area sample as solid angle
-        // (`area_to_solid_angle_dist`), then `AreaLight::sample_li`.
+        // Next-event estimation towards a mesh emitter: the area sample as
+        // solid angle (`area_to_solid_angle_dist`), then
+        // `AreaLight::sample_li`. Elsewhere the scalar code's light sample.
         let lp = ld3(&b.lp);
         let ln = ld3(&b.ln);
         let d = sub3(lp, p);
@@ -577,6 +768,10 @@ mod x86 {
         let facing = gt(dot(ln, [neg(wl[0]), neg(wl[1]), neg(wl[2])]), zero);
         let rad = sel3(facing, [e0, e1, e2], [zero; 3]);
         let ok = and_not(ok, is_zero3(rad));
+        let ok = sel_m(sampled, mask(LIGHT_OK), ok);
+        let wl = sel3(sampled, ld3(&b.wl), wl);
+        let rad = sel3(sampled, ld3(&b.rad), rad);
+        let pdf = sel(sampled, ld(&b.pdf), pdf);
         // The diffuse BSDF's eval and pdf.
         let wo = to_local(&frame, wl);
         let front = and_not(
@@ -586,11 +781,13 @@ mod x86 {
         let f = sel3(front, scale3(rho, mul(splat(FRAC_1_PI), wo[2])), [zero; 3]);
         let bsdf_pdf = sel(front, mul(fmax_c(wo[2], 0.0), splat(FRAC_1_PI)), zero);
         let ok = and_not(ok, is_zero3(f));
-        // The shadow ray (`spawn_ray_to`).
-        let so = offset_origin(p, ng, sub3(lp, p));
+        // The shadow ray (`spawn_ray_to`, or `spawn_ray` along the
+        // direction to a light at infinity).
+        let so = offset_origin(p, ng, sel3(infinite, wl, sub3(lp, p)));
         let target = sel3(is_zero3(ln), lp, offset_origin(lp, ln, sub3(so, lp)));
         st3(so, &mut out.so);
-        st3(sub3(target, so), &mut out.sd);
+        st3(sel3(infinite, wl, sub3(target, so)), &mut out.sd);
+        out.infinite = bits(infinite);
         // The power heuristic and the contribution.
         let light_pdf = mul(ld(&b.pmf), pdf);
         let (a2, b2) = (mul(light_pdf, light_pdf), mul(bsdf_pdf, bsdf_pdf));
@@ -603,6 +800,7 @@ mod x86 {
                 div(a2, add(a2, b2)),
             ),
         );
+        let w = sel(mask(DELTA), splat(1.0), w);
         let s = div(mul(w, split), light_pdf);
         st3(scale3(mul3(mul3(beta, f), rad), s), &mut out.contrib);
         out.shadow = bits(ok);

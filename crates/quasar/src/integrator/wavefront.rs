@@ -28,6 +28,7 @@ use super::path::{PathIntegrator, PathState, Tracer};
 use super::shade8::Kernel;
 use super::stochastic::Branching;
 use super::Counters;
+use crate::film::filter::Filter;
 use crate::geometry::Ray;
 use crate::sampling::{dims, SampleStream, Sampler};
 use crate::scene::camera::Camera;
@@ -51,8 +52,11 @@ pub(crate) struct Lane {
 pub struct Wavefront<'a> {
     streams: Vec<SampleStream<'a>>,
     lanes: Vec<Lane>,
-    /// Film positions (pixels) of the lanes' camera samples.
+    /// Film positions (pixels) of the lanes' camera samples, and their
+    /// filter weights (1 where samples are splatted; 0 for a position off
+    /// the film, whose lane traces nothing).
     pos: Vec<Vec2>,
+    weight: Vec<f32>,
     active: Vec<u32>,
     next: Vec<u32>,
     kernel: Option<Kernel>,
@@ -76,6 +80,7 @@ impl<'a> Wavefront<'a> {
             streams: Vec::with_capacity(n),
             lanes: Vec::with_capacity(n),
             pos: Vec::with_capacity(n),
+            weight: Vec::with_capacity(n),
             active: Vec::with_capacity(n),
             next: Vec::with_capacity(n),
             kernel,
@@ -109,25 +114,90 @@ impl<'a> Wavefront<'a> {
         film_size: (u32, u32),
         lights: &LightContext,
         sampler: &'a dyn Sampler,
-        (x0, y0, w, h): (u32, u32, u32, u32),
+        tile: (u32, u32, u32, u32),
         index: u32,
         counters: &mut Counters,
         mut emit: impl FnMut(Vec2, Vec3),
+    ) {
+        let args = (it, scene, camera, film_size, lights, sampler);
+        self.trace(args, None, tile, index, counters, |pos, _, l| emit(pos, l));
+    }
+
+    /// Traces sample `index` of the pixels `(x0..x0 + w, y0..y0 + h)`, the
+    /// film offset drawn from `filter` (filter importance sampling), and
+    /// hands each path's radiance (maybe not finite) and filter weight to
+    /// `emit`, in (y, x) order: what [`crate::render::sample_pixel`]
+    /// computes pixel by pixel (radiance and weight zero for a position off
+    /// the film).
+    #[allow(clippy::too_many_arguments)]
+    pub fn trace_pixels(
+        &mut self,
+        it: &PathIntegrator,
+        scene: &Scene,
+        camera: &Camera,
+        filter: &Filter,
+        film_size: (u32, u32),
+        lights: &LightContext,
+        sampler: &'a dyn Sampler,
+        tile: (u32, u32, u32, u32),
+        index: u32,
+        counters: &mut Counters,
+        mut emit: impl FnMut(Vec3, f32),
+    ) {
+        let args = (it, scene, camera, film_size, lights, sampler);
+        self.trace(args, Some(filter), tile, index, counters, |_, w, l| {
+            emit(l, w)
+        });
+    }
+
+    /// [`Self::trace_splat`] (no filter) or [`Self::trace_pixels`].
+    #[allow(clippy::type_complexity)]
+    fn trace(
+        &mut self,
+        (it, scene, camera, film_size, lights, sampler): (
+            &PathIntegrator,
+            &Scene,
+            &Camera,
+            (u32, u32),
+            &LightContext,
+            &'a dyn Sampler,
+        ),
+        filter: Option<&Filter>,
+        (x0, y0, w, h): (u32, u32, u32, u32),
+        index: u32,
+        counters: &mut Counters,
+        mut emit: impl FnMut(Vec2, f32, Vec3),
     ) {
         let scale = Vec2::new(1.0 / film_size.0 as f32, 1.0 / film_size.1 as f32);
         self.streams.clear();
         self.lanes.clear();
         self.pos.clear();
+        self.weight.clear();
         self.active.clear();
         for y in 0..h {
             for x in 0..w {
                 let (px, py) = (x0 + x, y0 + y);
                 let mut stream = SampleStream::new(sampler, (px, py), index);
-                let pos = Vec2::new(px as f32, py as f32) + stream.next_2d();
+                // `sample_splat`'s and `sample_pixel`'s camera samples.
+                let (pos, film_pos, weight, on) = match filter {
+                    None => {
+                        let pos = Vec2::new(px as f32, py as f32) + stream.next_2d();
+                        (pos, pos * scale, 1.0, true)
+                    }
+                    Some(f) => {
+                        let (offset, weight) = f.sample(stream.next_2d());
+                        let centre = Vec2::new(px as f32 + 0.5, py as f32 + 0.5);
+                        let film_pos = (centre + offset) * scale;
+                        let on =
+                            film_pos.cmpge(Vec2::ZERO).all() && film_pos.cmplt(Vec2::ONE).all();
+                        (Vec2::ZERO, film_pos, if on { weight } else { 0.0 }, on)
+                    }
+                };
                 let lens = stream.next_2d();
                 stream.seek(dims::CAMERA);
-                let ray = camera.generate_ray(pos * scale, lens);
-                if it.max_depth != 0 {
+                let ray = camera.generate_ray(film_pos, lens);
+                // Off the film nothing is traced (radiance and weight 0).
+                if it.max_depth != 0 && on {
                     self.active.push(self.lanes.len() as u32);
                 }
                 self.lanes.push(Lane {
@@ -137,6 +207,7 @@ impl<'a> Wavefront<'a> {
                 });
                 self.streams.push(stream);
                 self.pos.push(pos);
+                self.weight.push(weight);
             }
         }
         let max_depth = if it.max_depth < 0 {
@@ -187,8 +258,8 @@ impl<'a> Wavefront<'a> {
             }
             std::mem::swap(&mut self.active, &mut self.next);
         }
-        for (lane, &pos) in self.lanes.iter().zip(&self.pos) {
-            emit(pos, lane.l);
+        for ((lane, &pos), &weight) in self.lanes.iter().zip(&self.pos).zip(&self.weight) {
+            emit(pos, weight, lane.l);
         }
     }
 }

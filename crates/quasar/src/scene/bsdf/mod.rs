@@ -105,6 +105,11 @@ pub trait Bsdf: Send + Sync + std::fmt::Debug {
     fn as_diffuse(&self) -> Option<&Diffuse> {
         None
     }
+    /// The BSDF as a [`TwoSided`], if it is one (the wavefront's kernel
+    /// shades a two-sided diffuse surface by flipping its frame).
+    fn as_two_sided(&self) -> Option<&TwoSided> {
+        None
+    }
     /// True when some parameter is a texture that varies over the surface,
     /// so the BSDF reads [`BsdfContext::uv`]. Where no BSDF of a shape does,
     /// the scene skips the shape's uv (a sphere's is an `atan2` and an

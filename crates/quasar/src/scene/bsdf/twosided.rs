@@ -69,4 +69,8 @@ impl Bsdf for TwoSided {
     fn is_diffuse(&self) -> bool {
         self.front.is_diffuse() && self.back.is_diffuse()
     }
+
+    fn as_two_sided(&self) -> Option<&TwoSided> {
+        Some(self)
+    }
 }
