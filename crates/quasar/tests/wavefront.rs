@@ -275,3 +275,129 @@ fn the_batch_without_the_kernel_equals_path_by_path() {
         }
     }
 }
+
+/// Where the film draws each sample's offset from the filter (spot-sky's
+/// box filter; the Cornell box's Gaussian with filter importance sampling,
+/// whose offsets leave the film at its edge) the wavefront gives each pixel
+/// sample exactly `render::sample_pixel`'s radiance and weight, and its
+/// kernel shades the vertices: on spot-sky the two-sided diffuse ground and
+/// the diffuse cow, lit by a point light and a constant sky (lights the
+/// kernel leaves to the scalar light sample).
+#[test]
+fn filter_sampled_two_sided_and_delta_lit_vertices_take_the_kernel() {
+    let mut scenes = vec![];
+    if let Some(s) = scene_file("../../scenes/spot-sky.xml") {
+        assert!(!s.film.splats(), "spot-sky samples its box filter");
+        scenes.push(("spot-sky", s));
+    }
+    let mut cornell = load_cornell_box(&LoadOptions::default()).unwrap();
+    cornell.film.reconstruction = quasar::render::Reconstruction::Importance;
+    scenes.push(("cornell-box, importance", cornell));
+    for (name, s) in &scenes {
+        let Integrator::Path(path) = &s.integrator else {
+            panic!("{name}: the path integrator");
+        };
+        let job = s.job();
+        let lights = s.scene.light_context();
+        let mut wf = Wavefront::new(16 * 16, path, &s.scene);
+        let mut counters = Counters::default();
+        let mut off_film = 0;
+        // A tile in the middle, one at the corner (samples off the film).
+        let (w, h) = (s.film.width, s.film.height);
+        for (x0, y0) in [(w / 2 - 8, h / 2 - 8), (w - 16, h - 16)] {
+            for index in 0..2 {
+                let mut got = Vec::new();
+                wf.trace_pixels(
+                    path,
+                    &s.scene,
+                    &s.camera,
+                    &s.film.filter,
+                    (w, h),
+                    &lights,
+                    s.sampler.as_ref(),
+                    (x0, y0, 16, 16),
+                    index,
+                    &mut counters,
+                    |l, weight| got.push((l, weight)),
+                );
+                assert_eq!(got.len(), 256);
+                for (k, &(l, weight)) in got.iter().enumerate() {
+                    let (px, py) = (x0 + k as u32 % 16, y0 + k as u32 / 16);
+                    let want =
+                        quasar::render::sample_pixel(&job, &lights, (px, py), index, &mut counters);
+                    match want {
+                        quasar::render::PixelSample::Value(wl, ww) => {
+                            off_film += (ww == 0.0) as u32;
+                            assert_eq!(
+                                (l.to_array().map(f32::to_bits), weight.to_bits()),
+                                (wl.to_array().map(f32::to_bits), ww.to_bits()),
+                                "{name}: ({px}, {py}) sample {index}"
+                            );
+                        }
+                        quasar::render::PixelSample::Dropped => {
+                            assert!(
+                                !(l.is_finite() && weight.is_finite()),
+                                "{name}: ({px}, {py})"
+                            );
+                        }
+                    }
+                }
+            }
+        }
+        if name.starts_with("cornell") {
+            assert!(off_film > 0, "{name}: no sample left the film");
+        }
+        let kernel = wf.kernel_vertices();
+        if simd8_available() {
+            // Every camera ray of the middle tile hits a diffuse surface.
+            assert!(
+                kernel >= 2 * 256,
+                "{name}: only {kernel} vertices in the kernel"
+            );
+        } else {
+            assert_eq!(kernel, 0);
+        }
+    }
+}
+
+/// Two-sided diffuse surfaces with a textured front and a different back,
+/// seen from both sides, lit by a sphere emitter (sampled by solid angle),
+/// a spot light and an environment: bit-identical, with either roulette.
+#[test]
+fn two_sided_textured_surfaces_are_bit_identical() {
+    let xml = r#"<scene version="3.0.0">
+  <sensor type="perspective">
+    <float name="fov" value="50"/>
+    <transform name="to_world"><lookat origin="0.5,1,4" target="0,0,0" up="0,1,0"/></transform>
+    <film type="hdrfilm"><integer name="width" value="24"/><integer name="height" value="24"/>
+      <rfilter type="gaussian"/></film>
+  </sensor>
+  <bsdf type="twosided" id="cards">
+    <bsdf type="diffuse"><texture type="checkerboard" name="reflectance">
+      <rgb name="color0" value="0.8, 0.2, 0.1"/><rgb name="color1" value="0.1, 0.6, 0.9"/>
+      <transform name="to_uv"><scale value="4"/></transform></texture></bsdf>
+    <bsdf type="diffuse"><rgb name="reflectance" value="0.3, 0.7, 0.4"/></bsdf>
+  </bsdf>
+  <shape type="rectangle"><transform name="to_world"><rotate y="1" angle="50"/></transform>
+    <ref id="cards"/></shape>
+  <shape type="rectangle"><transform name="to_world"><rotate y="1" angle="-130"/>
+    <translate x="-0.6" z="-1"/></transform><ref id="cards"/></shape>
+  <shape type="rectangle"><transform name="to_world"><rotate x="1" angle="-90"/>
+    <translate y="-1"/><scale value="3"/></transform>
+    <bsdf type="diffuse"/></shape>
+  <shape type="sphere"><point name="center" x="1.2" y="1.3" z="0.5"/><float name="radius" value="0.3"/>
+    <emitter type="area"><rgb name="radiance" value="8"/></emitter></shape>
+  <emitter type="spot"><transform name="to_world"><lookat origin="-2,2,2" target="0,0,0"/></transform>
+    <rgb name="intensity" value="10"/></emitter>
+  <emitter type="constant"><rgb name="radiance" value="0.2"/></emitter>
+</scene>"#;
+    let mut s = load_scene_str(xml, std::path::Path::new("."), &LoadOptions::default()).unwrap();
+    let base = s.integrator.clone();
+    for opts in [&[][..], &[("rr", "reflectance"), ("rr_depth", "1")]] {
+        s.integrator = base.clone();
+        for (k, v) in opts {
+            s.integrator.set(k, v).unwrap();
+        }
+        assert_same(&format!("two-sided cards {opts:?}"), &s, 3);
+    }
+}
