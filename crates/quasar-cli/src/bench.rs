@@ -29,7 +29,7 @@ use quasar::geometry::shape::TriangleMesh;
 use quasar::geometry::{Ray, Shape, ShapeGeometry};
 use quasar::load::mesh::{load_obj, load_ply, MeshData};
 use quasar::load::{load_scene_file, LoadOptions};
-use quasar::render::{render, RenderOptions};
+use quasar::render::{render, RenderOptions, RenderStats};
 use quasar::sampling::pcg32::Pcg32;
 use quasar::sampling::warp::square_to_uniform_sphere;
 use quasar::scene::Scene;
@@ -512,18 +512,21 @@ fn bench_render(args: RenderBenchArgs) -> Result<(), Failure> {
     };
     let cancel = AtomicBool::new(false);
     let job = loaded.job();
-    let run = |threads: usize| -> Result<(f64, u64, u64, usize), Failure> {
+    let run = |threads: usize| -> Result<(f64, RenderStats, usize), Failure> {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()
             .map_err(|e| Failure::usage(format!("cannot start threads: {e}")))?;
         let n = pool.current_num_threads();
         let (_, stats) = pool.install(|| render(&job, &options, &|_| {}, &cancel));
-        Ok((stats.elapsed.as_secs_f64(), stats.samples, stats.rays, n))
+        Ok((stats.elapsed.as_secs_f64(), stats, n))
     };
     // Best of the rounds, the N-thread and 1-thread renders alternating so
     // that both see the same drift of the machine's load.
-    let (mut secs, samples, rays, threads) = run(args.threads.unwrap_or(0))?;
+    let (mut secs, stats, threads) = run(args.threads.unwrap_or(0))?;
+    let (samples, rays) = (stats.samples, stats.rays);
+    // The share of the path vertices the wavefront's eight-lane kernel shaded.
+    let kernel_share = stats.kernel_vertices as f64 / stats.vertices.max(1) as f64;
     let mut times = vec![secs];
     let mut times_1t = Vec::new();
     for round in 0..args.rounds {
@@ -549,6 +552,8 @@ fn bench_render(args: RenderBenchArgs) -> Result<(), Failure> {
             "msamples_per_s": samples as f64 / secs / 1e6,
             "mrays_per_s": rays as f64 / secs / 1e6,
             "rays": rays,
+            "vertices": stats.vertices,
+            "kernel_vertices": stats.kernel_vertices,
         });
         if let Some(s1) = single {
             out["render_1t_s"] = s1.into();
@@ -568,6 +573,11 @@ fn bench_render(args: RenderBenchArgs) -> Result<(), Failure> {
             args.scene.display(),
             samples as f64 / secs / 1e6,
             rays as f64 / secs / 1e6
+        );
+        println!(
+            "{} path vertices, {:.1} % shaded by the eight-lane kernel",
+            stats.vertices,
+            100.0 * kernel_share
         );
         if let Some(s1) = single {
             println!("1 thread: {s1:.3} s, speed-up {:.2}x", s1 / secs);

@@ -494,6 +494,8 @@ fn render_with_error_curve(
         }
         total.samples += stats.samples;
         total.rays += stats.rays;
+        total.vertices += stats.vertices;
+        total.kernel_vertices += stats.kernel_vertices;
         total.dropped += stats.dropped;
         total.elapsed += stats.elapsed;
         total.stopped_early |= stats.stopped_early;

@@ -189,6 +189,17 @@ fn bench_render_rounds_alternate_and_report_the_best() {
     assert!(close(a["speedup"].as_f64().unwrap(), best_1t / best), "{a}");
     // Every sample casts at least its camera ray.
     assert!(a["rays"].as_u64().unwrap() >= 16 * 16 * 2);
+    // The camera sees the diffuse rectangle around the sphere: vertices
+    // scatter, and on a CPU with AVX2 the eight-lane kernel shades them.
+    let (v, k) = (
+        a["vertices"].as_u64().unwrap(),
+        a["kernel_vertices"].as_u64().unwrap(),
+    );
+    assert!(v >= 16 * 16 && k <= v, "{a}");
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+        assert!(k > v / 2, "{a}");
+    }
 
     let out = quasar(&["bench", "render", "s.xml", "--rounds", "0"], &d);
     assert_eq!(out.status.code(), Some(2));

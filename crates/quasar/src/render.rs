@@ -150,6 +150,10 @@ pub struct RenderStats {
     pub samples: u64,
     /// Rays cast.
     pub rays: u64,
+    /// Path vertices that scattered, and those the wavefront's eight-lane
+    /// kernel shaded (`Counters`).
+    pub vertices: u64,
+    pub kernel_vertices: u64,
     /// Samples dropped because they were NaN or infinite.
     pub dropped: u64,
     /// Wall-clock time.
@@ -201,6 +205,8 @@ pub fn render(
     let total = (s1.saturating_sub(s0)) as u64 * rw as u64 * rh as u64;
     let done = AtomicU64::new(0);
     let rays = AtomicU64::new(0);
+    let vertices = AtomicU64::new(0);
+    let kernel_vertices = AtomicU64::new(0);
     let dropped = AtomicU64::new(0);
     let stopped = AtomicBool::new(false);
     let lights = job.scene.light_context();
@@ -248,6 +254,8 @@ pub fn render(
             );
         }
         rays.fetch_add(counters.rays, Ordering::Relaxed);
+        vertices.fetch_add(counters.vertices, Ordering::Relaxed);
+        kernel_vertices.fetch_add(counters.kernel_vertices, Ordering::Relaxed);
         dropped.fetch_add(bad, Ordering::Relaxed);
         let n = (e - s) as u64 * tile.w as u64 * tile.h as u64;
         let d = done.fetch_add(n, Ordering::Relaxed) + n;
@@ -288,6 +296,8 @@ pub fn render(
     let stats = RenderStats {
         samples: done.load(Ordering::Relaxed),
         rays: rays.load(Ordering::Relaxed),
+        vertices: vertices.load(Ordering::Relaxed),
+        kernel_vertices: kernel_vertices.load(Ordering::Relaxed),
         dropped: dropped.load(Ordering::Relaxed),
         elapsed: start.elapsed(),
         stopped_early: stopped.load(Ordering::Relaxed),

@@ -316,6 +316,7 @@ pub fn sample_adaptively(
         total,
         done: AtomicU64::new(0),
         rays: AtomicU64::new(0),
+        vertices: AtomicU64::new(0),
         dropped: AtomicU64::new(0),
         stopped: AtomicBool::new(false),
         progress,
@@ -410,6 +411,8 @@ pub fn sample_adaptively(
     let stats = RenderStats {
         samples: ctx.done.load(Ordering::Relaxed),
         rays: ctx.rays.load(Ordering::Relaxed),
+        vertices: ctx.vertices.load(Ordering::Relaxed),
+        kernel_vertices: 0,
         dropped: ctx.dropped.load(Ordering::Relaxed),
         elapsed: start.elapsed(),
         stopped_early: ctx.stopped.load(Ordering::Relaxed)
@@ -429,6 +432,8 @@ struct RoundContext<'a, 'b> {
     total: u64,
     done: AtomicU64,
     rays: AtomicU64,
+    /// Path vertices that scattered.
+    vertices: AtomicU64,
     dropped: AtomicU64,
     stopped: AtomicBool,
     progress: &'a (dyn Fn(Progress) + Sync),
@@ -523,6 +528,8 @@ impl RoundContext<'_, '_> {
                     }
                 }
                 self.rays.fetch_add(counters.rays, Ordering::Relaxed);
+                self.vertices
+                    .fetch_add(counters.vertices, Ordering::Relaxed);
                 self.dropped.fetch_add(bad, Ordering::Relaxed);
                 let d = self.done.fetch_add(n, Ordering::Relaxed) + n;
                 (self.progress)(Progress {

@@ -51,6 +51,11 @@ use roulette::RussianRoulette;
 pub struct Counters {
     /// Rays cast (closest-hit and shadow).
     pub rays: u64,
+    /// Path vertices that scattered (next-event estimation and the next
+    /// direction), by either tracer.
+    pub vertices: u64,
+    /// Of those, the ones the wavefront's eight-lane kernel shaded.
+    pub kernel_vertices: u64,
 }
 
 /// The integrator names [`Integrator::with_name`] knows.

@@ -332,6 +332,7 @@ impl Tracer<'_, '_, '_> {
         split: f32,
         l: &mut Vec3,
     ) -> Option<(Ray, PathState)> {
+        self.counters.vertices += 1;
         // The commonest BSDF without dynamic dispatch (the same operations).
         if let Some(diffuse) = self.scene.diffuse_bsdf(its.shape) {
             return self.scatter_with(diffuse, its, wi_world, st, edge, split, l);

@@ -417,6 +417,8 @@ mod x86 {
             counters: &mut Counters,
         ) {
             let n = self.count;
+            counters.vertices += n as u64;
+            counters.kernel_vertices += n as u64;
             let mut out = Out::default();
             if !n.is_multiple_of(8) {
                 // The last block's unused lanes gather lane 0 (an index
