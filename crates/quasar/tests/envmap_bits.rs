@@ -6,6 +6,9 @@
 //! texels with their luminance, padded rows) must change no result: images
 //! are compared byte for byte across such changes.
 
+// `!(x > 0.0)` is the NaN-rejecting test the library writes.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 use glam::{Affine3A, Mat3, Vec2, Vec3};
 use quasar::film::image_io::read_rgb;
 use quasar::sampling::pcg32::Pcg32;
