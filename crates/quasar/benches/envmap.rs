@@ -1,10 +1,10 @@
 //! ns per `EnvironmentMap::sample_eval` (next-event estimation) and per
 //! `eval_pdf` (a BSDF-sampled ray escaping) on matpreview's 512 × 256
 //! environment map, turned as in its scene (`cargo bench -p quasar --bench
-//! envmap`). Between calls the loop can read a 32 MiB buffer at random
-//! (`--evict`), as the BVH traversal between two light samples does, so
-//! the tables are timed out of the cache as well as in it. Pass `--json`
-//! for machine-readable output.
+//! envmap`), best of five runs of 400 000 calls. The tables stay in the
+//! cache here, unlike in a render, where the BVH traversal between two light
+//! samples evicts them: this times the arithmetic and the dependent loads,
+//! not the misses. Pass `--json` for machine-readable output.
 
 use glam::{Affine3A, Mat3, Vec2, Vec3};
 use quasar::film::image_io::read_rgb;
@@ -33,7 +33,6 @@ fn time(mut f: impl FnMut(usize) -> f32) -> f64 {
 
 fn main() {
     let json = std::env::args().any(|a| a == "--json");
-    let evict = std::env::args().any(|a| a == "--evict");
     let path =
         Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/scenes/matpreview/envmap.exr");
     let image = read_rgb(&path).expect("matpreview's envmap.exr");
@@ -61,30 +60,17 @@ fn main() {
             Vec3::new(r * phi.cos(), r * phi.sin(), z)
         })
         .collect();
-    let junk: Vec<u64> = (0..(32 << 20) / 8).map(|i| i as u64).collect();
-    let idx: Vec<usize> = (0..N * 8)
-        .map(|_| rng.next_u32() as usize % junk.len())
-        .collect();
-    let noise = |k: usize| -> f32 {
-        if evict {
-            (0..8).map(|m| junk[idx[k * 8 + m]]).sum::<u64>() as f32 * 1e-30
-        } else {
-            0.0
-        }
-    };
     let sample = time(|k| {
         let (d, l, p) = env.sample_eval(us[k]).unwrap_or_default();
-        d.x + l.x + p + noise(k)
+        d.x + l.x + p
     });
     let eval_pdf = time(|k| {
         let (l, p) = env.eval_pdf(ds[k]);
-        l.x + p + noise(k)
+        l.x + p
     });
     if json {
-        println!(
-            "{{\"evict\":{evict},\"sample_eval_ns\":{sample:.2},\"eval_pdf_ns\":{eval_pdf:.2}}}"
-        );
+        println!("{{\"sample_eval_ns\":{sample:.2},\"eval_pdf_ns\":{eval_pdf:.2}}}");
     } else {
-        println!("sample_eval {sample:8.2} ns   eval_pdf {eval_pdf:8.2} ns   (evict: {evict})");
+        println!("sample_eval {sample:8.2} ns   eval_pdf {eval_pdf:8.2} ns");
     }
 }
