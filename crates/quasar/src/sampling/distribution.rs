@@ -10,11 +10,13 @@
 //! the whole table finds.
 //!
 //! Each guide entry carries its cell's cumulative sum and weight, so when
-//! the bracket is one or two cells (nearly every draw on an environment
-//! map) the two adjacent guide entries are all an inversion reads: one
-//! memory access, not the guide entry and then the table it points into
-//! (two dependent cache misses, most of the inversion's time). Wider
-//! brackets search the plain cumulative table.
+//! the cell drawn is one of the bracket's two ends the two adjacent guide
+//! entries are all an inversion reads: one memory access, not the guide
+//! entry and then the table it points into (two dependent cache misses,
+//! most of the inversion's time). Only a cell strictly inside a wider
+//! bracket is searched in the table: 13 % of the draws on matpreview's
+//! environment map, whose 2D sampling misses the L1 cache 39 % less often
+//! than with one table holding the guide (callgrind's cache model).
 //!
 //! ```
 //! use glam::Vec2;

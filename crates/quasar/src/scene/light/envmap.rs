@@ -54,8 +54,9 @@ pub struct EnvironmentMap {
     /// `width` and `0.5 / width` as f32, as the coordinates use them.
     width_f: f32,
     half_texel: f32,
-    /// `1 / width` when it is a power of two's inverse (then `x / width`
-    /// and `x * (1 / width)` round alike), else 0.
+    /// `1 / width` when the width is a power of two (then `x / width` and
+    /// `x * (1 / width)` are the same exact quotient, rounded alike), else 0.
+    inv_width: f32,
     to_world: Mat3,
     to_local: Mat3,
     /// Over the `width × (height − 1)` bilinear patches.
@@ -63,7 +64,6 @@ pub struct EnvironmentMap {
     /// `cos(π j / rows)` for the `rows + 1` row boundaries (f32, as the
     /// sampling computed them).
     boundary_cos: Vec<f32>,
-    inv_width: f32,
     /// ∫ luminance dω (per patch mean luminance × solid angle, summed).
     integral: f64,
 }
@@ -142,8 +142,9 @@ impl EnvironmentMap {
     fn coords(&self, d: Vec3) -> (f32, f32, f32) {
         let v = (self.to_local * d).normalize_or_zero();
         let u = v.x.atan2(-v.z) * (0.5 / PI) - self.half_texel;
-        // u − ⌊u⌋: u is in [−½ − ½/W, ½] and never −0 (a difference of two
-        // nonzero values), so ⌊u⌋ is −1 or 0 and u − (−1) is u + 1.
+        // u − ⌊u⌋ without the floor: |atan2| ≤ π (f32) and π · (½/π) rounds
+        // to ½, so u is in [−½ − ½/W, ½] ⊂ [−1, ½], and never −0 (x − ½/W
+        // with ½/W > 0 is not); ⌊u⌋ is −1 or 0, and u − (−1) is u + 1.
         let u = if u < 0.0 { u + 1.0 } else { u };
         let z = v.y.clamp(-1.0, 1.0);
         let t = z.acos() / PI;
