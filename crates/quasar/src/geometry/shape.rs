@@ -557,7 +557,7 @@ fn sample_sphere_cone(s: &Sphere, r: Vec3, u: Vec2) -> Option<(Vec3, Vec3, f32)>
 /// surface it leaves, even where its offset is smaller than that error
 /// (large spheres). Tested against the double-precision solution.
 #[inline]
-fn intersect_sphere(s: &Sphere, ray: &Ray, t_max: f32) -> Option<f32> {
+pub(crate) fn intersect_sphere(s: &Sphere, ray: &Ray, t_max: f32) -> Option<f32> {
     let o = ray.o - s.center;
     let d = ray.d;
     let a = d.length_squared();

@@ -10,6 +10,7 @@ pub mod texture;
 
 use crate::geometry::bvh_wide::BvhWidth;
 use crate::geometry::bvh_wide::Leaf;
+use crate::geometry::sphere_packet::SpherePacket;
 use crate::geometry::triangle::RayShear;
 use crate::geometry::triangle_packet::LANES;
 use crate::geometry::{Aabb, Bvh, Ray, Shape, ShapeGeometry, SurfaceHit, WideBvh};
@@ -59,6 +60,16 @@ pub struct Scene {
     /// primitive: the leaves that hold some are mostly triangles, and
     /// testing each lane for a triangle cost more than the sphere tests.
     analytic_lanes: Vec<u8>,
+    /// Per triangle packet (and one past the last): the first packet from
+    /// it on that holds an analytic primitive (`u32::MAX` where none), so a
+    /// leaf's analytic packets are found without reading the others.
+    next_analytic: Vec<u32>,
+    /// Per triangle packet with two or more analytic lanes, all spheres:
+    /// its index in `sphere_packets` (`u32::MAX` elsewhere), whose lanes
+    /// are tested at once (a single sphere is cheaper alone: its test stops
+    /// at a negative discriminant).
+    sphere_packet: Vec<u32>,
+    sphere_packets: Vec<SpherePacket>,
     /// Per shape: its BSDF reads uv ([`Bsdf::reads_uv`]), so a hit needs it.
     uv_needed: Vec<bool>,
     /// Per shape: its BSDF when that is a [`bsdf::Diffuse`] (a copy, the
@@ -156,7 +167,7 @@ impl Scene {
             .iter()
             .map(|&p| prims.get(p as usize).copied().unwrap_or(NO_PRIM))
             .collect();
-        let analytic_lanes = bvh
+        let analytic_lanes: Vec<u8> = bvh
             .packets()
             .iter()
             .enumerate()
@@ -168,6 +179,36 @@ impl Scene {
                     .fold(0u8, |m, lane| m | 1 << lane)
             })
             .collect();
+        let (mut sphere_packet, mut sphere_packets) = (Vec::new(), Vec::new());
+        for (p, &lanes) in analytic_lanes.iter().enumerate() {
+            let sphere = |lane: usize| {
+                let (s, _) = prims[p * LANES + lane];
+                match &shapes[s as usize].geometry {
+                    ShapeGeometry::Sphere(sp) => Some(sp),
+                    _ => None,
+                }
+            };
+            let all = (0..LANES).filter(|&l| lanes >> l & 1 != 0);
+            if lanes.count_ones() < 2 || !all.clone().all(|l| sphere(l).is_some()) {
+                sphere_packet.push(u32::MAX);
+                continue;
+            }
+            let mut packet = SpherePacket::default();
+            for l in all {
+                let sp = sphere(l).expect("a sphere");
+                packet.set(l, sp.center, sp.radius);
+            }
+            sphere_packet.push(sphere_packets.len() as u32);
+            sphere_packets.push(packet);
+        }
+        let mut next_analytic = vec![u32::MAX; analytic_lanes.len() + 1];
+        for p in (0..analytic_lanes.len()).rev() {
+            next_analytic[p] = if analytic_lanes[p] != 0 {
+                p as u32
+            } else {
+                next_analytic[p + 1]
+            };
+        }
         let bounds = bvh.bounds();
         let infinite_lights = (0..lights.len() as u32)
             .filter(|&i| lights[i as usize].is_infinite())
@@ -193,6 +234,9 @@ impl Scene {
             prims,
             bvh,
             analytic_lanes,
+            next_analytic,
+            sphere_packet,
+            sphere_packets,
             uv_needed,
             diffuse,
             prim_count,
@@ -328,18 +372,49 @@ impl Scene {
         mut t_max: f32,
     ) -> Option<(usize, f32, Vec2)> {
         let mut best = None;
-        for p in leaf.packets() {
-            let mut lanes = self.analytic_lanes[p];
-            while lanes != 0 {
-                let lane = lanes.trailing_zeros() as usize;
-                lanes &= lanes - 1;
-                let slot = p * LANES + lane;
-                let (s, i) = self.prims[slot];
-                if let Some((t, c)) = self.shapes[s as usize].intersect(i, ray, shear, t_max) {
-                    if t < t_max {
-                        t_max = t;
-                        best = Some((slot, t, c));
-                    }
+        let packets = leaf.packets();
+        let mut next = self.next_analytic[packets.start] as usize;
+        while next < packets.end {
+            let p = next;
+            next = self.next_analytic[p + 1] as usize;
+            if let Some(packet) = self.sphere_packets.get(self.sphere_packet[p] as usize) {
+                // The same answer as the loop below (`sphere_packet.rs`).
+                if let Some((lane, t)) = packet.closest(ray, t_max) {
+                    t_max = t;
+                    best = Some((p * LANES + lane, t, Vec2::ZERO));
+                }
+                continue;
+            }
+            if let Some(hit) = self.analytic_lanes_closest(p, ray, shear, t_max) {
+                t_max = hit.1;
+                best = Some(hit);
+            }
+        }
+        best
+    }
+
+    /// The closest of packet `p`'s analytic lanes within `t_max`, lane by
+    /// lane (out of line: inlined, the shapes' tests put their set-up in
+    /// front of every leaf's search, most of which need none).
+    #[inline(never)]
+    fn analytic_lanes_closest(
+        &self,
+        p: usize,
+        ray: &Ray,
+        shear: &RayShear,
+        mut t_max: f32,
+    ) -> Option<(usize, f32, Vec2)> {
+        let mut best = None;
+        let mut lanes = self.analytic_lanes[p];
+        while lanes != 0 {
+            let lane = lanes.trailing_zeros() as usize;
+            lanes &= lanes - 1;
+            let slot = p * LANES + lane;
+            let (s, i) = self.prims[slot];
+            if let Some((t, c)) = self.shapes[s as usize].intersect(i, ray, shear, t_max) {
+                if t < t_max {
+                    t_max = t;
+                    best = Some((slot, t, c));
                 }
             }
         }
