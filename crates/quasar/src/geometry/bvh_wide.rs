@@ -74,6 +74,7 @@ const STACK: usize = 256;
 const _: () = assert!((WIDTH - 1) * (SAH_DEPTH + 33) < STACK);
 const _: () = assert!(MAX_LEAF.div_ceil(BLOCK) < 1 << (30 - COUNT_SHIFT));
 /// Most packets a leaf reference holds.
+#[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
 pub(crate) const MAX_LEAF_PACKETS: usize = (1 << (30 - COUNT_SHIFT)) - 1;
 const _: () = assert!(BLOCK == LANES);
 

@@ -15,6 +15,8 @@ pub mod simd8;
 pub mod sphere_packet;
 pub mod triangle;
 pub mod triangle_packet;
+// Its only user is the 8-wide layout, which exists on x86-64 alone.
+#[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
 mod wide_collapse;
 
 pub use aabb::Aabb;

@@ -239,10 +239,10 @@ mod tests {
                 }
             }
             let got = p.closest(&ray, t_max);
-            let portable = p.roots(&ray, t_max);
+            // SAFETY: SSE2 is part of x86-64.
             #[cfg(target_arch = "x86_64")]
             assert_eq!(
-                portable.map(f32::to_bits),
+                p.roots(&ray, t_max).map(f32::to_bits),
                 unsafe { p.roots_sse(&ray, t_max) }.map(f32::to_bits),
                 "case {case}"
             );

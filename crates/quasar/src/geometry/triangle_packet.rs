@@ -483,6 +483,11 @@ mod tests {
     /// loop; a ranking that took the last, or any lane of the minimal t,
     /// fails.
     #[test]
+    // Off x86-64 there is no 8-lane pair whose answer `expect` checks.
+    #[cfg_attr(
+        not(target_arch = "x86_64"),
+        allow(unused_variables, unused_assignments)
+    )]
     fn ties_go_to_the_lowest_lane() {
         let mut rng = Pcg32::new(11, 5);
         let mut v = || Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32()) * 2.0 - 1.0;
