@@ -81,6 +81,42 @@ impl SpherePacket {
         best
     }
 
+    /// The hit of lane `k` alone in `(0, t_max)`: the scalar test, which
+    /// stops at a negative discriminant (cheaper than the packet where a
+    /// packet holds one sphere). Out of line, as [`Self::closest`].
+    #[inline(never)]
+    pub fn closest_lane(&self, k: usize, ray: &Ray, t_max: f32) -> Option<f32> {
+        let o = Vec3::new(ray.o.x - self.cx[k], ray.o.y - self.cy[k], ray.o.z - self.cz[k]);
+        let d = ray.d;
+        let a = d.length_squared();
+        let inv_a = 1.0 / a;
+        let b = -o.dot(d);
+        let r2 = self.r2[k];
+        let l = o + (b * inv_a) * d;
+        let disc = a * (r2 - l.length_squared());
+        if !(disc >= 0.0) {
+            return None;
+        }
+        let q = b + disc.sqrt().copysign(b);
+        let o2 = o.length_squared();
+        let c = o2 - r2;
+        let c_err = 4.0 * f32::EPSILON * (o2 + r2);
+        let t_large = q * inv_a;
+        let t_small = if c.abs() > c_err { c / q } else { -1.0 };
+        let (t0, t1) = if t_large < t_small {
+            (t_large, t_small)
+        } else {
+            (t_small, t_large)
+        };
+        if t0 > 0.0 && t0 < t_max {
+            Some(t0)
+        } else if t1 > 0.0 && t1 < t_max {
+            Some(t1)
+        } else {
+            None
+        }
+    }
+
     /// Each lane's hit in `(0, t_max)`, ∞ where it misses: the scalar test's
     /// operations, lane by lane.
     #[cfg_attr(target_arch = "x86_64", allow(dead_code))]
@@ -239,6 +275,15 @@ mod tests {
                 }
             }
             let got = p.closest(&ray, t_max);
+            for (lane, s) in spheres.iter().enumerate() {
+                if let Some(s) = s {
+                    assert_eq!(
+                        p.closest_lane(lane, &ray, t_max).map(f32::to_bits),
+                        intersect_sphere(s, &ray, t_max).map(f32::to_bits),
+                        "case {case}, lane {lane}"
+                    );
+                }
+            }
             // SAFETY: SSE2 is part of x86-64.
             #[cfg(target_arch = "x86_64")]
             assert_eq!(

@@ -64,10 +64,10 @@ pub struct Scene {
     /// it on that holds an analytic primitive (`u32::MAX` where none), so a
     /// leaf's analytic packets are found without reading the others.
     next_analytic: Vec<u32>,
-    /// Per triangle packet with two or more analytic lanes, all spheres:
-    /// its index in `sphere_packets` (`u32::MAX` elsewhere), whose lanes
-    /// are tested at once (a single sphere is cheaper alone: its test stops
-    /// at a negative discriminant).
+    /// Per triangle packet whose analytic lanes are all spheres: its index
+    /// in `sphere_packets` (`u32::MAX` elsewhere), whose lanes are tested
+    /// at once (a single sphere alone: its test stops at a negative
+    /// discriminant).
     sphere_packet: Vec<u32>,
     sphere_packets: Vec<SpherePacket>,
     /// Per shape: its BSDF reads uv ([`Bsdf::reads_uv`]), so a hit needs it.
@@ -189,7 +189,7 @@ impl Scene {
                 }
             };
             let all = (0..LANES).filter(|&l| lanes >> l & 1 != 0);
-            if lanes.count_ones() < 2 || !all.clone().all(|l| sphere(l).is_some()) {
+            if lanes == 0 || !all.clone().all(|l| sphere(l).is_some()) {
                 sphere_packet.push(u32::MAX);
                 continue;
             }
@@ -379,7 +379,14 @@ impl Scene {
             next = self.next_analytic[p + 1] as usize;
             if let Some(packet) = self.sphere_packets.get(self.sphere_packet[p] as usize) {
                 // The same answer as the loop below (`sphere_packet.rs`).
-                if let Some((lane, t)) = packet.closest(ray, t_max) {
+                let lanes = self.analytic_lanes[p];
+                let hit = if lanes.count_ones() == 1 {
+                    let lane = lanes.trailing_zeros() as usize;
+                    packet.closest_lane(lane, ray, t_max).map(|t| (lane, t))
+                } else {
+                    packet.closest(ray, t_max)
+                };
+                if let Some((lane, t)) = hit {
                     t_max = t;
                     best = Some((p * LANES + lane, t, Vec2::ZERO));
                 }
