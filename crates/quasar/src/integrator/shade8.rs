@@ -1,7 +1,10 @@
 //! Eight-lane shading of the common vertex for [`super::wavefront`]: a
-//! diffuse surface of constant reflectance, next-event estimation towards
-//! a mesh emitter sampled by area, the power heuristic, cosine-weighted
-//! direction sampling, the ray offsets and Russian roulette (AVX through
+//! diffuse surface (constant or textured reflectance, one- or two-sided),
+//! next-event estimation (towards a mesh emitter sampled by area in the
+//! kernel; any other light's sample taken by the scalar code, the kernel
+//! doing the rest: delta lights weigh 1, lights at infinity get shadow
+//! rays without an end), the power heuristic, cosine-weighted direction
+//! sampling, the ray offsets and Russian roulette (AVX through
 //! `std::arch`, x86-64 only; elsewhere, or without AVX2 and FMA, every
 //! vertex takes the scalar code).
 //!
@@ -10,9 +13,12 @@
 //! no fused multiply-add; `f32::max` and `min`, which return the operand
 //! that is not NaN, by selects: `fmax`), so the results are the
 //! same bit for bit. What needs a table, a search or a transcendental
-//! (the light choice, the point on the light, the concentric disk's
-//! `sin_cos`) is computed per lane by the scalar functions when the lane
-//! is admitted, and so are the shadow rays.
+//! (the light choice, the point on the light or the whole light sample,
+//! a texture lookup, the concentric disk's `sin_cos`) is computed per lane
+//! by the scalar functions when the lane is admitted, and so are the
+//! shadow rays. A two-sided surface seen from below is shaded with its
+//! frame's normal negated, which is `TwoSided`'s flip of both directions
+//! bit for bit (each product in the dot products only changes sign).
 
 use super::path::PathIntegrator;
 use super::wavefront::Lane;

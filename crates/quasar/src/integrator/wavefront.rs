@@ -1,7 +1,9 @@
 //! The wavefront execution of the `path` integrator: the paths of one tile
 //! at one sample index advance together, one bounce a step, and the
-//! shading of the common case (a diffuse surface lit by a mesh emitter
-//! sampled by area) runs eight paths at a time (`integrator/shade8.rs`).
+//! shading of the common case (a diffuse surface, under any light) runs
+//! eight paths at a time (`integrator/shade8.rs`). Films that splat and
+//! films that draw each sample's offset from the filter are both served
+//! (`trace_splat`, `trace_pixels`).
 //!
 //! Every path computes exactly what [`super::path`]'s scalar tracer does:
 //! its samples come from its own [`SampleStream`] (a pure function of
@@ -11,8 +13,8 @@
 //! order, and the paths are handed to the film in the tile's (y, x) order.
 //! The image is therefore bit-identical to the scalar tracer's
 //! (`tests/wavefront.rs`). Every vertex the kernel does not cover (other
-//! BSDFs, textures, lights sampled by solid angle, infinite lights,
-//! settings other than the defaults) runs the scalar code for that lane.
+//! BSDFs, settings other than the defaults) runs the scalar code for that
+//! lane.
 //!
 //! Ray queries stay per lane (`Scene::intersect_shading`,
 //! `Scene::occluded`): the paths of a bounce are incoherent.
@@ -88,8 +90,8 @@ impl<'a> Wavefront<'a> {
     }
 
     /// Whether the eight-wide kernel runs: the CPU has AVX2 and FMA, the
-    /// settings are those it implements, and the scene has a mesh emitter
-    /// and a diffuse surface of constant reflectance. Without it the
+    /// settings are those it implements, and the scene has a diffuse
+    /// surface (one- or two-sided, constant or textured). Without it the
     /// lockstep batch only adds work, so the render loop then traces path
     /// by path (the same image).
     pub fn has_kernel(&self) -> bool {
