@@ -86,7 +86,11 @@ impl SpherePacket {
     /// packet holds one sphere). Out of line, as [`Self::closest`].
     #[inline(never)]
     pub fn closest_lane(&self, k: usize, ray: &Ray, t_max: f32) -> Option<f32> {
-        let o = Vec3::new(ray.o.x - self.cx[k], ray.o.y - self.cy[k], ray.o.z - self.cz[k]);
+        let o = Vec3::new(
+            ray.o.x - self.cx[k],
+            ray.o.y - self.cy[k],
+            ray.o.z - self.cz[k],
+        );
         let d = ray.d;
         let a = d.length_squared();
         let inv_a = 1.0 / a;
