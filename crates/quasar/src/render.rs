@@ -328,6 +328,22 @@ impl TileResult {
     }
 }
 
+/// The wavefront for the tile's paths, where the integrator is `path` with
+/// `wavefront` on and the eight-lane kernel has vertices to shade (without
+/// it the lockstep batch only adds work).
+fn wavefront<'a>(
+    job: &RenderJob<'a>,
+    tile: &Tile,
+) -> Option<(&'a crate::integrator::PathIntegrator, Wavefront<'a>)> {
+    let Integrator::Path(path) = job.integrator else {
+        return None;
+    };
+    let wf = path
+        .wavefront
+        .then(|| Wavefront::new((tile.w * tile.h) as usize, path, job.scene))?;
+    wf.has_kernel().then_some((path, wf))
+}
+
 /// Adds samples `[s0, s1)` of the tile's pixels to `acc`.
 #[allow(clippy::too_many_arguments)]
 fn render_tile(
@@ -343,40 +359,33 @@ fn render_tile(
     let own = &mut acc.own;
     match (kernel, &mut acc.splat) {
         (Some(k), Some(buf)) => {
-            if let Integrator::Path(path) = job.integrator {
-                // The same paths in lockstep, splatted in the same order,
-                // where the eight-lane kernel has vertices to shade.
-                let mut wf = path
-                    .wavefront
-                    .then(|| Wavefront::new((tile.w * tile.h) as usize, path, job.scene))
-                    .filter(Wavefront::has_kernel);
-                if let Some(wf) = &mut wf {
-                    for index in s0..s1 {
-                        let mut i = 0;
-                        wf.trace_splat(
-                            path,
-                            job.scene,
-                            job.camera,
-                            (job.film.width, job.film.height),
-                            lights,
-                            job.sampler,
-                            (tile.x0, tile.y0, tile.w, tile.h),
-                            index,
-                            counters,
-                            |pos, l| {
-                                if l.is_finite() {
-                                    own[i].add_unit_weight(l);
-                                    buf.splat(k, pos, l);
-                                } else {
-                                    *dropped += 1;
-                                }
-                                i += 1;
-                            },
-                        );
-                        buf.flush();
-                    }
-                    return;
+            if let Some((path, mut wf)) = wavefront(job, tile) {
+                // The same paths in lockstep, splatted in the same order.
+                for index in s0..s1 {
+                    let mut i = 0;
+                    wf.trace_splat(
+                        path,
+                        job.scene,
+                        job.camera,
+                        (job.film.width, job.film.height),
+                        lights,
+                        job.sampler,
+                        (tile.x0, tile.y0, tile.w, tile.h),
+                        index,
+                        counters,
+                        |pos, l| {
+                            if l.is_finite() {
+                                own[i].add_unit_weight(l);
+                                buf.splat(k, pos, l);
+                            } else {
+                                *dropped += 1;
+                            }
+                            i += 1;
+                        },
+                    );
+                    buf.flush();
                 }
+                return;
             }
             // Index by index, so that each flush holds one index's splats.
             for index in s0..s1 {
@@ -396,39 +405,33 @@ fn render_tile(
             }
         }
         _ => {
-            if let Integrator::Path(path) = job.integrator {
+            if let Some((path, mut wf)) = wavefront(job, tile) {
                 // The wavefront, index by index: each pixel still gets its
                 // samples in index order, so its sums are the same.
-                let mut wf = path
-                    .wavefront
-                    .then(|| Wavefront::new((tile.w * tile.h) as usize, path, job.scene))
-                    .filter(Wavefront::has_kernel);
-                if let Some(wf) = &mut wf {
-                    for index in s0..s1 {
-                        let mut i = 0;
-                        wf.trace_pixels(
-                            path,
-                            job.scene,
-                            job.camera,
-                            &job.film.filter,
-                            (job.film.width, job.film.height),
-                            lights,
-                            job.sampler,
-                            (tile.x0, tile.y0, tile.w, tile.h),
-                            index,
-                            counters,
-                            |l, w| {
-                                if l.is_finite() && w.is_finite() {
-                                    own[i].add(l, w);
-                                } else {
-                                    *dropped += 1;
-                                }
-                                i += 1;
-                            },
-                        );
-                    }
-                    return;
+                for index in s0..s1 {
+                    let mut i = 0;
+                    wf.trace_pixels(
+                        path,
+                        job.scene,
+                        job.camera,
+                        &job.film.filter,
+                        (job.film.width, job.film.height),
+                        lights,
+                        job.sampler,
+                        (tile.x0, tile.y0, tile.w, tile.h),
+                        index,
+                        counters,
+                        |l, w| {
+                            if l.is_finite() && w.is_finite() {
+                                own[i].add(l, w);
+                            } else {
+                                *dropped += 1;
+                            }
+                            i += 1;
+                        },
+                    );
                 }
+                return;
             }
             for y in 0..tile.h {
                 for x in 0..tile.w {

@@ -558,12 +558,16 @@ fn sample_sphere_cone(s: &Sphere, r: Vec3, u: Vec2) -> Option<(Vec3, Vec3, f32)>
 /// (large spheres). Tested against the double-precision solution.
 #[inline]
 pub(crate) fn intersect_sphere(s: &Sphere, ray: &Ray, t_max: f32) -> Option<f32> {
-    let o = ray.o - s.center;
-    let d = ray.d;
+    sphere_hit(ray.o - s.center, ray.d, s.radius * s.radius, t_max)
+}
+
+/// [`intersect_sphere`] of the ray from `o` (relative to the centre) along
+/// `d`, for the squared radius `r2` (also the sphere packets' lane test).
+#[inline]
+pub(crate) fn sphere_hit(o: Vec3, d: Vec3, r2: f32, t_max: f32) -> Option<f32> {
     let a = d.length_squared();
     let inv_a = 1.0 / a;
     let b = -o.dot(d);
-    let r2 = s.radius * s.radius;
     let l = o + (b * inv_a) * d;
     let disc = a * (r2 - l.length_squared());
     if !(disc >= 0.0) {

@@ -4,8 +4,9 @@
 //! Each lane performs exactly the IEEE operations of the scalar sphere
 //! test (`shape::intersect_sphere`, pbrt-v4's robust quadratic: the large
 //! root `q / a`, the small one `c / q` only where `c` is surely not zero),
-//! without branches, so the compiler may run the four lanes in one vector
-//! register; the answer is the one the scalar loop over the lanes gives
+//! with selects instead of branches, four lanes in SSE on x86-64 (lane by
+//! lane with the scalar test elsewhere); the answer is the one the scalar
+//! loop over the lanes gives
 //! (the nearest hit, ties to the lowest lane). A sequential loop lowers
 //! `t_max` after each hit, the packet tests every lane against the `t_max`
 //! it was given: the two agree, since a root at or beyond the lowered
@@ -24,6 +25,7 @@
 //! ```
 
 use super::ray::Ray;
+use super::shape::sphere_hit;
 use glam::Vec3;
 
 /// Lanes of a packet (those of a triangle packet).
@@ -86,82 +88,26 @@ impl SpherePacket {
     /// packet holds one sphere). Out of line, as [`Self::closest`].
     #[inline(never)]
     pub fn closest_lane(&self, k: usize, ray: &Ray, t_max: f32) -> Option<f32> {
-        let o = Vec3::new(
+        sphere_hit(self.offset(k, ray), ray.d, self.r2[k], t_max)
+    }
+
+    /// The ray's origin relative to lane `k`'s centre.
+    #[inline(always)]
+    fn offset(&self, k: usize, ray: &Ray) -> Vec3 {
+        Vec3::new(
             ray.o.x - self.cx[k],
             ray.o.y - self.cy[k],
             ray.o.z - self.cz[k],
-        );
-        let d = ray.d;
-        let a = d.length_squared();
-        let inv_a = 1.0 / a;
-        let b = -o.dot(d);
-        let r2 = self.r2[k];
-        let l = o + (b * inv_a) * d;
-        let disc = a * (r2 - l.length_squared());
-        if !(disc >= 0.0) {
-            return None;
-        }
-        let q = b + disc.sqrt().copysign(b);
-        let o2 = o.length_squared();
-        let c = o2 - r2;
-        let c_err = 4.0 * f32::EPSILON * (o2 + r2);
-        let t_large = q * inv_a;
-        let t_small = if c.abs() > c_err { c / q } else { -1.0 };
-        let (t0, t1) = if t_large < t_small {
-            (t_large, t_small)
-        } else {
-            (t_small, t_large)
-        };
-        if t0 > 0.0 && t0 < t_max {
-            Some(t0)
-        } else if t1 > 0.0 && t1 < t_max {
-            Some(t1)
-        } else {
-            None
-        }
+        )
     }
 
     /// Each lane's hit in `(0, t_max)`, ∞ where it misses: the scalar test's
     /// operations, lane by lane.
     #[cfg_attr(target_arch = "x86_64", allow(dead_code))]
     fn roots(&self, ray: &Ray, t_max: f32) -> [f32; LANES] {
-        let d = ray.d;
-        // The same for every lane (glam's `length_squared`).
-        let a = d.length_squared();
-        let inv_a = 1.0 / a;
-        let mut t = [f32::INFINITY; LANES];
-        for (k, t) in t.iter_mut().enumerate() {
-            let o = Vec3::new(
-                ray.o.x - self.cx[k],
-                ray.o.y - self.cy[k],
-                ray.o.z - self.cz[k],
-            );
-            let b = -o.dot(d);
-            let r2 = self.r2[k];
-            let l = o + (b * inv_a) * d;
-            let disc = a * (r2 - l.length_squared());
-            let q = b + disc.sqrt().copysign(b);
-            let o2 = o.length_squared();
-            let c = o2 - r2;
-            let c_err = 4.0 * f32::EPSILON * (o2 + r2);
-            let t_large = q * inv_a;
-            let t_small = if c.abs() > c_err { c / q } else { -1.0 };
-            let (t0, t1) = if t_large < t_small {
-                (t_large, t_small)
-            } else {
-                (t_small, t_large)
-            };
-            let hit = if t0 > 0.0 && t0 < t_max {
-                t0
-            } else if t1 > 0.0 && t1 < t_max {
-                t1
-            } else {
-                f32::INFINITY
-            };
-            // `!(disc >= 0)` (NaN included) misses.
-            *t = if disc >= 0.0 { hit } else { f32::INFINITY };
-        }
-        t
+        std::array::from_fn(|k| {
+            sphere_hit(self.offset(k, ray), ray.d, self.r2[k], t_max).unwrap_or(f32::INFINITY)
+        })
     }
 
     /// [`Self::roots`] in SSE: the same operations, four lanes at once.
