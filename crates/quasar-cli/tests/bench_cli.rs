@@ -179,14 +179,11 @@ fn bench_render_rounds_alternate_and_report_the_best() {
     assert_eq!((times.len(), times_1t.len()), (3, 3));
     let best = times.iter().cloned().fold(f64::INFINITY, f64::min);
     let best_1t = times_1t.iter().cloned().fold(f64::INFINITY, f64::min);
-    // serde_json's default float parser may be one ulp off the printed value
-    // (exact parsing needs its `float_roundtrip` feature), so compare to a
-    // relative 1e-12: still far below any real mistake, such as the mean
-    // instead of the best round.
-    let close = |x: f64, y: f64| (x - y).abs() <= 1e-12 * y.abs();
-    assert!(close(a["render_s"].as_f64().unwrap(), best), "{a}");
-    assert!(close(a["render_1t_s"].as_f64().unwrap(), best_1t), "{a}");
-    assert!(close(a["speedup"].as_f64().unwrap(), best_1t / best), "{a}");
+    // Exact: the dev-dependency's `float_roundtrip` parses the printed
+    // values back bit for bit (the default parser may be one ulp off).
+    assert_eq!(a["render_s"].as_f64().unwrap(), best);
+    assert_eq!(a["render_1t_s"].as_f64().unwrap(), best_1t);
+    assert_eq!(a["speedup"].as_f64().unwrap(), best_1t / best);
     // Every sample casts at least its camera ray.
     assert!(a["rays"].as_u64().unwrap() >= 16 * 16 * 2);
     // The camera sees the diffuse rectangle around the sphere: vertices

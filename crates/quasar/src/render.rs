@@ -223,47 +223,53 @@ pub fn render(
     let accums: Vec<Mutex<Option<TileResult>>> = tiles.iter().map(|_| Mutex::new(None)).collect();
     let next = AtomicUsize::new(0);
     let items = passes * tiles.len();
-    let worker = || loop {
-        let k = next.fetch_add(1, Ordering::Relaxed);
-        if k >= items {
-            return;
+    let worker = || {
+        // The worker's wavefront (and its kernel's tables), built once and
+        // reused for every tile it renders.
+        let mut wf = wavefront(job, (ts * ts) as usize);
+        loop {
+            let k = next.fetch_add(1, Ordering::Relaxed);
+            if k >= items {
+                return;
+            }
+            let out_of_time = options.time_limit.is_some_and(|l| start.elapsed() >= l);
+            if cancel.load(Ordering::Relaxed) || out_of_time {
+                stopped.store(true, Ordering::Relaxed);
+                return;
+            }
+            let (p, ti) = (k / tiles.len(), k % tiles.len());
+            let s = s0 + p as u32 * pass;
+            let e = (s + pass).min(s1);
+            let tile = &tiles[ti];
+            let mut counters = Counters::default();
+            let mut bad = 0u64;
+            {
+                let mut acc = accums[ti].lock().unwrap_or_else(|e| e.into_inner());
+                let acc = acc.get_or_insert_with(|| TileResult::new(spec, kernel.as_ref(), tile));
+                render_tile(
+                    job,
+                    &lights,
+                    kernel.as_ref(),
+                    tile,
+                    (s, e),
+                    acc,
+                    &mut counters,
+                    &mut bad,
+                    &mut wf,
+                );
+            }
+            rays.fetch_add(counters.rays, Ordering::Relaxed);
+            vertices.fetch_add(counters.vertices, Ordering::Relaxed);
+            kernel_vertices.fetch_add(counters.kernel_vertices, Ordering::Relaxed);
+            dropped.fetch_add(bad, Ordering::Relaxed);
+            let n = (e - s) as u64 * tile.w as u64 * tile.h as u64;
+            let d = done.fetch_add(n, Ordering::Relaxed) + n;
+            progress(Progress {
+                samples_done: d,
+                samples_total: total,
+                rays: rays.load(Ordering::Relaxed),
+            });
         }
-        let out_of_time = options.time_limit.is_some_and(|l| start.elapsed() >= l);
-        if cancel.load(Ordering::Relaxed) || out_of_time {
-            stopped.store(true, Ordering::Relaxed);
-            return;
-        }
-        let (p, ti) = (k / tiles.len(), k % tiles.len());
-        let s = s0 + p as u32 * pass;
-        let e = (s + pass).min(s1);
-        let tile = &tiles[ti];
-        let mut counters = Counters::default();
-        let mut bad = 0u64;
-        {
-            let mut acc = accums[ti].lock().unwrap_or_else(|e| e.into_inner());
-            let acc = acc.get_or_insert_with(|| TileResult::new(spec, kernel.as_ref(), tile));
-            render_tile(
-                job,
-                &lights,
-                kernel.as_ref(),
-                tile,
-                (s, e),
-                acc,
-                &mut counters,
-                &mut bad,
-            );
-        }
-        rays.fetch_add(counters.rays, Ordering::Relaxed);
-        vertices.fetch_add(counters.vertices, Ordering::Relaxed);
-        kernel_vertices.fetch_add(counters.kernel_vertices, Ordering::Relaxed);
-        dropped.fetch_add(bad, Ordering::Relaxed);
-        let n = (e - s) as u64 * tile.w as u64 * tile.h as u64;
-        let d = done.fetch_add(n, Ordering::Relaxed) + n;
-        progress(Progress {
-            samples_done: d,
-            samples_total: total,
-            rays: rays.load(Ordering::Relaxed),
-        });
     };
     (0..rayon::current_num_threads())
         .into_par_iter()
@@ -328,26 +334,27 @@ impl TileResult {
     }
 }
 
-/// The wavefront for the tile's paths, where the integrator is `path` with
-/// `wavefront` on and the eight-lane kernel has vertices to shade (without
-/// it the lockstep batch only adds work).
+/// A wavefront for tiles of up to `n` pixels, where the integrator is
+/// `path` with `wavefront` on and the eight-lane kernel has vertices to
+/// shade (without it the lockstep batch only adds work).
 fn wavefront<'a>(
     job: &RenderJob<'a>,
-    tile: &Tile,
+    n: usize,
 ) -> Option<(&'a crate::integrator::PathIntegrator, Wavefront<'a>)> {
     let Integrator::Path(path) = job.integrator else {
         return None;
     };
-    let wf = path
-        .wavefront
-        .then(|| Wavefront::new((tile.w * tile.h) as usize, path, job.scene))?;
+    let wf = path.wavefront.then(|| Wavefront::new(n, path, job.scene))?;
     wf.has_kernel().then_some((path, wf))
 }
 
-/// Adds samples `[s0, s1)` of the tile's pixels to `acc`.
+/// Adds samples `[s0, s1)` of the tile's pixels to `acc`, through the
+/// wavefront in `wf` where there is one ([`wavefront`]; it is moved out
+/// for the tile and back: a local the compiler keeps in registers, where
+/// one behind a reference cost the Cornell box 11.8 M more instructions).
 #[allow(clippy::too_many_arguments)]
-fn render_tile(
-    job: &RenderJob,
+fn render_tile<'a>(
+    job: &RenderJob<'a>,
     lights: &crate::scene::light::LightContext,
     kernel: Option<&SplatKernel>,
     tile: &Tile,
@@ -355,15 +362,16 @@ fn render_tile(
     acc: &mut TileResult,
     counters: &mut Counters,
     dropped: &mut u64,
+    wf: &mut Option<(&'a crate::integrator::PathIntegrator, Wavefront<'a>)>,
 ) {
     let own = &mut acc.own;
     match (kernel, &mut acc.splat) {
         (Some(k), Some(buf)) => {
-            if let Some((path, mut wf)) = wavefront(job, tile) {
+            if let Some((path, mut wavefront)) = wf.take() {
                 // The same paths in lockstep, splatted in the same order.
                 for index in s0..s1 {
                     let mut i = 0;
-                    wf.trace_splat(
+                    wavefront.trace_splat(
                         path,
                         job.scene,
                         job.camera,
@@ -385,6 +393,7 @@ fn render_tile(
                     );
                     buf.flush();
                 }
+                *wf = Some((path, wavefront));
                 return;
             }
             // Index by index, so that each flush holds one index's splats.
@@ -405,12 +414,12 @@ fn render_tile(
             }
         }
         _ => {
-            if let Some((path, mut wf)) = wavefront(job, tile) {
+            if let Some((path, mut wavefront)) = wf.take() {
                 // The wavefront, index by index: each pixel still gets its
                 // samples in index order, so its sums are the same.
                 for index in s0..s1 {
                     let mut i = 0;
-                    wf.trace_pixels(
+                    wavefront.trace_pixels(
                         path,
                         job.scene,
                         job.camera,
@@ -431,6 +440,7 @@ fn render_tile(
                         },
                     );
                 }
+                *wf = Some((path, wavefront));
                 return;
             }
             for y in 0..tile.h {

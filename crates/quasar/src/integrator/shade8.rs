@@ -125,7 +125,7 @@ mod x86 {
     const INFINITE: u8 = 8;
 
     thread_local! {
-        /// Each thread's blocks, kept between tiles (a block is 1.3 kB).
+        /// Each thread's blocks, kept between renders (a block is 1.2 kB).
         static BLOCKS: std::cell::Cell<Vec<Block>> = const { std::cell::Cell::new(Vec::new()) };
     }
 
@@ -222,16 +222,23 @@ mod x86 {
             if !(settings && crate::geometry::simd8::available()) {
                 return None;
             }
+            // Per light: its shape and radiance where it is an area light on
+            // a mesh; the emission table ends with a row of zeros.
             let mesh_area = |l: &dyn Light| {
                 let a = l.as_area()?;
                 let shape = &scene.shapes[a.shape as usize];
                 matches!(shape.geometry, ShapeGeometry::Mesh(_)).then_some((a.shape, a.radiance))
             };
-            let area_lights: Vec<Option<u32>> = scene
+            let (area_lights, mut emission): (Vec<Option<u32>>, Vec<[f32; 4]>) = scene
                 .lights
                 .iter()
-                .map(|l| mesh_area(l.as_ref()).map(|(shape, _)| shape))
-                .collect();
+                .map(|l| {
+                    let m = mesh_area(l.as_ref());
+                    let e = m.map_or(Vec3::ZERO, |(_, e)| e);
+                    (m.map(|(shape, _)| shape), [e.x, e.y, e.z, 0.0])
+                })
+                .unzip();
+            emission.push([0.0; 4]);
             // One row per shape first (zero where unused), then the rows
             // of the back sides of two-sided surfaces.
             let n_shapes = scene.shapes.len();
@@ -281,15 +288,6 @@ mod x86 {
             if !diffuse.iter().any(|&k| k != Surface::Other) {
                 return None;
             }
-            let emission = scene
-                .lights
-                .iter()
-                .map(|l| {
-                    let e = mesh_area(l.as_ref()).map_or(Vec3::ZERO, |(_, e)| e);
-                    [e.x, e.y, e.z, 0.0]
-                })
-                .chain([[0.0; 4]])
-                .collect();
             let mut blocks = BLOCKS.with(|b| b.take());
             blocks.resize(n.div_ceil(8), Block::default());
             Some(Kernel {

@@ -50,7 +50,8 @@ pub(crate) struct Lane {
 }
 
 /// The paths of one tile at one sample index, and their scratch space:
-/// allocated once per tile and reused for every index.
+/// allocated once (the render loop keeps one per worker) and reused for every
+/// tile and index.
 pub struct Wavefront<'a> {
     streams: Vec<SampleStream<'a>>,
     lanes: Vec<Lane>,
