@@ -1,5 +1,7 @@
 //! The environment map's sampling, radiance and density, bit for bit
 //! against the straightforward formulas they were first written as
+//! (sampling: the radiance and density at the point drawn, which agree with
+//! a lookup along the sampled direction up to its rounding)
 //! (`Reference` below: texels as RGB, luminances recomputed, `floor`, `%`
 //! and divisions by the width, a plain binary search over each cumulative
 //! table). The fast versions (guide tables whose entries carry their cells,
@@ -167,7 +169,15 @@ impl Reference {
         let (s, c) = phi.sin_cos();
         let local = Vec3::new(s * sin_theta, cos_theta, -c * sin_theta);
         let d = (self.to_world * local).normalize();
-        let (radiance, pdf) = self.eval_pdf(d);
+        // Radiance (bilinear in u and t = θ / π) and density (the corners'
+        // luminance interpolated at the sampled point) where it was drawn.
+        let c = self.corners(i, j);
+        let t = cos_theta.acos() / PI;
+        let fy = (t * (self.height - 1) as f32 - j as f32).clamp(0.0, 1.0);
+        let fx = f.x;
+        let radiance =
+            (c[0] * (1.0 - fx) + c[1] * fx) * (1.0 - fy) + (c[2] * (1.0 - fx) + c[3] * fx) * fy;
+        let pdf = (warp::bilinear(f, lum) as f64 / self.integral) as f32;
         (pdf > 0.0).then_some((d, radiance, pdf))
     }
 }
@@ -195,6 +205,20 @@ fn check(width: usize, height: usize, texels: &[[f32; 3]], scale: f32, m: Affine
                 (bits(b.0), bits(b.1), b.2.to_bits()),
                 "sample at u = {u}: {a:?} vs {b:?}"
             );
+            // What a ray along the sampled direction finds: the same up
+            // to the rounding of the direction (through `atan2`, a
+            // position error of about 1e-7 · u · W texels: at most 9.1e-4
+            // relative on matpreview's 512-wide map). At the poles every
+            // column is the same direction, and the lookup takes one.
+            let (l, p) = r.eval_pdf(a.0);
+            if (r.to_local * a.0).y.abs() < 1.0 {
+                let rel = (a.1 - l).abs().max_element() / a.1.max(l).max_element();
+                assert!(rel <= 2e-3, "radiance at u = {u}: {a:?} vs {l}");
+                assert!(
+                    (a.2 - p).abs() <= 2e-3 * a.2.max(p),
+                    "pdf at u = {u}: {a:?} vs {p}"
+                );
+            }
         }
     }
     let mut ds: Vec<Vec3> = (0..count)

@@ -222,14 +222,20 @@ fn envmap_sampling_matches_its_pdf_chi2() {
         let s = env.sample_li(&c, Vec3::ZERO, u).expect("a sample");
         assert!(s.pdf > 0.0 && s.pdf.is_finite() && !s.delta && s.infinite);
         // The sample's pdf is what pdf_li says, its radiance what the
-        // environment says.
+        // environment says (up to the rounding of the direction, which
+        // acos amplifies near the poles: see tests/envmap_bits.rs).
         let p = env.pdf_li(&c, Vec3::ZERO, s.wi, Vec3::ZERO);
         assert!(
             (p - s.pdf).abs() <= 1e-4 * p,
             "pdf_li {p} vs sample {}",
             s.pdf
         );
-        assert_eq!(s.radiance, env.environment(s.wi));
+        let l = env.environment(s.wi);
+        assert!(
+            (s.radiance - l).abs().max_element() <= 2e-3 * l.max_element(),
+            "radiance {} vs environment {l}",
+            s.radiance
+        );
         let (phi, z) = local(&to_world, s.wi);
         let i = ((phi / (2.0 * PI) * nphi as f64) as usize).min(nphi - 1);
         let j = (((1.0 - z) / 2.0 * nz as f64) as usize).min(nz - 1);

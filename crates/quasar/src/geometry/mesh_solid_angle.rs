@@ -139,7 +139,11 @@ pub fn may_sample_solid_angle(m: &TriangleMesh, r: Vec3) -> bool {
     if threshold > 0.0 {
         let d = m.centroid - r;
         let d2 = d.length_squared();
-        if !(d.dot(m.area_normal).abs() >= threshold * d2 * d2.sqrt()) {
+        // Squared, without the square root's latency (the two sides are
+        // not negative; the decision differs only within rounding of the
+        // threshold, and pdf_from decides with this same function).
+        let a = d.dot(m.area_normal);
+        if !(a * a >= threshold * threshold * (d2 * d2 * d2)) {
             return false;
         }
     }

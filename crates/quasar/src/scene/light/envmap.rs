@@ -248,7 +248,8 @@ impl EnvironmentMap {
             return None;
         }
         // Bilinear in (u, cos θ) within the patch.
-        let lum = self.corners(i, j).map(|t| t.w);
+        let corners = self.corners(i, j);
+        let lum = corners.map(|t| t.w);
         let f = warp::square_to_bilinear(f, lum);
         let us = self.over_width(i as i32 as f32 + f.x);
         let (c0, c1) = (self.boundary_cos[j], self.boundary_cos[j + 1]);
@@ -258,10 +259,18 @@ impl EnvironmentMap {
         let (s, c) = phi.sin_cos();
         let local = Vec3::new(s * sin_theta, cos_theta, -c * sin_theta);
         let d = (self.to_world * local).normalize();
-        // The density of the patch the direction lands in (rounding may
-        // move it across a boundary: report what pdf() reports), and the
-        // radiance eval() gives, from the same lookup.
-        let (radiance, pdf) = self.eval_pdf(d);
+        // Radiance and density at the sampled point of the patch, without
+        // the round trip through `d` (`to_local`, `atan2`, the patch
+        // search): the radiance is bilinear in (u, t), t = θ / π, so only
+        // t's fraction needs the `acos`; the density is the corners'
+        // luminance interpolated at the sampled (u, cos θ) position over
+        // ∫L dω, the very density `square_to_bilinear` drew from. Both are
+        // continuous across patches, so they equal `eval_pdf(d)` up to the
+        // rounding of `d` (a relative 1e-6 or so; `tests/envmap_bits.rs`).
+        let y = cos_theta.acos() / PI * (self.height - 1) as i32 as f32;
+        let fy = (y - j as i32 as f32).clamp(0.0, 1.0);
+        let radiance = bilinear_radiance(&corners, f.x, fy);
+        let pdf = (warp::bilinear(f, lum) as f64 / self.integral) as f32;
         (pdf > 0.0).then_some((d, radiance, pdf))
     }
 }
