@@ -14,9 +14,11 @@
 //! that is not NaN, by selects: `fmax`), so the results are the
 //! same bit for bit. What needs a table, a search or a transcendental
 //! (the light choice, the point on the light or the whole light sample,
-//! a texture lookup, the concentric disk's `sin_cos`) is computed per lane
-//! by the scalar functions when the lane is admitted, and so are the
-//! shadow rays. A two-sided surface seen from below is shaded with its
+//! a texture lookup) is computed per lane by the scalar functions when the
+//! lane is admitted, and so are the shadow rays; the cosine-weighted
+//! direction is warped in the kernel (the concentric map's angle is within
+//! ±π/4, where `warp::sin_cos_quarter`'s polynomials need no range
+//! reduction). A two-sided surface seen from below is shaded with its
 //! frame's normal negated, which is `TwoSided`'s flip of both directions
 //! bit for bit (each product in the dot products only changes sign).
 
@@ -66,13 +68,13 @@ mod x86 {
     use crate::integrator::mis::Mis;
     use crate::integrator::path::PathState;
     use crate::integrator::roulette::RussianRoulette;
-    use crate::sampling::{dims, warp};
+    use crate::sampling::dims;
     use crate::scene::bsdf::Diffuse;
     use crate::scene::light::{Light, LightSampler};
     use crate::scene::texture::Texture;
     use glam::Vec3;
     use std::arch::x86_64::*;
-    use std::f32::consts::FRAC_1_PI;
+    use std::f32::consts::{FRAC_1_PI, FRAC_PI_4};
 
     type Row = [f32; 8];
     type Row3 = [Row; 3];
@@ -104,8 +106,9 @@ mod x86 {
         wl: Row3,
         rad: Row3,
         pdf: Row,
-        /// The cosine-weighted direction (local), the roulette sample.
-        wo: Row3,
+        /// The BSDF direction sample (warped to the cosine-weighted
+        /// direction in the kernel), the roulette sample.
+        u_dir: [Row; 2],
         u_rr: Row,
         /// The lanes' indices in the batch (their ray and path state are
         /// gathered from the batch's lanes, which keep them until `run`).
@@ -393,7 +396,6 @@ mod x86 {
                     b.flags[j] = SAMPLED;
                 }
             }
-            let wo = warp::square_to_cosine_hemisphere(u.bsdf_direction);
             set(&mut b.p, hit.p);
             set(&mut b.ng, hit.n);
             set(&mut b.fs, hit.shading.s);
@@ -402,7 +404,8 @@ mod x86 {
                 &mut b.fnn,
                 if flip { -hit.shading.n } else { hit.shading.n },
             );
-            set(&mut b.wo, wo);
+            b.u_dir[0][j] = u.bsdf_direction.x;
+            b.u_dir[1][j] = u.bsdf_direction.y;
             b.u_rr[j] = u.russian_roulette;
             self.admitted += 1;
             b.lane[j] = i;
@@ -702,6 +705,41 @@ mod x86 {
         sel3(front, add3(p, offset), sub3(p, offset))
     }
 
+    /// `warp::sin_cos_quarter`, lane by lane (the same products and sums).
+    #[inline(always)]
+    unsafe fn sin_cos_quarter(a: V) -> (V, V) {
+        let z = mul(a, a);
+        let ps = sub(
+            mul(add(mul(splat(-1.951_529_6e-4), z), splat(8.332_161e-3)), z),
+            splat(1.666_665_5e-1),
+        );
+        let s = add(mul(mul(ps, z), a), a);
+        let pc = add(
+            mul(sub(mul(splat(2.443_315_7e-5), z), splat(1.388_731_6e-3)), z),
+            splat(4.166_664_6e-2),
+        );
+        let c = add(sub(mul(mul(pc, z), z), mul(splat(0.5), z)), splat(1.0));
+        (s, c)
+    }
+
+    /// `warp::square_to_cosine_hemisphere`, lane by lane: the concentric
+    /// map's branch (|x| > |y|) by selects, its division by the larger
+    /// coordinate (0 / 0 only at the centre, which is replaced by 0).
+    #[inline(always)]
+    unsafe fn cosine_hemisphere(u: [V; 2]) -> [V; 3] {
+        let zero = splat(0.0);
+        let ox = sub(mul(splat(2.0), u[0]), splat(1.0));
+        let oy = sub(mul(splat(2.0), u[1]), splat(1.0));
+        let centre = and(eq(ox, zero), eq(oy, zero));
+        let first = gt(abs(ox), abs(oy));
+        let (num, r) = (sel(first, oy, ox), sel(first, ox, oy));
+        let (s, c) = sin_cos_quarter(mul(splat(FRAC_PI_4), div(num, r)));
+        let x = sel(centre, zero, sel(first, mul(r, c), mul(r, s)));
+        let y = sel(centre, zero, sel(first, mul(r, s), mul(r, c)));
+        let z = sqrt(fmax_c(sub(splat(1.0), add(mul(x, x), mul(y, y))), 0.0));
+        [x, y, z]
+    }
+
     /// The kernel on one block (see the module documentation; the scalar
     /// code it follows is `path::Tracer::scatter_with` with
     /// `AreaLight::sample_li`, `Shape::sample_from`'s area case, the
@@ -811,9 +849,9 @@ mod x86 {
         st3(scale3(mul3(mul3(beta, f), rad), s), &mut out.contrib);
         out.shadow = bits(ok);
 
-        // Direction sampling (`Diffuse::sample`, the warp done per lane).
+        // Direction sampling (`Diffuse::sample`).
         let alive = M(_mm256_cmp_ps::<_CMP_NLE_UQ>(wi[2].0, zero.0));
-        let ws = ld3(&b.wo);
+        let ws = cosine_hemisphere([ld(&b.u_dir[0]), ld(&b.u_dir[1])]);
         let pdf_s = mul(fmax_c(ws[2], 0.0), splat(FRAC_1_PI));
         let alive = and(alive, gt(pdf_s, zero));
         let ww = [

@@ -11,7 +11,7 @@
 //! ```
 
 use glam::{Vec2, Vec3};
-use std::f32::consts::{FRAC_1_PI, FRAC_PI_2, FRAC_PI_4, PI};
+use std::f32::consts::{FRAC_1_PI, FRAC_PI_4, PI};
 
 /// Shirley–Chiu concentric map of the square onto the unit disk.
 #[inline]
@@ -20,13 +20,30 @@ pub fn square_to_uniform_disk_concentric(u: Vec2) -> Vec2 {
     if o.x == 0.0 && o.y == 0.0 {
         return Vec2::ZERO;
     }
-    let (r, theta) = if o.x.abs() > o.y.abs() {
-        (o.x, FRAC_PI_4 * (o.y / o.x))
+    // θ = a or π/2 − a with |a| ≤ π/4, so (cos θ, sin θ) is (cos a, sin a)
+    // or (sin a, cos a): the short polynomials of `sin_cos_quarter`, no
+    // range reduction, and the same operations as the eight-lane kernel.
+    if o.x.abs() > o.y.abs() {
+        let (s, c) = sin_cos_quarter(FRAC_PI_4 * (o.y / o.x));
+        Vec2::new(o.x * c, o.x * s)
     } else {
-        (o.y, FRAC_PI_2 - FRAC_PI_4 * (o.x / o.y))
-    };
-    let (s, c) = theta.sin_cos();
-    Vec2::new(r * c, r * s)
+        let (s, c) = sin_cos_quarter(FRAC_PI_4 * (o.x / o.y));
+        Vec2::new(o.y * s, o.y * c)
+    }
+}
+
+/// `(sin a, cos a)` for `|a| ≤ π/4` (the concentric map's angles): the
+/// single-precision minimax polynomials of Cephes' `sinf` and `cosf`
+/// (Moshier 1989, for that interval), by Horner's rule in plain products
+/// and sums (no fused multiply-add, so that the eight-lane kernel rounds
+/// alike). Within 0.96 · 2⁻²⁴ of the exact values on the interval (the
+/// unit test checks 2 · 2⁻²⁴).
+#[inline(always)]
+pub fn sin_cos_quarter(a: f32) -> (f32, f32) {
+    let z = a * a;
+    let s = ((-1.951_529_6e-4 * z + 8.332_161e-3) * z - 1.666_665_5e-1) * z * a + a;
+    let c = ((2.443_315_7e-5 * z - 1.388_731_6e-3) * z + 4.166_664_6e-2) * z * z - 0.5 * z + 1.0;
+    (s, c)
 }
 
 /// Density of [`square_to_uniform_disk_concentric`] per unit area.
@@ -176,6 +193,22 @@ pub fn bilinear_pdf(p: Vec2, w: [f32; 4]) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn sin_cos_quarter_is_accurate() {
+        let n = 200_000;
+        let (mut es, mut ec) = (0.0f64, 0.0f64);
+        for k in 0..=n {
+            let a = (-1.0 + 2.0 * k as f32 / n as f32) * FRAC_PI_4;
+            let (s, c) = sin_cos_quarter(a);
+            es = es.max((s as f64 - (a as f64).sin()).abs());
+            ec = ec.max((c as f64 - (a as f64).cos()).abs());
+        }
+        // 2 units of 2^-24 (half an ulp of 1 is 2^-24).
+        let tol = 2.0 * (2.0f64).powi(-24);
+        assert!(es <= tol && ec <= tol, "sin {es:e}, cos {ec:e}");
+        assert_eq!(sin_cos_quarter(0.0), (0.0, 1.0));
+    }
 
     #[test]
     fn disk_points_inside() {
