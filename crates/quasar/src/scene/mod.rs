@@ -327,7 +327,7 @@ impl Scene {
 
     /// The closest hit along the ray, without its surface geometry (what a
     /// ray-casting benchmark measures).
-    #[inline]
+    #[inline(always)]
     pub fn closest_hit(&self, ray: &Ray) -> Option<RawHit> {
         let shear = RayShear::new(ray.o, ray.d);
         let (slot, t, coords) = self.bvh.closest_hit(ray, &shear, |leaf, t_max| {
@@ -343,7 +343,7 @@ impl Scene {
     }
 
     /// True when something blocks the ray on (0, t_max).
-    #[inline]
+    #[inline(always)]
     pub fn occluded(&self, ray: &Ray) -> bool {
         let shear = RayShear::new(ray.o, ray.d);
         self.bvh.occluded(ray, &shear, |leaf, t_max| {
