@@ -206,13 +206,14 @@ fn the_batch_without_the_kernel_equals_path_by_path() {
   <emitter type="point"><point name="position" x="0" y="3" z="3"/><rgb name="intensity" value="20"/></emitter>
   <shape type="sphere"><bsdf type="roughconductor"/></shape>
   <shape type="rectangle"><transform name="to_world"><translate z="-1"/><scale value="4"/></transform>
-    <bsdf type="plastic"/></shape>
+    <bsdf type="roughplastic"/></shape>
 </scene>"#;
     let s = load_scene_str(
         no_diffuse,
         std::path::Path::new("."),
         &LoadOptions::default(),
     );
+    // (Smooth plastic would take the kernel, rough plastic does not.)
     scenes.push(("no diffuse surface".to_string(), s.unwrap(), false));
     for rel in [
         "../../scenes/envmap-hdr.xml",
@@ -399,5 +400,91 @@ fn two_sided_textured_surfaces_are_bit_identical() {
             s.integrator.set(k, v).unwrap();
         }
         assert_same(&format!("two-sided cards {opts:?}"), &s, 3);
+    }
+}
+
+/// Smooth plastic takes the kernel (constant reflectances: the default,
+/// a coloured nonlinear one with a dimmer coating, one with a low relative
+/// index, the floor's of 1.7); a textured plastic stays
+/// with the scalar code. Lit by a rectangle (sampled by area in the
+/// kernel), a point light and a sky: bit-identical with either roulette,
+/// and the kernel shades the untextured plastics' vertices.
+#[test]
+fn smooth_plastic_is_bit_identical_and_takes_the_kernel() {
+    let xml = |textured: bool| {
+        let fourth = if textured {
+            r#"<bsdf type="plastic"><texture type="checkerboard" name="diffuse_reflectance">
+      <rgb name="color0" value="0.8, 0.2, 0.1"/><rgb name="color1" value="0.1, 0.6, 0.9"/></texture></bsdf>"#
+        } else {
+            r#"<bsdf type="plastic"><float name="int_ior" value="1.7"/></bsdf>"#
+        };
+        format!(
+            r#"<scene version="3.0.0">
+  <sensor type="perspective">
+    <float name="fov" value="45"/>
+    <transform name="to_world"><lookat origin="0,1.5,5" target="0,0,0" up="0,1,0"/></transform>
+    <film type="hdrfilm"><integer name="width" value="24"/><integer name="height" value="24"/></film>
+  </sensor>
+  <shape type="sphere"><point name="center" x="-1.1" y="0" z="0"/><float name="radius" value="0.5"/>
+    <bsdf type="plastic"/></shape>
+  <shape type="sphere"><point name="center" x="0" y="0" z="0"/><float name="radius" value="0.5"/>
+    <bsdf type="plastic"><rgb name="diffuse_reflectance" value="0.7, 0.2, 0.1"/>
+      <rgb name="specular_reflectance" value="0.5, 0.6, 0.7"/><boolean name="nonlinear" value="true"/></bsdf></shape>
+  <shape type="sphere"><point name="center" x="1.1" y="0" z="0"/><float name="radius" value="0.5"/>
+    <bsdf type="plastic"><float name="int_ior" value="1.33"/><float name="ext_ior" value="1.2"/></bsdf></shape>
+  <shape type="rectangle"><transform name="to_world"><rotate x="1" angle="-90"/>
+    <translate y="-0.5"/><scale value="3"/></transform>{fourth}</shape>
+  <shape type="rectangle"><transform name="to_world"><rotate x="1" angle="90"/>
+    <translate y="2.5"/></transform><emitter type="area"><rgb name="radiance" value="6"/></emitter></shape>
+  <emitter type="point"><point name="position" x="2" y="2" z="2"/><rgb name="intensity" value="5"/></emitter>
+  <emitter type="constant"><rgb name="radiance" value="0.2"/></emitter>
+</scene>"#
+        )
+    };
+    for textured in [false, true] {
+        let mut s = load_scene_str(
+            &xml(textured),
+            std::path::Path::new("."),
+            &LoadOptions::default(),
+        )
+        .unwrap();
+        let base = s.integrator.clone();
+        for opts in [&[][..], &[("rr", "reflectance"), ("rr_depth", "1")]] {
+            s.integrator = base.clone();
+            for (k, v) in opts {
+                s.integrator.set(k, v).unwrap();
+            }
+            assert_same(&format!("plastic, textured {textured}, {opts:?}"), &s, 3);
+        }
+        s.integrator = base;
+        let Integrator::Path(path) = &s.integrator else {
+            panic!("the path integrator");
+        };
+        let lights = s.scene.light_context();
+        let mut wf = Wavefront::new(24 * 24, path, &s.scene);
+        let mut counters = Counters::default();
+        for index in 0..4 {
+            wf.trace_splat(
+                path,
+                &s.scene,
+                &s.camera,
+                (s.film.width, s.film.height),
+                &lights,
+                s.sampler.as_ref(),
+                (0, 0, 24, 24),
+                index,
+                &mut counters,
+                |_, _| {},
+            );
+        }
+        let (kernel, all) = (wf.kernel_vertices(), counters.vertices);
+        if !simd8_available() {
+            assert_eq!(kernel, 0);
+        } else if textured {
+            // The textured floor's vertices (most of them) are scalar.
+            assert!(kernel > 0 && kernel < all, "{kernel} of {all}");
+        } else {
+            assert_eq!(kernel, all, "every vertex in the kernel");
+        }
     }
 }

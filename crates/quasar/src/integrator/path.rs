@@ -13,7 +13,7 @@
 //! | `nee` | boolean | true: next-event estimation (light sampling) |
 //! | `mis` | string | `power`, `balance` or `off` ([`Mis`]) |
 //! | `light_sampler` | string | `uniform` or `power`: how NEE picks a light ([`LightSampler`]) |
-//! | `wavefront` | boolean | true: a tile's paths in lockstep, common shading eight lanes wide ([`super::wavefront`]; the same image bit for bit), where the scene has a diffuse surface (else path by path); false: path by path |
+//! | `wavefront` | boolean | true: a tile's paths in lockstep, common shading eight lanes wide ([`super::wavefront`]; the same image bit for bit), where the scene has a diffuse or smooth plastic surface (else path by path); false: path by path |
 //!
 //! With `nee` off, emitters count only when a BSDF-sampled ray hits them
 //! (delta lights are then invisible). With `mis` off, light sampling

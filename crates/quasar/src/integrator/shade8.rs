@@ -1,5 +1,8 @@
 //! Eight-lane shading of the common vertex for [`super::wavefront`]: a
-//! diffuse surface (constant or textured reflectance, one- or two-sided),
+//! diffuse surface (constant or textured reflectance, one- or two-sided)
+//! or smooth plastic with constant reflectances (its Fresnel terms lane by
+//! lane, the coating's reflection chosen per lane as `Plastic::sample`
+//! chooses it),
 //! next-event estimation (towards a mesh emitter sampled by area in the
 //! kernel; any other light's sample taken by the scalar code, the kernel
 //! doing the rest: delta lights weigh 1, lights at infinity get shadow
@@ -110,11 +113,13 @@ mod x86 {
         /// direction in the kernel), the roulette sample.
         u_dir: [Row; 2],
         u_rr: Row,
+        /// The lobe sample (plastic: specular or diffuse).
+        u_lobe: Row,
         /// The lanes' indices in the batch (their ray and path state are
         /// gathered from the batch's lanes, which keep them until `run`).
         lane: [u32; 8],
-        /// Per lane: `SAMPLED`, `LIGHT_OK`, `DELTA`, `INFINITE` (after the
-        /// rows, which stay 32-byte aligned).
+        /// Per lane: `SAMPLED`, `LIGHT_OK`, `DELTA`, `INFINITE`, `PLASTIC`
+        /// (after the rows, which stay 32-byte aligned).
         flags: [u8; 8],
     }
 
@@ -126,6 +131,9 @@ mod x86 {
     const DELTA: u8 = 4;
     /// It lies at infinity (the shadow ray has no end).
     const INFINITE: u8 = 8;
+    /// The surface is smooth plastic (its four rows of `Kernel::surfaces`
+    /// start at the lane's `surface`).
+    const PLASTIC: u8 = 16;
 
     thread_local! {
         /// Each thread's blocks, kept between renders (a block is 1.2 kB).
@@ -156,10 +164,11 @@ mod x86 {
         beta: Row3,
         pdf: Row,
         /// Bit k: lane k casts a shadow ray (to infinity); lane k's path
-        /// goes on.
+        /// goes on; its direction was a delta lobe's (plastic's coating).
         shadow: u32,
         infinite: u32,
         alive: u32,
+        delta: u32,
     }
 
     /// What the kernel knows of a shape's BSDF.
@@ -173,6 +182,10 @@ mod x86 {
         /// `flip` of both directions exactly: each product of the dot
         /// products changes sign, nothing is rounded differently).
         Diffuse { front: Side, back: Option<Side> },
+        /// Smooth plastic with constant reflectances (`Plastic`): four rows
+        /// of `Kernel::surfaces` from this one, `[ρ, q]`, `[ρ / (1 − ρ_int),
+        /// η]`, `[specular, 1 / η]`, `[η², specular sampling weight, 0, 0]`.
+        Plastic(u32),
     }
 
     /// Where a side's reflectance and survival probability come from.
@@ -247,6 +260,7 @@ mod x86 {
             let n_shapes = scene.shapes.len();
             let mut surfaces = vec![[0.0; 4]; n_shapes];
             let (mut diffuse, mut textured) = (Vec::new(), Vec::new());
+            let mut plastics: Vec<[[f32; 4]; 4]> = Vec::new();
             let mut side = |d: &Diffuse, front: &Diffuse, row: Option<usize>| match (
                 &d.reflectance,
                 &front.reflectance,
@@ -281,12 +295,33 @@ mod x86 {
                         front: side(front, front, Some(s)),
                         back: Some(side(back, front, None)),
                     }
+                } else if let Some(c) = scene
+                    .bsdfs
+                    .get(scene.shapes[s].bsdf as usize)
+                    .and_then(|b| b.as_plastic()?.kernel_constants())
+                {
+                    // Rows appended below (numbered among the plastics here).
+                    let (rho, k, sp) = (c.rho, c.k, c.specular);
+                    plastics.push([
+                        [rho.x, rho.y, rho.z, survival(it.rr, rho)],
+                        [k.x, k.y, k.z, c.eta],
+                        [sp.x, sp.y, sp.z, c.inv_eta],
+                        [c.eta2, c.specular_sampling_weight, 0.0, 0.0],
+                    ]);
+                    Surface::Plastic((plastics.len() - 1) as u32)
                 } else {
                     Surface::Other
                 };
                 diffuse.push(kind);
             }
-            // Without a diffuse surface no vertex would be admitted, and
+            let base = surfaces.len() as u32;
+            surfaces.extend(plastics.iter().flatten());
+            for kind in &mut diffuse {
+                if let Surface::Plastic(k) = kind {
+                    *k = base + 4 * *k;
+                }
+            }
+            // Without a diffuse or plastic surface no vertex would be admitted, and
             // the batch alone costs instructions (veach-mis: +2.5 %).
             if !diffuse.iter().any(|&k| k != Surface::Other) {
                 return None;
@@ -331,15 +366,16 @@ mod x86 {
             lane: &Lane,
             stream: &mut SampleStream,
         ) -> bool {
-            let Surface::Diffuse { front, back } = self.diffuse[its.shape as usize] else {
-                return false;
-            };
             let hit = &its.hit;
-            // `TwoSided`: the back side where `wi.z > 0` fails (the same
-            // dot product as `Frame::to_local`'s).
-            let (side, flip) = match back {
-                Some(back) if !((-lane.ray.d).dot(hit.shading.n) > 0.0) => (back, true),
-                _ => (front, false),
+            let (side, flip, plastic) = match self.diffuse[its.shape as usize] {
+                // `TwoSided`: the back side where `wi.z > 0` fails (the same
+                // dot product as `Frame::to_local`'s).
+                Surface::Diffuse {
+                    back: Some(back), ..
+                } if !((-lane.ray.d).dot(hit.shading.n) > 0.0) => (back, true, 0),
+                Surface::Diffuse { front, .. } => (front, false, 0),
+                Surface::Plastic(row) => (Side::Row(row), false, PLASTIC),
+                Surface::Other => return false,
             };
             let u = stream.next_bounce(dims::bounce(lane.st.depth));
             let k = self.count;
@@ -376,7 +412,7 @@ mod x86 {
                 b.inv_area[j] = shape.inv_area();
                 b.pmf[j] = pmf;
                 b.light[j] = li as u32;
-                b.flags[j] = 0;
+                b.flags[j] = plastic;
             } else {
                 let ls = chosen.and_then(|c| light_sample(scene, lights, c, hit.p, u.light_point));
                 if let Some((li, pmf, ls)) = ls {
@@ -388,12 +424,15 @@ mod x86 {
                     b.pmf[j] = pmf;
                     b.light[j] = li as u32;
                     let flag = |on: bool, f: u8| if on { f } else { 0 };
-                    b.flags[j] =
-                        SAMPLED | LIGHT_OK | flag(ls.delta, DELTA) | flag(ls.infinite, INFINITE);
+                    b.flags[j] = SAMPLED
+                        | LIGHT_OK
+                        | flag(ls.delta, DELTA)
+                        | flag(ls.infinite, INFINITE)
+                        | plastic;
                 } else {
                     // The emission table's last row, zero.
                     b.light[j] = (self.emission.len() - 1) as u32;
-                    b.flags[j] = SAMPLED;
+                    b.flags[j] = SAMPLED | plastic;
                 }
             }
             set(&mut b.p, hit.p);
@@ -407,6 +446,7 @@ mod x86 {
             b.u_dir[0][j] = u.bsdf_direction.x;
             b.u_dir[1][j] = u.bsdf_direction.y;
             b.u_rr[j] = u.russian_roulette;
+            b.u_lobe[j] = u.bsdf_lobe;
             self.admitted += 1;
             b.lane[j] = i;
             self.count += 1;
@@ -472,7 +512,7 @@ mod x86 {
                             eta: st.eta * 1.0,
                             depth: st.depth + 1,
                             index: st.index,
-                            prev_delta: false,
+                            prev_delta: out.delta >> j & 1 != 0,
                             prev_pdf: out.pdf[j],
                             prev_p: get(&block.p),
                         };
@@ -705,6 +745,53 @@ mod x86 {
         sel3(front, add3(p, offset), sub3(p, offset))
     }
 
+    /// A block's plastic lanes: their constants (the rows of
+    /// `Surface::Plastic`) and F(θi) and P(specular) at wi.
+    struct Plastic8 {
+        k: [V; 3],
+        specular: [V; 3],
+        eta: V,
+        inv_eta: V,
+        eta2: V,
+        f_i: V,
+        p_spec: V,
+    }
+
+    impl Plastic8 {
+        /// The scalar factor of `Plastic`'s diffuse term,
+        /// `(1 − F(θi)) (1 − F(θo)) / η²`.
+        #[inline(always)]
+        unsafe fn diffuse_factor(&self, f_o: V) -> V {
+            let one = splat(1.0);
+            div(mul(sub(one, self.f_i), sub(one, f_o)), self.eta2)
+        }
+    }
+
+    /// `fresnel_dielectric(cos_i, eta).0` for `cos_i ≥ 0` (from outside),
+    /// lane by lane (`inv_eta` is its `1 / eta`).
+    #[inline(always)]
+    unsafe fn fresnel_outside(cos_i: V, eta: V, inv_eta: V) -> V {
+        let (zero, one) = (splat(0.0), splat(1.0));
+        let cos_t2 = sub(one, mul(mul(inv_eta, inv_eta), sub(one, mul(cos_i, cos_i))));
+        let ci = abs(cos_i);
+        let ct = sqrt(fmax_c(cos_t2, 0.0));
+        let a_s = div(sub(ci, mul(eta, ct)), add(ci, mul(eta, ct)));
+        let a_p = div(sub(ct, mul(eta, ci)), add(ct, mul(eta, ci)));
+        let r = mul(splat(0.5), add(mul(a_s, a_s), mul(a_p, a_p)));
+        let r = sel(eq(eta, one), zero, sel(eq(ci, zero), one, r));
+        // `clamp(0, 1)` (r is not NaN where the lane is used).
+        fmax_c(fmin_c(r, 1.0), 0.0)
+    }
+
+    /// `Plastic::prob_specular`.
+    #[inline(always)]
+    unsafe fn prob_specular(f_i: V, ssw: V) -> V {
+        let one = splat(1.0);
+        let s = mul(f_i, ssw);
+        let d = mul(sub(one, f_i), sub(one, ssw));
+        div(s, add(s, d))
+    }
+
     /// `warp::sin_cos_quarter`, lane by lane (the same products and sums).
     #[inline(always)]
     unsafe fn sin_cos_quarter(a: V) -> (V, V) {
@@ -794,6 +881,37 @@ mod x86 {
         };
         let sampled = mask(SAMPLED);
         let infinite = mask(INFINITE);
+        // A plastic's three further rows, where the block has plastic
+        // lanes (masked gathers: only those lanes read them), and its
+        // Fresnel reflectance at wi.
+        let plastic = mask(PLASTIC);
+        let pl = (bits(plastic) != 0).then(|| {
+            let rows = _mm256_load_si256(b.surface.as_ptr() as *const __m256i);
+            let t = surfaces as *const f32;
+            let row = |k: i32| {
+                let i = _mm256_slli_epi32::<2>(_mm256_add_epi32(rows, _mm256_set1_epi32(k)));
+                [0, 1, 2, 3].map(|c| {
+                    V(_mm256_mask_i32gather_ps::<4>(
+                        _mm256_setzero_ps(),
+                        t.add(c),
+                        i,
+                        plastic.0,
+                    ))
+                })
+            };
+            let ([k0, k1, k2, eta], [s0, s1, s2, inv_eta], [eta2, ssw, _, _]) =
+                (row(1), row(2), row(3));
+            let f_i = fresnel_outside(wi[2], eta, inv_eta);
+            Plastic8 {
+                k: [k0, k1, k2],
+                specular: [s0, s1, s2],
+                eta,
+                inv_eta,
+                eta2,
+                f_i,
+                p_spec: prob_specular(f_i, ssw),
+            }
+        });
 
         // Next-event estimation towards a mesh emitter: the area sample as
         // solid angle (`area_to_solid_angle_dist`), then
@@ -822,8 +940,21 @@ mod x86 {
             M(_mm256_castsi256_ps(_mm256_set1_epi32(-1))),
             or(le(wi[2], zero), le(wo[2], zero)),
         );
-        let f = sel3(front, scale3(rho, mul(splat(FRAC_1_PI), wo[2])), [zero; 3]);
-        let bsdf_pdf = sel(front, mul(fmax_c(wo[2], 0.0), splat(FRAC_1_PI)), zero);
+        let mut f = scale3(rho, mul(splat(FRAC_1_PI), wo[2]));
+        let mut bsdf_pdf = mul(fmax_c(wo[2], 0.0), splat(FRAC_1_PI));
+        if let Some(pl) = &pl {
+            // `Plastic::eval` and `pdf`.
+            let f_o = fresnel_outside(wo[2], pl.eta, pl.inv_eta);
+            let fp = scale3(
+                scale3(pl.k, pl.diffuse_factor(f_o)),
+                mul(splat(FRAC_1_PI), wo[2]),
+            );
+            f = sel3(plastic, fp, f);
+            let pp = mul(sub(splat(1.0), pl.p_spec), bsdf_pdf);
+            bsdf_pdf = sel(plastic, pp, bsdf_pdf);
+        }
+        let f = sel3(front, f, [zero; 3]);
+        let bsdf_pdf = sel(front, bsdf_pdf, zero);
         let ok = and_not(ok, is_zero3(f));
         // The shadow ray (`spawn_ray_to`, or `spawn_ray` along the
         // direction to a light at infinity).
@@ -849,11 +980,28 @@ mod x86 {
         st3(scale3(mul3(mul3(beta, f), rad), s), &mut out.contrib);
         out.shadow = bits(ok);
 
-        // Direction sampling (`Diffuse::sample`).
-        let alive = M(_mm256_cmp_ps::<_CMP_NLE_UQ>(wi[2].0, zero.0));
-        let ws = cosine_hemisphere([ld(&b.u_dir[0]), ld(&b.u_dir[1])]);
-        let pdf_s = mul(fmax_c(ws[2], 0.0), splat(FRAC_1_PI));
-        let alive = and(alive, gt(pdf_s, zero));
+        // Direction sampling (`Diffuse::sample`, `Plastic::sample`).
+        let alive_wi = M(_mm256_cmp_ps::<_CMP_NLE_UQ>(wi[2].0, zero.0));
+        let mut ws = cosine_hemisphere([ld(&b.u_dir[0]), ld(&b.u_dir[1])]);
+        let mut pdf_s = mul(fmax_c(ws[2], 0.0), splat(FRAC_1_PI));
+        let mut alive = and(alive_wi, gt(pdf_s, zero));
+        let mut weight = rho;
+        out.delta = 0;
+        if let Some(pl) = &pl {
+            let one = splat(1.0);
+            // The coating's reflection where u_lobe < P(specular).
+            let spec = and(plastic, lt(ld(&b.u_lobe), pl.p_spec));
+            let w_spec = scale3(pl.specular, div(pl.f_i, pl.p_spec));
+            let f_o = fresnel_outside(ws[2], pl.eta, pl.inv_eta);
+            let w_diff = div3(scale3(pl.k, pl.diffuse_factor(f_o)), sub(one, pl.p_spec));
+            let pdf_d = mul(sub(one, pl.p_spec), pdf_s);
+            let alive_p = and(alive_wi, or(spec, gt(pdf_d, zero)));
+            weight = sel3(plastic, sel3(spec, w_spec, w_diff), weight);
+            pdf_s = sel(plastic, sel(spec, pl.p_spec, pdf_d), pdf_s);
+            alive = sel_m(plastic, alive_p, alive);
+            ws = sel3(spec, [neg(wi[0]), neg(wi[1]), wi[2]], ws);
+            out.delta = bits(spec);
+        }
         let ww = [
             add(
                 add(mul(frame[0][0], ws[0]), mul(frame[1][0], ws[1])),
@@ -868,12 +1016,11 @@ mod x86 {
                 mul(frame[2][2], ws[2]),
             ),
         ];
-        let mut nb = mul3(beta, rho);
+        let mut nb = mul3(beta, weight);
         st3(offset_origin(p, ng, ww), &mut out.o);
         st3(ww, &mut out.d);
         st(pdf_s, &mut out.pdf);
         // Russian roulette.
-        let mut alive = alive;
         if rr != RussianRoulette::Off {
             // depth + 1 >= rr_depth (unsigned).
             let d1 = _mm256_add_epi32(depth, _mm256_set1_epi32(1));

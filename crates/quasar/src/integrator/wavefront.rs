@@ -1,7 +1,7 @@
 //! The wavefront execution of the `path` integrator: the paths of one tile
 //! at one sample index advance together, one bounce a step, and the
-//! shading of the common case (a diffuse surface, under any light) runs
-//! eight paths at a time (`integrator/shade8.rs`). Films that splat and
+//! shading of the common case (a diffuse or smooth plastic surface, under
+//! any light) runs eight paths at a time (`integrator/shade8.rs`). Films that splat and
 //! films that draw each sample's offset from the filter are both served
 //! (`trace_splat`, `trace_pixels`).
 //!
@@ -92,7 +92,8 @@ impl<'a> Wavefront<'a> {
 
     /// Whether the eight-wide kernel runs: the CPU has AVX2 and FMA, the
     /// settings are those it implements, and the scene has a diffuse
-    /// surface (one- or two-sided, constant or textured). Without it the
+    /// surface (one- or two-sided, constant or textured) or a smooth
+    /// plastic with constant reflectances. Without it the
     /// lockstep batch only adds work, so the render loop then traces path
     /// by path (the same image).
     pub fn has_kernel(&self) -> bool {

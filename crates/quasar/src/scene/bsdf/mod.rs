@@ -110,6 +110,11 @@ pub trait Bsdf: Send + Sync + std::fmt::Debug {
     fn as_two_sided(&self) -> Option<&TwoSided> {
         None
     }
+    /// The BSDF as a [`Plastic`], if it is one (the wavefront's kernel
+    /// shades smooth plastic with constant reflectances).
+    fn as_plastic(&self) -> Option<&Plastic> {
+        None
+    }
     /// True when some parameter is a texture that varies over the surface,
     /// so the BSDF reads [`BsdfContext::uv`]. Where no BSDF of a shape does,
     /// the scene skips the shape's uv (a sphere's is an `atan2` and an

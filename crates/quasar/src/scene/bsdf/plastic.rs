@@ -103,6 +103,48 @@ impl Plastic {
     }
 }
 
+/// What the eight-lane kernel (`integrator/shade8.rs`) shades a plastic
+/// with: the values its formulas compute from the parameters alone, each
+/// rounded as there.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct PlasticConstants {
+    /// The base's albedo ρ (what Russian roulette by reflectance reads).
+    pub(crate) rho: Vec3,
+    /// ρ / (1 − ρ_int), per channel: the factor of [`Plastic`]'s diffuse term.
+    pub(crate) k: Vec3,
+    pub(crate) specular: Vec3,
+    pub(crate) eta: f32,
+    /// 1 / η and η², as `fresnel_dielectric` and the diffuse term form them.
+    pub(crate) inv_eta: f32,
+    pub(crate) eta2: f32,
+    pub(crate) specular_sampling_weight: f32,
+}
+
+impl Plastic {
+    /// The kernel's constants, where both reflectances are constant.
+    pub(crate) fn kernel_constants(&self) -> Option<PlasticConstants> {
+        let (Texture::Constant(rho), Texture::Constant(specular)) =
+            (&self.diffuse_reflectance, &self.specular_reflectance)
+        else {
+            return None;
+        };
+        let inner = if self.nonlinear {
+            *rho * self.fdr_int
+        } else {
+            Vec3::splat(self.fdr_int)
+        };
+        Some(PlasticConstants {
+            rho: *rho,
+            k: *rho / (Vec3::ONE - inner),
+            specular: *specular,
+            eta: self.eta,
+            inv_eta: 1.0 / self.eta,
+            eta2: self.eta * self.eta,
+            specular_sampling_weight: self.specular_sampling_weight,
+        })
+    }
+}
+
 /// Mitsuba's specular sampling weight s / (d + s) (½ when both are 0).
 pub(super) fn sampling_weight(d_mean: f32, s_mean: f32) -> f32 {
     if d_mean + s_mean > 0.0 {
@@ -171,5 +213,9 @@ impl Bsdf for Plastic {
 
     fn albedo(&self, ctx: &BsdfContext) -> Vec3 {
         self.diffuse_reflectance.eval(ctx.uv)
+    }
+
+    fn as_plastic(&self) -> Option<&Plastic> {
+        Some(self)
     }
 }
