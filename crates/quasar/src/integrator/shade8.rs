@@ -181,11 +181,16 @@ mod x86 {
         /// shading frame, the frame is flipped, which is `TwoSided`'s
         /// `flip` of both directions exactly: each product of the dot
         /// products changes sign, nothing is rounded differently).
-        Diffuse { front: Side, back: Option<Side> },
-        /// Smooth plastic with constant reflectances (`Plastic`): four rows
-        /// of `Kernel::surfaces` from this one, `[ρ, q]`, `[ρ / (1 − ρ_int),
+        ///
+        /// With `flags` `PLASTIC` (and `front` a row, no `back`): smooth
+        /// plastic with constant reflectances (`Plastic`), four rows of
+        /// `Kernel::surfaces` from `front`'s, `[ρ, q]`, `[ρ / (1 − ρ_int),
         /// η]`, `[specular, 1 / η]`, `[η², specular sampling weight, 0, 0]`.
-        Plastic(u32),
+        Diffuse {
+            front: Side,
+            back: Option<Side>,
+            flags: u8,
+        },
     }
 
     /// Where a side's reflectance and survival probability come from.
@@ -226,6 +231,8 @@ mod x86 {
         emission: Vec<[f32; 4]>,
         /// Vertices shaded so far.
         pub(crate) admitted: u64,
+        /// Some surface is plastic (`shade` leaves its code out otherwise).
+        plastic: bool,
         /// Lanes admitted this step (eight a block).
         count: usize,
     }
@@ -289,11 +296,13 @@ mod x86 {
                     Surface::Diffuse {
                         front: side(d, d, Some(s)),
                         back: None,
+                        flags: 0,
                     }
                 } else if let Some((front, back)) = two_sided() {
                     Surface::Diffuse {
                         front: side(front, front, Some(s)),
                         back: Some(side(back, front, None)),
+                        flags: 0,
                     }
                 } else if let Some(c) = scene
                     .bsdfs
@@ -308,7 +317,11 @@ mod x86 {
                         [sp.x, sp.y, sp.z, c.inv_eta],
                         [c.eta2, c.specular_sampling_weight, 0.0, 0.0],
                     ]);
-                    Surface::Plastic((plastics.len() - 1) as u32)
+                    Surface::Diffuse {
+                        front: Side::Row((plastics.len() - 1) as u32),
+                        back: None,
+                        flags: PLASTIC,
+                    }
                 } else {
                     Surface::Other
                 };
@@ -317,10 +330,16 @@ mod x86 {
             let base = surfaces.len() as u32;
             surfaces.extend(plastics.iter().flatten());
             for kind in &mut diffuse {
-                if let Surface::Plastic(k) = kind {
+                if let Surface::Diffuse {
+                    front: Side::Row(k),
+                    flags: PLASTIC,
+                    ..
+                } = kind
+                {
                     *k = base + 4 * *k;
                 }
             }
+            let plastic = !plastics.is_empty();
             // Without a diffuse or plastic surface no vertex would be admitted, and
             // the batch alone costs instructions (veach-mis: +2.5 %).
             if !diffuse.iter().any(|&k| k != Surface::Other) {
@@ -341,6 +360,7 @@ mod x86 {
                 radiance_threshold: it.radiance_threshold,
                 blocks,
                 admitted: 0,
+                plastic,
                 count: 0,
             })
         }
@@ -367,15 +387,19 @@ mod x86 {
             stream: &mut SampleStream,
         ) -> bool {
             let hit = &its.hit;
-            let (side, flip, plastic) = match self.diffuse[its.shape as usize] {
-                // `TwoSided`: the back side where `wi.z > 0` fails (the same
-                // dot product as `Frame::to_local`'s).
-                Surface::Diffuse {
-                    back: Some(back), ..
-                } if !((-lane.ray.d).dot(hit.shading.n) > 0.0) => (back, true, 0),
-                Surface::Diffuse { front, .. } => (front, false, 0),
-                Surface::Plastic(row) => (Side::Row(row), false, PLASTIC),
-                Surface::Other => return false,
+            let Surface::Diffuse {
+                front,
+                back,
+                flags: plastic,
+            } = self.diffuse[its.shape as usize]
+            else {
+                return false;
+            };
+            // `TwoSided`: the back side where `wi.z > 0` fails (the same
+            // dot product as `Frame::to_local`'s).
+            let (side, flip) = match back {
+                Some(back) if !((-lane.ray.d).dot(hit.shading.n) > 0.0) => (back, true),
+                _ => (front, false),
             };
             let u = stream.next_bounce(dims::bounce(lane.st.depth));
             let k = self.count;
@@ -475,6 +499,7 @@ mod x86 {
                 last.lane[n % 8..].fill(0);
                 last.light[n % 8..].fill(0);
                 last.surface[n % 8..].fill(0);
+                last.flags[n % 8..].fill(0);
             }
             let settings = (self.radiance_threshold, self.rr, self.rr_depth);
             let tables = (self.surfaces.as_ptr(), self.emission.as_ptr());
@@ -482,7 +507,13 @@ mod x86 {
                 // SAFETY: the kernel exists only where AVX2 and FMA were
                 // detected (`Kernel::new`); the block's lane indices are
                 // below `lanes.len()`.
-                unsafe { shade(block, lanes.as_ptr(), tables, settings, &mut out) };
+                unsafe {
+                    if self.plastic {
+                        shade::<true>(block, lanes.as_ptr(), tables, settings, &mut out)
+                    } else {
+                        shade::<false>(block, lanes.as_ptr(), tables, settings, &mut out)
+                    }
+                };
                 for j in 0..(n - bi * 8).min(8) {
                     let i = block.lane[j] as usize;
                     let lane = &mut lanes[i];
@@ -831,8 +862,10 @@ mod x86 {
     /// code it follows is `path::Tracer::scatter_with` with
     /// `AreaLight::sample_li`, `Shape::sample_from`'s area case, the
     /// diffuse BSDF and `spawn_ray`/`spawn_ray_to`).
+    /// `WITH_PLASTIC`: the scene has plastic surfaces (without, their
+    /// code is left out).
     #[target_feature(enable = "avx2,fma")]
-    unsafe fn shade(
+    unsafe fn shade<const WITH_PLASTIC: bool>(
         b: &Block,
         lanes: *const Lane,
         (surfaces, emission): (*const [f32; 4], *const [f32; 4]),
@@ -885,7 +918,7 @@ mod x86 {
         // lanes (masked gathers: only those lanes read them), and its
         // Fresnel reflectance at wi.
         let plastic = mask(PLASTIC);
-        let pl = (bits(plastic) != 0).then(|| {
+        let pl = (WITH_PLASTIC && bits(plastic) != 0).then(|| {
             let rows = _mm256_load_si256(b.surface.as_ptr() as *const __m256i);
             let t = surfaces as *const f32;
             let row = |k: i32| {

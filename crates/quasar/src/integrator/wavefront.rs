@@ -154,8 +154,11 @@ impl<'a> Wavefront<'a> {
         });
     }
 
-    /// [`Self::trace_splat`] (no filter) or [`Self::trace_pixels`].
+    /// [`Self::trace_splat`] (no filter) or [`Self::trace_pixels`]
+    /// (inlined into each: out of line it cost the Cornell box 2 % more
+    /// instructions).
     #[allow(clippy::type_complexity)]
+    #[inline(always)]
     fn trace(
         &mut self,
         (it, scene, camera, film_size, lights, sampler): (
