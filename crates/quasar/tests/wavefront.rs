@@ -74,6 +74,38 @@ fn render_with(s: &LoadedScene, wavefront: bool, spp: u32, threads: usize) -> Fi
         .0
 }
 
+/// Traces the pixels `tile` at the sample indices `indices` with the
+/// wavefront (its kernel where the CPU has it): (vertices the kernel
+/// shaded, all vertices, rays, paths handed back).
+fn trace_tile(
+    s: &LoadedScene,
+    tile: (u32, u32, u32, u32),
+    indices: std::ops::Range<u32>,
+) -> (u64, u64, u64, usize) {
+    let Integrator::Path(path) = &s.integrator else {
+        panic!("the path integrator");
+    };
+    let lights = s.scene.light_context();
+    let mut wf = Wavefront::new((tile.2 * tile.3) as usize, path, &s.scene);
+    let mut counters = Counters::default();
+    let mut n = 0;
+    for index in indices {
+        wf.trace_splat(
+            path,
+            &s.scene,
+            &s.camera,
+            (s.film.width, s.film.height),
+            &lights,
+            s.sampler.as_ref(),
+            tile,
+            index,
+            &mut counters,
+            |_, _| n += 1,
+        );
+    }
+    (wf.kernel_vertices(), counters.vertices, counters.rays, n)
+}
+
 /// The wavefront film at 1 and 2 threads equals the scalar one, bit for
 /// bit, and is not empty.
 fn assert_same(name: &str, s: &LoadedScene, spp: u32) {
@@ -151,33 +183,13 @@ fn mixed_scenes_are_bit_identical() {
 #[test]
 fn cornell_box_takes_the_kernel() {
     let s = load_cornell_box(&LoadOptions::default()).unwrap();
-    let Integrator::Path(path) = &s.integrator else {
-        panic!("the Cornell box uses the path integrator");
-    };
-    let lights = s.scene.light_context();
-    let mut wf = Wavefront::new(16 * 16, path, &s.scene);
-    let mut counters = Counters::default();
-    let mut n = 0;
-    wf.trace_splat(
-        path,
-        &s.scene,
-        &s.camera,
-        (s.film.width, s.film.height),
-        &lights,
-        s.sampler.as_ref(),
-        (120, 120, 16, 16),
-        0,
-        &mut counters,
-        |_, _| n += 1,
-    );
+    let (kernel, _, rays, n) = trace_tile(&s, (120, 120, 16, 16), 0..1);
     assert_eq!(n, 256);
-    let kernel = wf.kernel_vertices();
     let simd = simd8_available();
     if simd {
         assert!(
             kernel > 256,
-            "only {kernel} vertices in the kernel, {} rays",
-            counters.rays
+            "only {kernel} vertices in the kernel, {rays} rays"
         );
     } else {
         assert_eq!(kernel, 0);
@@ -457,27 +469,7 @@ fn smooth_plastic_is_bit_identical_and_takes_the_kernel() {
             assert_same(&format!("plastic, textured {textured}, {opts:?}"), &s, 3);
         }
         s.integrator = base;
-        let Integrator::Path(path) = &s.integrator else {
-            panic!("the path integrator");
-        };
-        let lights = s.scene.light_context();
-        let mut wf = Wavefront::new(24 * 24, path, &s.scene);
-        let mut counters = Counters::default();
-        for index in 0..4 {
-            wf.trace_splat(
-                path,
-                &s.scene,
-                &s.camera,
-                (s.film.width, s.film.height),
-                &lights,
-                s.sampler.as_ref(),
-                (0, 0, 24, 24),
-                index,
-                &mut counters,
-                |_, _| {},
-            );
-        }
-        let (kernel, all) = (wf.kernel_vertices(), counters.vertices);
+        let (kernel, all, ..) = trace_tile(&s, (0, 0, 24, 24), 0..4);
         if !simd8_available() {
             assert_eq!(kernel, 0);
         } else if textured {
