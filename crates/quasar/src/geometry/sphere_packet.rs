@@ -139,6 +139,14 @@ impl SpherePacket {
             _mm_add_ps(oz, _mm_mul_ps(s, dz)),
         );
         let disc = _mm_mul_ps(_mm_set1_ps(a), _mm_sub_ps(r2, dot(lx, ly, lz, lx, ly, lz)));
+        // Most rays that reach a packet miss all its spheres: then, as the
+        // scalar test stops at a negative discriminant, so does this, before
+        // the square root and the division (the answer is ∞ either way).
+        let (zero, inf) = (_mm_setzero_ps(), _mm_set1_ps(f32::INFINITY));
+        let any = _mm_cmpge_ps(disc, zero);
+        if _mm_movemask_ps(any) == 0 {
+            return [f32::INFINITY; LANES];
+        }
         // sqrt(disc).copysign(b)
         let root = _mm_or_ps(_mm_andnot_ps(sign, _mm_sqrt_ps(disc)), _mm_and_ps(sign, b));
         let q = _mm_add_ps(b, root);
@@ -156,14 +164,10 @@ impl SpherePacket {
         let swap = _mm_cmplt_ps(t_large, t_small);
         let t0 = sel(swap, t_large, t_small);
         let t1 = sel(swap, t_small, t_large);
-        let (zero, tm, inf) = (
-            _mm_setzero_ps(),
-            _mm_set1_ps(t_max),
-            _mm_set1_ps(f32::INFINITY),
-        );
+        let tm = _mm_set1_ps(t_max);
         let inside = |t: __m128| _mm_and_ps(_mm_cmpgt_ps(t, zero), _mm_cmplt_ps(t, tm));
         let hit = sel(inside(t0), t0, sel(inside(t1), t1, inf));
-        let hit = sel(_mm_cmpge_ps(disc, zero), hit, inf);
+        let hit = sel(any, hit, inf);
         let mut t = [0.0; LANES];
         _mm_storeu_ps(t.as_mut_ptr(), hit);
         t
