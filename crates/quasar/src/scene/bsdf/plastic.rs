@@ -107,6 +107,7 @@ impl Plastic {
 /// with: the values its formulas compute from the parameters alone, each
 /// rounded as there.
 #[derive(Clone, Copy, Debug)]
+#[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
 pub(crate) struct PlasticConstants {
     /// The base's albedo ρ (what Russian roulette by reflectance reads).
     pub(crate) rho: Vec3,
@@ -121,7 +122,9 @@ pub(crate) struct PlasticConstants {
 }
 
 impl Plastic {
-    /// The kernel's constants, where both reflectances are constant.
+    /// The kernel's constants, where both reflectances are constant (the
+    /// kernel exists on x86-64 only).
+    #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
     pub(crate) fn kernel_constants(&self) -> Option<PlasticConstants> {
         let (Texture::Constant(rho), Texture::Constant(specular)) =
             (&self.diffuse_reflectance, &self.specular_reflectance)
