@@ -130,31 +130,48 @@ fn assert_same(name: &str, s: &LoadedScene, spp: u32) {
     }
 }
 
+/// [`assert_same`] once for each set of integrator properties in
+/// `options` (each applied to the scene's own settings, which are put back
+/// afterwards).
+fn assert_same_with(name: &str, s: &mut LoadedScene, spp: u32, options: &[&[(&str, &str)]]) {
+    let base = s.integrator.clone();
+    for opts in options {
+        s.integrator = base.clone();
+        for (k, v) in *opts {
+            s.integrator.set(k, v).unwrap();
+        }
+        assert_same(&format!("{name} {opts:?}"), s, spp);
+    }
+    s.integrator = base;
+}
+
+/// The scene's own settings, then Russian roulette by reflectance from the
+/// first bounce.
+const BOTH_ROULETTES: &[&[(&str, &str)]] = &[&[], &[("rr", "reflectance"), ("rr_depth", "1")]];
+
 #[test]
 fn cornell_box_is_bit_identical() {
     let mut s = cropped(load_cornell_box(&LoadOptions::default()).unwrap(), 48);
     assert_same("cornell", &s, 3);
     set_sampler(&mut s, "sobol", 4);
     assert_same("cornell sobol", &s, 4);
-    let base = s.integrator.clone();
-    for opts in [
-        &[("rr", "reflectance"), ("rr_depth", "1")][..],
-        &[("light_sampler", "power"), ("max_depth", "4")],
+    assert_same_with(
+        "cornell",
+        &mut s,
+        2,
         &[
-            ("rr", "off"),
-            ("max_depth", "5"),
-            ("radiance_threshold", "0.05"),
+            &[("rr", "reflectance"), ("rr_depth", "1")],
+            &[("light_sampler", "power"), ("max_depth", "4")],
+            &[
+                ("rr", "off"),
+                ("max_depth", "5"),
+                ("radiance_threshold", "0.05"),
+            ],
+            &[("mis", "balance"), ("hide_emitters", "true")],
+            &[("hemisphere", "uniform")],
+            &[("nee", "off")],
         ],
-        &[("mis", "balance"), ("hide_emitters", "true")],
-        &[("hemisphere", "uniform")],
-        &[("nee", "off")],
-    ] {
-        s.integrator = base.clone();
-        for (k, v) in opts {
-            s.integrator.set(k, v).unwrap();
-        }
-        assert_same(&format!("cornell {opts:?}"), &s, 2);
-    }
+    );
 }
 
 #[test]
@@ -405,14 +422,7 @@ fn two_sided_textured_surfaces_are_bit_identical() {
   <emitter type="constant"><rgb name="radiance" value="0.2"/></emitter>
 </scene>"#;
     let mut s = load_scene_str(xml, std::path::Path::new("."), &LoadOptions::default()).unwrap();
-    let base = s.integrator.clone();
-    for opts in [&[][..], &[("rr", "reflectance"), ("rr_depth", "1")]] {
-        s.integrator = base.clone();
-        for (k, v) in opts {
-            s.integrator.set(k, v).unwrap();
-        }
-        assert_same(&format!("two-sided cards {opts:?}"), &s, 3);
-    }
+    assert_same_with("two-sided cards", &mut s, 3, BOTH_ROULETTES);
 }
 
 /// Smooth plastic takes the kernel (constant reflectances: the default,
@@ -460,15 +470,8 @@ fn smooth_plastic_is_bit_identical_and_takes_the_kernel() {
             &LoadOptions::default(),
         )
         .unwrap();
-        let base = s.integrator.clone();
-        for opts in [&[][..], &[("rr", "reflectance"), ("rr_depth", "1")]] {
-            s.integrator = base.clone();
-            for (k, v) in opts {
-                s.integrator.set(k, v).unwrap();
-            }
-            assert_same(&format!("plastic, textured {textured}, {opts:?}"), &s, 3);
-        }
-        s.integrator = base;
+        let name = format!("plastic, textured {textured},");
+        assert_same_with(&name, &mut s, 3, BOTH_ROULETTES);
         let (kernel, all, ..) = trace_tile(&s, (0, 0, 24, 24), 0..4);
         if !simd8_available() {
             assert_eq!(kernel, 0);

@@ -776,8 +776,8 @@ mod x86 {
         sel3(front, add3(p, offset), sub3(p, offset))
     }
 
-    /// A block's plastic lanes: their constants (the rows of
-    /// `Surface::Plastic`) and F(θi) and P(specular) at wi.
+    /// A block's plastic lanes: their constants (the rows of a plastic's
+    /// `Surface::Diffuse`) and F(θi) and P(specular) at wi.
     struct Plastic8 {
         k: [V; 3],
         specular: [V; 3],
@@ -826,17 +826,14 @@ mod x86 {
     /// `warp::sin_cos_quarter`, lane by lane (the same products and sums).
     #[inline(always)]
     unsafe fn sin_cos_quarter(a: V) -> (V, V) {
+        use crate::sampling::warp::{COS_QUARTER, SIN_QUARTER};
         let z = mul(a, a);
-        let ps = sub(
-            mul(add(mul(splat(-1.951_529_6e-4), z), splat(8.332_161e-3)), z),
-            splat(1.666_665_5e-1),
+        let horner = |k: [f32; 3]| add(mul(add(mul(splat(k[0]), z), splat(k[1])), z), splat(k[2]));
+        let s = add(mul(mul(horner(SIN_QUARTER), z), a), a);
+        let c = add(
+            sub(mul(mul(horner(COS_QUARTER), z), z), mul(splat(0.5), z)),
+            splat(1.0),
         );
-        let s = add(mul(mul(ps, z), a), a);
-        let pc = add(
-            mul(sub(mul(splat(2.443_315_7e-5), z), splat(1.388_731_6e-3)), z),
-            splat(4.166_664_6e-2),
-        );
-        let c = add(sub(mul(mul(pc, z), z), mul(splat(0.5), z)), splat(1.0));
         (s, c)
     }
 

@@ -40,11 +40,20 @@ pub fn square_to_uniform_disk_concentric(u: Vec2) -> Vec2 {
 /// unit test checks 2 · 2⁻²⁴).
 #[inline(always)]
 pub fn sin_cos_quarter(a: f32) -> (f32, f32) {
+    let ([s0, s1, s2], [c0, c1, c2]) = (SIN_QUARTER, COS_QUARTER);
     let z = a * a;
-    let s = ((-1.951_529_6e-4 * z + 8.332_161e-3) * z - 1.666_665_5e-1) * z * a + a;
-    let c = ((2.443_315_7e-5 * z - 1.388_731_6e-3) * z + 4.166_664_6e-2) * z * z - 0.5 * z + 1.0;
+    let s = ((s0 * z + s1) * z + s2) * z * a + a;
+    let c = ((c0 * z + c1) * z + c2) * z * z - 0.5 * z + 1.0;
     (s, c)
 }
+
+/// The coefficients of [`sin_cos_quarter`]'s polynomials, highest power
+/// first: sin a = a + a z (s₂ + z (s₁ + z s₀)), cos a = 1 − z / 2 +
+/// z² (c₂ + z (c₁ + z c₀)), z = a². Shared with the eight-lane kernel's copy
+/// of the evaluation, which must round alike.
+pub(crate) const SIN_QUARTER: [f32; 3] = [-1.951_529_6e-4, 8.332_161e-3, -1.666_665_5e-1];
+/// See [`SIN_QUARTER`].
+pub(crate) const COS_QUARTER: [f32; 3] = [2.443_315_7e-5, -1.388_731_6e-3, 4.166_664_6e-2];
 
 /// Density of [`square_to_uniform_disk_concentric`] per unit area.
 #[inline]

@@ -266,7 +266,9 @@ impl EnvironmentMap {
         // luminance interpolated at the sampled (u, cos θ) position over
         // ∫L dω, the very density `square_to_bilinear` drew from. Both are
         // continuous across patches, so they equal `eval_pdf(d)` up to the
-        // rounding of `d` (a relative 1e-6 or so; `tests/envmap_bits.rs`).
+        // rounding of `d`, which `atan2` and, near the poles, `acos`
+        // amplify (at most 9.1e-4 relative on matpreview's 512-wide map;
+        // `tests/envmap_bits.rs`).
         let y = cos_theta.acos() / PI * (self.height - 1) as i32 as f32;
         let fy = (y - j as i32 as f32).clamp(0.0, 1.0);
         let radiance = bilinear_radiance(&corners, f.x, fy);
