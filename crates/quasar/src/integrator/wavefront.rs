@@ -60,6 +60,10 @@ pub struct Wavefront<'a> {
     /// the film, whose lane traces nothing).
     pos: Vec<Vec2>,
     weight: Vec<f32>,
+    /// The camera samples (film position in [0, 1]², lens) and their rays.
+    film_pos: Vec<Vec2>,
+    lens: Vec<Vec2>,
+    rays: Vec<Ray>,
     active: Vec<u32>,
     next: Vec<u32>,
     kernel: Option<Kernel>,
@@ -84,6 +88,9 @@ impl<'a> Wavefront<'a> {
             lanes: Vec::with_capacity(n),
             pos: Vec::with_capacity(n),
             weight: Vec::with_capacity(n),
+            film_pos: Vec::with_capacity(n),
+            lens: Vec::with_capacity(n),
+            rays: Vec::with_capacity(n),
             active: Vec::with_capacity(n),
             next: Vec::with_capacity(n),
             kernel,
@@ -178,6 +185,9 @@ impl<'a> Wavefront<'a> {
         let scale = Vec2::new(1.0 / film_size.0 as f32, 1.0 / film_size.1 as f32);
         self.streams.clear();
         self.lanes.clear();
+        self.film_pos.clear();
+        self.lens.clear();
+        self.rays.clear();
         self.pos.clear();
         self.weight.clear();
         self.active.clear();
@@ -202,21 +212,24 @@ impl<'a> Wavefront<'a> {
                 };
                 let lens = stream.next_2d();
                 stream.seek(dims::CAMERA);
-                let ray = camera.generate_ray(film_pos, lens);
                 // Off the film nothing is traced (radiance and weight 0).
                 if it.max_depth != 0 && on {
-                    self.active.push(self.lanes.len() as u32);
+                    self.active.push(self.streams.len() as u32);
                 }
-                self.lanes.push(Lane {
-                    ray,
-                    st: PathState::camera(&ray),
-                    l: Vec3::ZERO,
-                });
+                self.film_pos.push(film_pos);
+                self.lens.push(lens);
                 self.streams.push(stream);
                 self.pos.push(pos);
                 self.weight.push(weight);
             }
         }
+        // The camera rays, eight at a time.
+        camera.generate_rays(&self.film_pos, &self.lens, &mut self.rays);
+        self.lanes.extend(self.rays.iter().map(|ray| Lane {
+            ray: *ray,
+            st: PathState::camera(ray),
+            l: Vec3::ZERO,
+        }));
         let max_depth = if it.max_depth < 0 {
             u32::MAX
         } else {

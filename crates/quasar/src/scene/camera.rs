@@ -120,6 +120,96 @@ impl Camera {
     }
 }
 
+impl Camera {
+    /// [`Camera::generate_ray`] for the film positions `film`, appended to
+    /// `out`: a pinhole camera's rays eight at a time where the CPU has
+    /// AVX (the same IEEE operations lane by lane, so the same rays, bit
+    /// for bit), every other ray (a thin lens, the last few) one by one.
+    /// A camera ray costs its chain of three square roots and four
+    /// divisions, which eight lanes share.
+    pub fn generate_rays(&self, film: &[Vec2], lens: &[Vec2], out: &mut Vec<Ray>) {
+        debug_assert_eq!(film.len(), lens.len());
+        let mut done = 0;
+        #[cfg(target_arch = "x86_64")]
+        if self.aperture_radius <= 0.0 && std::arch::is_x86_feature_detected!("avx") {
+            for chunk in film.chunks_exact(8) {
+                // SAFETY: the CPU has AVX.
+                out.extend_from_slice(&unsafe { self.pinhole_rays_avx(chunk.try_into().unwrap()) });
+            }
+            done = film.len() / 8 * 8;
+        }
+        for (&f, &l) in film[done..].iter().zip(&lens[done..]) {
+            out.push(self.generate_ray(f, l));
+        }
+    }
+
+    /// Eight pinhole rays: `generate_ray`'s operations (glam's `normalize`
+    /// is a product by `1 / length`, `Affine3A`'s products sum x, y, z
+    /// columns in that order) on eight lanes, without FMA contraction.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    unsafe fn pinhole_rays_avx(&self, film: &[Vec2; 8]) -> [Ray; 8] {
+        use std::arch::x86_64::*;
+        let splat = |v: f32| _mm256_set1_ps(v);
+        let lanes = |f: &dyn Fn(Vec2) -> f32| {
+            let v = film.map(f);
+            _mm256_loadu_ps(v.as_ptr())
+        };
+        let (fx, fy) = (lanes(&|f| f.x), lanes(&|f| f.y));
+        let (one, two) = (splat(1.0), splat(2.0));
+        let tan = splat(self.tan_half_fov_x);
+        let nx = _mm256_mul_ps(_mm256_sub_ps(one, _mm256_mul_ps(two, fx)), tan);
+        let ny = _mm256_div_ps(
+            _mm256_mul_ps(_mm256_sub_ps(one, _mm256_mul_ps(two, fy)), tan),
+            splat(self.aspect),
+        );
+        // near = (nx, ny, 1).normalize().
+        let dot = _mm256_add_ps(
+            _mm256_add_ps(_mm256_mul_ps(nx, nx), _mm256_mul_ps(ny, ny)),
+            _mm256_mul_ps(one, one),
+        );
+        let inv = _mm256_div_ps(one, _mm256_sqrt_ps(dot));
+        let (dx, dy, dz) = (
+            _mm256_mul_ps(nx, inv),
+            _mm256_mul_ps(ny, inv),
+            _mm256_mul_ps(one, inv),
+        );
+        let inv_z = _mm256_div_ps(one, dz);
+        let near_t = _mm256_mul_ps(splat(self.near_clip), inv_z);
+        let far_t = _mm256_mul_ps(splat(self.far_clip), inv_z);
+        let m = &self.to_world.matrix3;
+        let v = |c: usize| {
+            let (x, y, z) = (m.x_axis[c], m.y_axis[c], m.z_axis[c]);
+            _mm256_add_ps(
+                _mm256_add_ps(_mm256_mul_ps(splat(x), dx), _mm256_mul_ps(splat(y), dy)),
+                _mm256_mul_ps(splat(z), dz),
+            )
+        };
+        let (vx, vy, vz) = (v(0), v(1), v(2));
+        let stretch = _mm256_sqrt_ps(_mm256_add_ps(
+            _mm256_add_ps(_mm256_mul_ps(vx, vx), _mm256_mul_ps(vy, vy)),
+            _mm256_mul_ps(vz, vz),
+        ));
+        let inv_v = _mm256_div_ps(one, stretch);
+        let d = [vx, vy, vz].map(|c| _mm256_mul_ps(c, inv_v));
+        let o = self.to_world.transform_point3(Vec3::ZERO);
+        let off = _mm256_mul_ps(near_t, stretch);
+        let t_max = _mm256_mul_ps(_mm256_sub_ps(far_t, near_t), stretch);
+        let row = |v: __m256| {
+            let mut a = [0.0f32; 8];
+            _mm256_storeu_ps(a.as_mut_ptr(), v);
+            a
+        };
+        let o = [0, 1, 2].map(|c| row(_mm256_add_ps(splat(o[c]), _mm256_mul_ps(d[c], off))));
+        let (d, t_max) = (d.map(row), row(t_max));
+        std::array::from_fn(|j| Ray {
+            o: Vec3::new(o[0][j], o[1][j], o[2][j]),
+            d: Vec3::new(d[0][j], d[1][j], d[2][j]),
+            t_max: t_max[j],
+        })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -187,5 +277,64 @@ mod tests {
         };
         let r = pinhole.generate_ray(film, Vec2::ZERO);
         assert!((r.at((7.0 - r.o.z) / r.d.z) - points[0]).length() < 1e-4);
+    }
+
+    /// The batched rays are `generate_ray`'s bit for bit: pinhole cameras
+    /// with rotated, scaled and sheared frames, near clips and aspects,
+    /// batches that are not multiples of eight, and a thin lens (scalar).
+    #[test]
+    fn batched_rays_are_the_single_rays() {
+        use crate::sampling::pcg32::Pcg32;
+        use glam::Quat;
+        let mut rng = Pcg32::new(7, 3);
+        let frames = [
+            Affine3A::IDENTITY,
+            Affine3A::from_scale_rotation_translation(
+                Vec3::new(1.0, 1.0, 1.0),
+                Quat::from_euler(glam::EulerRot::YXZ, 2.3, -0.4, 0.1),
+                Vec3::new(2.8, 1.3, 3.4),
+            ),
+            Affine3A::from_scale_rotation_translation(
+                Vec3::new(-1.0, 2.5, 0.3),
+                Quat::from_euler(glam::EulerRot::XYZ, 0.7, 1.9, -2.2),
+                Vec3::new(-278.0, 273.0, -800.0),
+            ),
+            Affine3A::from_cols_array(&[
+                1.0, 0.2, 0.0, 0.3, 1.0, 0.1, 0.0, -0.4, 1.0, 5.0, -6.0, 7.0,
+            ]),
+        ];
+        for (i, &to_world) in frames.iter().enumerate() {
+            for (aperture, n) in [(0.0, 61), (0.0, 8), (0.0, 3), (0.05, 19)] {
+                let cam = Camera {
+                    to_world,
+                    tan_half_fov_x: 0.3 + 0.4 * i as f32,
+                    aspect: [1.0, 4.0 / 3.0, 0.7, 16.0 / 9.0][i],
+                    near_clip: [0.0, 0.01, 1e-3, 2.5][i],
+                    far_clip: [1e4, 100.0, 1e30, 50.0][i],
+                    aperture_radius: aperture,
+                    focus_distance: 3.0,
+                };
+                let film: Vec<Vec2> = (0..n)
+                    .map(|_| Vec2::new(rng.next_f32(), rng.next_f32()))
+                    .collect();
+                let lens: Vec<Vec2> = (0..n)
+                    .map(|_| Vec2::new(rng.next_f32(), rng.next_f32()))
+                    .collect();
+                let mut rays = Vec::new();
+                cam.generate_rays(&film, &lens, &mut rays);
+                assert_eq!(rays.len(), n);
+                for ((r, &f), &l) in rays.iter().zip(&film).zip(&lens) {
+                    let s = cam.generate_ray(f, l);
+                    let bits = |r: &Ray| {
+                        [r.o.to_array(), r.d.to_array(), [r.t_max; 3]].map(|a| a.map(f32::to_bits))
+                    };
+                    assert_eq!(
+                        bits(r),
+                        bits(&s),
+                        "frame {i}, film {f}, aperture {aperture}"
+                    );
+                }
+            }
+        }
     }
 }
