@@ -47,6 +47,9 @@ impl Kernel {
         None
     }
     pub(crate) fn begin(&mut self) {}
+    pub(crate) fn is_full(&self) -> bool {
+        false
+    }
     pub(crate) fn admit(
         &mut self,
         _: &Scene,
@@ -122,6 +125,9 @@ mod x86 {
         /// (after the rows, which stay 32-byte aligned).
         flags: [u8; 8],
     }
+
+    /// Lanes admitted before the kernel runs them (`Kernel::is_full`).
+    const FLUSH_LANES: usize = 32;
 
     /// The scalar code took the light sample (in `wl`, `rad`, `pdf`).
     const SAMPLED: u8 = 1;
@@ -369,6 +375,16 @@ mod x86 {
         pub(crate) fn begin(&mut self) {
             self.count = 0;
             self.surfaces.truncate(self.fixed_rows);
+        }
+
+        /// Whether the admitted lanes fill `FLUSH_LANES`: the caller then
+        /// runs them and begins anew, so that the blocks the kernel reads
+        /// are the few just written, still in the L1 cache (a tile's 32
+        /// blocks, 1.2 kB each, would not fit it). Each lane's operations
+        /// and their order are the same however the lanes are grouped.
+        #[inline(always)]
+        pub(crate) fn is_full(&self) -> bool {
+            self.count == FLUSH_LANES
         }
 
         /// Takes lane `i` (at the hit `its`) into the kernel if its vertex

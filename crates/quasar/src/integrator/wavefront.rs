@@ -256,6 +256,10 @@ impl<'a> Wavefront<'a> {
                 };
                 if let Some(k) = &mut self.kernel {
                     if k.admit(scene, lights, i, &its, lane, t.stream) {
+                        if k.is_full() {
+                            k.run(scene, &mut self.lanes, &mut self.next, counters);
+                            k.begin();
+                        }
                         continue;
                     }
                 }
