@@ -61,7 +61,15 @@ impl Kernel {
     ) -> bool {
         false
     }
-    pub(crate) fn run(&mut self, _: &Scene, _: &mut [Lane], _: &mut Vec<u32>, _: &mut Counters) {}
+    pub(crate) fn run(
+        &mut self,
+        _: &Scene,
+        _: &LightContext,
+        _: &mut [Lane],
+        _: &mut Vec<u32>,
+        _: &mut Counters,
+    ) {
+    }
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -241,6 +249,26 @@ mod x86 {
         plastic: bool,
         /// Lanes admitted this step (eight a block).
         count: usize,
+        /// Per light: it is an environment map (whose samples are taken
+        /// in batches, `Deferred`).
+        envmap: Vec<bool>,
+        /// The admitted lanes whose environment-map sample is still to be
+        /// taken (at the start of `run`), and their cells.
+        deferred: Vec<Deferred>,
+        cells: Vec<crate::scene::light::EnvCell>,
+    }
+
+    /// An admitted lane's environment-map sample, taken in `run` with the
+    /// others of the batch: the map's tables are megabytes, and a sample
+    /// reads a guide entry and then its cell's texels, two cache misses
+    /// that a loop over one sample at a time cannot overlap.
+    #[derive(Clone, Copy)]
+    struct Deferred {
+        /// The lane's place among the admitted (block k / 8, lane k % 8).
+        k: u32,
+        light: u32,
+        u: glam::Vec2,
+        p: Vec3,
     }
 
     impl Kernel {
@@ -368,6 +396,13 @@ mod x86 {
                 admitted: 0,
                 plastic,
                 count: 0,
+                envmap: scene
+                    .lights
+                    .iter()
+                    .map(|l| l.as_envmap().is_some())
+                    .collect(),
+                deferred: Vec::new(),
+                cells: Vec::new(),
             })
         }
 
@@ -453,27 +488,23 @@ mod x86 {
                 b.pmf[j] = pmf;
                 b.light[j] = li as u32;
                 b.flags[j] = plastic;
+            } else if let Some((li, pmf)) = chosen.filter(|&(li, _)| self.envmap[li]) {
+                // Taken at the start of `run`, with the batch's others.
+                self.deferred.push(Deferred {
+                    k: k as u32,
+                    light: li as u32,
+                    u: u.light_point,
+                    p: hit.p,
+                });
+                b.pmf[j] = pmf;
+                b.flags[j] = SAMPLED | plastic;
             } else {
                 let ls = chosen.and_then(|c| light_sample(scene, lights, c, hit.p, u.light_point));
-                if let Some((li, pmf, ls)) = ls {
-                    set(&mut b.lp, ls.p);
-                    set(&mut b.ln, ls.n);
-                    set(&mut b.wl, ls.wi);
-                    set(&mut b.rad, ls.radiance);
-                    b.pdf[j] = ls.pdf;
+                let zero_row = (self.emission.len() - 1) as u32;
+                if let Some((_, pmf, _)) = ls {
                     b.pmf[j] = pmf;
-                    b.light[j] = li as u32;
-                    let flag = |on: bool, f: u8| if on { f } else { 0 };
-                    b.flags[j] = SAMPLED
-                        | LIGHT_OK
-                        | flag(ls.delta, DELTA)
-                        | flag(ls.infinite, INFINITE)
-                        | plastic;
-                } else {
-                    // The emission table's last row, zero.
-                    b.light[j] = (self.emission.len() - 1) as u32;
-                    b.flags[j] = SAMPLED | plastic;
                 }
+                set_light_sample(b, j, ls.map(|(li, _, ls)| (li, ls)), plastic, zero_row);
             }
             set(&mut b.p, hit.p);
             set(&mut b.ng, hit.n);
@@ -499,10 +530,14 @@ mod x86 {
         pub(crate) fn run(
             &mut self,
             scene: &Scene,
+            lights: &LightContext,
             lanes: &mut [Lane],
             next: &mut Vec<u32>,
             counters: &mut Counters,
         ) {
+            if !self.deferred.is_empty() {
+                self.take_deferred(scene, lights);
+            }
             let n = self.count;
             counters.vertices += n as u64;
             counters.kernel_vertices += n as u64;
@@ -567,6 +602,70 @@ mod x86 {
                     }
                 }
             }
+        }
+    }
+
+    impl Kernel {
+        /// The deferred environment-map samples, in three passes over the
+        /// batch so that their cache misses overlap: prefetch each guide
+        /// entry, find each cell (prefetching its texels), then finish each
+        /// sample: the same operations as `light_sample`'s for each lane.
+        #[inline(never)]
+        fn take_deferred(&mut self, scene: &Scene, lights: &LightContext) {
+            let env = |light: u32| {
+                scene.lights[light as usize]
+                    .as_envmap()
+                    .expect("an environment map")
+            };
+            for d in &self.deferred {
+                env(d.light).prefetch_sample(d.u);
+            }
+            self.cells.clear();
+            self.cells
+                .extend(self.deferred.iter().map(|d| env(d.light).sample_cell(d.u)));
+            let zero_row = (self.emission.len() - 1) as u32;
+            for (d, &cell) in self.deferred.iter().zip(&self.cells) {
+                let ls = env(d.light)
+                    .sample_li_cell(lights, d.p, cell)
+                    .filter(|ls| ls.radiance != Vec3::ZERO && ls.pdf > 0.0);
+                let (k, j) = (d.k as usize / 8, d.k as usize % 8);
+                let b = &mut self.blocks[k];
+                let plastic = b.flags[j] & PLASTIC;
+                set_light_sample(b, j, ls.map(|ls| (d.light as usize, ls)), plastic, zero_row);
+            }
+            self.deferred.clear();
+        }
+    }
+
+    /// Lane `j`'s light sample of light `li` as the scalar code took it
+    /// (or none: the emission table's last row, `zero_row`, which is zero),
+    /// with the surface's `plastic` flag.
+    #[inline(always)]
+    fn set_light_sample(
+        b: &mut Block,
+        j: usize,
+        ls: Option<(usize, crate::scene::light::LightSample)>,
+        plastic: u8,
+        zero_row: u32,
+    ) {
+        let set = |r: &mut Row3, v: Vec3| {
+            r[0][j] = v.x;
+            r[1][j] = v.y;
+            r[2][j] = v.z;
+        };
+        if let Some((li, ls)) = ls {
+            set(&mut b.lp, ls.p);
+            set(&mut b.ln, ls.n);
+            set(&mut b.wl, ls.wi);
+            set(&mut b.rad, ls.radiance);
+            b.pdf[j] = ls.pdf;
+            b.light[j] = li as u32;
+            let flag = |on: bool, f: u8| if on { f } else { 0 };
+            b.flags[j] =
+                SAMPLED | LIGHT_OK | flag(ls.delta, DELTA) | flag(ls.infinite, INFINITE) | plastic;
+        } else {
+            b.light[j] = zero_row;
+            b.flags[j] = SAMPLED | plastic;
         }
     }
 

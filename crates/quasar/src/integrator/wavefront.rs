@@ -257,7 +257,7 @@ impl<'a> Wavefront<'a> {
                 if let Some(k) = &mut self.kernel {
                     if k.admit(scene, lights, i, &its, lane, t.stream) {
                         if k.is_full() {
-                            k.run(scene, &mut self.lanes, &mut self.next, counters);
+                            k.run(scene, lights, &mut self.lanes, &mut self.next, counters);
                             k.begin();
                         }
                         continue;
@@ -278,7 +278,7 @@ impl<'a> Wavefront<'a> {
                 }
             }
             if let Some(k) = &mut self.kernel {
-                k.run(scene, &mut self.lanes, &mut self.next, counters);
+                k.run(scene, lights, &mut self.lanes, &mut self.next, counters);
             }
             std::mem::swap(&mut self.active, &mut self.next);
         }

@@ -30,6 +30,19 @@
 
 use glam::Vec2;
 
+/// Asks for the cache line holding `x` (a hint; nothing off x86-64).
+#[inline(always)]
+pub(crate) fn prefetch<T>(x: &T) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: a prefetch reads nothing architecturally.
+    unsafe {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+        _mm_prefetch::<_MM_HINT_T0>((x as *const T).cast());
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = x;
+}
+
 /// Sanitized weights: negative and NaN weights count as 0.
 fn clean(w: f32) -> f32 {
     if w > 0.0 && w.is_finite() {
@@ -310,6 +323,20 @@ impl Distribution2D {
         };
         let (i, fx, px) = invert(self.row(j), u.x).expect("row of positive weight");
         ((i, j), Vec2::new(fx, fy), px * py)
+    }
+
+    /// Prefetches the guide entry of the row that [`Distribution2D::sample`]
+    /// chooses for `u` (the marginal's tables are small and cached; a row's
+    /// guide entry, in a table of megabytes for an environment map, is not).
+    #[inline]
+    pub fn prefetch(&self, u: Vec2) {
+        let Some((j, _, _)) = self.marginal.sample(u.y) else {
+            return;
+        };
+        let n = self.width;
+        // `invert`'s bucket.
+        let k = (((u.x as f64).clamp(0.0, 1.0) * n as u32 as f64) as u32 as usize).min(n - 1);
+        prefetch(&self.guide[j * (n + 1) + k]);
     }
 
     /// Probability of cell (`i`, `j`).

@@ -36,7 +36,7 @@
 //! ```
 
 use super::{luminance, Light, LightContext, LightSample};
-use crate::sampling::distribution::Distribution2D;
+use crate::sampling::distribution::{prefetch, Distribution2D};
 use crate::sampling::warp;
 use glam::{Affine3A, Mat3, Vec2, Vec3, Vec4};
 use std::f32::consts::PI;
@@ -243,7 +243,36 @@ impl EnvironmentMap {
     /// [`EnvironmentMap::sample`] with the radiance from the sampled
     /// direction: `(direction, radiance, density)`.
     pub fn sample_eval(&self, u: Vec2) -> Option<(Vec3, Vec3, f32)> {
-        let ((i, j), f, p) = self.distribution.sample(u);
+        self.sample_eval_cell(self.distribution.sample(u))
+    }
+
+    /// Prefetches the table entry that [`EnvironmentMap::sample_cell`]
+    /// will read for `u` (the first of a batch's two passes over its light
+    /// samples: the table is megabytes, so each sample's entry and texels
+    /// are cache misses, which a batch overlaps).
+    #[inline]
+    pub fn prefetch_sample(&self, u: Vec2) {
+        self.distribution.prefetch(u);
+    }
+
+    /// The cell that `u` picks (`Distribution2D::sample`), its corner
+    /// texels prefetched for [`EnvironmentMap::sample_eval_cell`].
+    #[inline]
+    pub fn sample_cell(&self, u: Vec2) -> EnvCell {
+        let cell = self.distribution.sample(u);
+        let ((i, j), _, p) = cell;
+        if p > 0.0 {
+            let k = j * (self.width + 1) + i;
+            prefetch(&self.texels[k]);
+            prefetch(&self.texels[k + self.width + 1]);
+        }
+        cell
+    }
+
+    /// [`EnvironmentMap::sample_eval`] of the cell `u` picked.
+    #[inline]
+    pub fn sample_eval_cell(&self, cell: EnvCell) -> Option<(Vec3, Vec3, f32)> {
+        let ((i, j), f, p) = cell;
         if !(p > 0.0) {
             return None;
         }
@@ -277,6 +306,11 @@ impl EnvironmentMap {
     }
 }
 
+/// A cell of the environment map's sampling grid as
+/// `Distribution2D::sample` gives it: (column, row), the position within
+/// it, its probability.
+pub type EnvCell = ((usize, usize), Vec2, f32);
+
 /// The radiance interpolated between corner texels `c` ([`warp::bilinear`]'s
 /// order) at `(fx, fy)`: along each row, then between the rows (four lanes
 /// at once, each rounded as the three-component sum was).
@@ -291,9 +325,17 @@ fn band(j: usize, rows: usize) -> f64 {
     (pi * j as f64 / rows as f64).cos() - (pi * (j + 1) as f64 / rows as f64).cos()
 }
 
-impl Light for EnvironmentMap {
-    fn sample_li(&self, ctx: &LightContext, r: Vec3, u: Vec2) -> Option<LightSample> {
-        let (wi, radiance, pdf) = self.sample_eval(u)?;
+impl EnvironmentMap {
+    /// [`Light::sample_li`] from the cell that `u` picked
+    /// ([`EnvironmentMap::sample_cell`]).
+    #[inline]
+    pub fn sample_li_cell(
+        &self,
+        ctx: &LightContext,
+        r: Vec3,
+        cell: EnvCell,
+    ) -> Option<LightSample> {
+        let (wi, radiance, pdf) = self.sample_eval_cell(cell)?;
         let far = 2.0 * ctx.scene_radius + (r - ctx.scene_center).length();
         Some(LightSample {
             wi,
@@ -304,6 +346,16 @@ impl Light for EnvironmentMap {
             delta: false,
             infinite: true,
         })
+    }
+}
+
+impl Light for EnvironmentMap {
+    fn as_envmap(&self) -> Option<&EnvironmentMap> {
+        Some(self)
+    }
+
+    fn sample_li(&self, ctx: &LightContext, r: Vec3, u: Vec2) -> Option<LightSample> {
+        self.sample_li_cell(ctx, r, self.distribution.sample(u))
     }
 
     fn pdf_li(&self, _: &LightContext, _: Vec3, p: Vec3, _: Vec3) -> f32 {

@@ -14,7 +14,7 @@ mod spot;
 pub use area::AreaLight;
 pub use constant::ConstantEnvironment;
 pub use directional::DirectionalLight;
-pub use envmap::EnvironmentMap;
+pub use envmap::{EnvCell, EnvironmentMap};
 pub use light_sampler::LightSampler;
 pub use point::PointLight;
 pub use spot::SpotLight;
@@ -92,6 +92,11 @@ pub trait Light: Send + Sync + std::fmt::Debug {
     /// The light as an [`AreaLight`], if it is one: integrators call the
     /// concrete type's methods, which inline, for the commonest emitter.
     fn as_area(&self) -> Option<&AreaLight> {
+        None
+    }
+    /// The light as an [`EnvironmentMap`], if it is one (the wavefront
+    /// batches its samples).
+    fn as_envmap(&self) -> Option<&EnvironmentMap> {
         None
     }
 }
