@@ -116,6 +116,63 @@ impl PathState {
     }
 }
 
+impl Tracer<'_, '_, '_> {
+    /// The map coordinates of `ray`'s direction on each environment map
+    /// among the infinite lights, appended to `out` (their texels
+    /// prefetched): the first pass of [`Self::environment`] over the paths
+    /// that escaped in a bounce.
+    #[inline]
+    pub(crate) fn environment_coords(
+        scene: &Scene,
+        ray: &Ray,
+        out: &mut Vec<crate::scene::light::EnvCoords>,
+    ) {
+        for &li in &scene.infinite_lights {
+            if let Some(env) = scene.lights[li as usize].as_envmap() {
+                out.push(env.coords_prefetched(ray.d));
+            }
+        }
+    }
+
+    /// What a path that escaped along `ray` (where [`Self::hit`] said so)
+    /// receives from the infinite lights, added to `l`; the environment
+    /// maps' coordinates are taken from `coords`, in
+    /// [`Self::environment_coords`]' order.
+    #[inline]
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn environment(
+        it: &PathIntegrator,
+        scene: &Scene,
+        lights: &LightContext,
+        ray: &Ray,
+        st: &PathState,
+        l: &mut Vec3,
+        coords: &mut impl Iterator<Item = crate::scene::light::EnvCoords>,
+    ) {
+        let dist = scene.light_selection(it.light_sampler);
+        for &li in &scene.infinite_lights {
+            let light = &scene.lights[li as usize];
+            let env = light
+                .as_envmap()
+                .map(|env| (env, coords.next().expect("coordinates")));
+            let (le, w) = if st.prev_delta || !it.nee {
+                match env {
+                    Some((env, c)) => (env.eval_at_coords(c), 1.0),
+                    None => (light.environment(ray.d), 1.0),
+                }
+            } else {
+                let (le, pdf) = match env {
+                    Some((env, c)) => env.eval_pdf_at_coords(c),
+                    None => light.environment_pdf(lights, st.prev_p, ray.d),
+                };
+                let pdf = dist.pmf(li as usize) * pdf;
+                (le, it.mis.bsdf_weight(st.prev_pdf, pdf))
+            };
+            *l += st.beta * le * (w * st.split);
+        }
+    }
+}
+
 impl PathIntegrator {
     /// One path's estimate of the radiance arriving along `ray`.
     pub fn radiance(
@@ -245,9 +302,12 @@ impl Tracer<'_, '_, '_> {
     }
 
     /// The first half of a vertex, for the wavefront: casts `ray`, adds
-    /// what it finds by chance (the environment where it escapes, an
-    /// emitter where it hits one) to `l`, and gives the hit where the path
-    /// goes on to scatter (None where it escaped or reached `max_depth`).
+    /// what it finds by chance (an emitter where it hits one) to `l`, and
+    /// gives the hit where the path goes on to scatter (None where it
+    /// escaped or reached `max_depth`). Where it escaped towards infinite
+    /// lights it sets `escaped`: the caller then adds their radiance with
+    /// [`Self::environment`] (in batches, for the environment maps' cache
+    /// misses).
     /// The same operations as the top of [`Self::trace`]'s loop, which
     /// keeps its own copy: calling this there cost the scalar tracer 0.7 %
     /// more instructions (callgrind, Cornell box); `tests/wavefront.rs`
@@ -258,6 +318,7 @@ impl Tracer<'_, '_, '_> {
         ray: &Ray,
         st: &PathState,
         l: &mut Vec3,
+        escaped: &mut bool,
     ) -> Option<crate::scene::Intersection> {
         let scene = self.scene;
         let lights = self.lights;
@@ -266,18 +327,8 @@ impl Tracer<'_, '_, '_> {
         self.counters.rays += 1;
         let visible = !(st.depth == 0 && it.hide_emitters);
         let Some(its) = scene.intersect_shading(ray) else {
-            if visible {
-                for &li in &scene.infinite_lights {
-                    let light = &scene.lights[li as usize];
-                    let (le, w) = if st.prev_delta || !it.nee {
-                        (light.environment(ray.d), 1.0)
-                    } else {
-                        let (le, pdf) = light.environment_pdf(lights, st.prev_p, ray.d);
-                        let pdf = dist.pmf(li as usize) * pdf;
-                        (le, it.mis.bsdf_weight(st.prev_pdf, pdf))
-                    };
-                    *l += st.beta * le * (w * st.split);
-                }
+            if visible && !scene.infinite_lights.is_empty() {
+                *escaped = true;
             }
             return None;
         };

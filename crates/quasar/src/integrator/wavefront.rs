@@ -34,7 +34,7 @@ use crate::film::filter::Filter;
 use crate::geometry::Ray;
 use crate::sampling::{dims, SampleStream, Sampler};
 use crate::scene::camera::Camera;
-use crate::scene::light::LightContext;
+use crate::scene::light::{EnvCoords, LightContext};
 use crate::scene::Scene;
 use glam::{Vec2, Vec3};
 
@@ -64,6 +64,10 @@ pub struct Wavefront<'a> {
     film_pos: Vec<Vec2>,
     lens: Vec<Vec2>,
     rays: Vec<Ray>,
+    /// Lanes that escaped towards infinite lights this bounce, and their
+    /// directions' coordinates on the environment maps.
+    escaped: Vec<u32>,
+    coords: Vec<EnvCoords>,
     active: Vec<u32>,
     next: Vec<u32>,
     kernel: Option<Kernel>,
@@ -91,6 +95,8 @@ impl<'a> Wavefront<'a> {
             film_pos: Vec::with_capacity(n),
             lens: Vec::with_capacity(n),
             rays: Vec::with_capacity(n),
+            escaped: Vec::with_capacity(ESCAPED_BATCH),
+            coords: Vec::new(),
             active: Vec::with_capacity(n),
             next: Vec::with_capacity(n),
             kernel,
@@ -251,7 +257,15 @@ impl<'a> Wavefront<'a> {
                     branching: Branching::NONE,
                     max_depth,
                 };
-                let Some(its) = t.hit(&lane.ray, &lane.st, &mut lane.l) else {
+                let mut escaped = false;
+                let Some(its) = t.hit(&lane.ray, &lane.st, &mut lane.l, &mut escaped) else {
+                    if escaped {
+                        self.escaped.push(i);
+                        if self.escaped.len() == ESCAPED_BATCH {
+                            let batch = (&mut self.escaped, &mut self.coords);
+                            environment(it, scene, lights, &mut self.lanes, batch);
+                        }
+                    }
                     continue;
                 };
                 if let Some(k) = &mut self.kernel {
@@ -280,6 +294,10 @@ impl<'a> Wavefront<'a> {
             if let Some(k) = &mut self.kernel {
                 k.run(scene, lights, &mut self.lanes, &mut self.next, counters);
             }
+            if !self.escaped.is_empty() {
+                let batch = (&mut self.escaped, &mut self.coords);
+                environment(it, scene, lights, &mut self.lanes, batch);
+            }
             std::mem::swap(&mut self.active, &mut self.next);
         }
         for ((lane, &pos), &weight) in self.lanes.iter().zip(&self.pos).zip(&self.weight) {
@@ -287,3 +305,31 @@ impl<'a> Wavefront<'a> {
         }
     }
 }
+
+/// Adds the infinite lights' radiance to the paths in `escaped` (their last
+/// contribution, so its place among the other lanes' work changes nothing),
+/// in two passes: every direction's map coordinates first, their texels
+/// prefetched, then the lookups, so that the cache misses of a large
+/// environment map overlap.
+#[inline(never)]
+fn environment(
+    it: &PathIntegrator,
+    scene: &Scene,
+    lights: &LightContext,
+    lanes: &mut [Lane],
+    (escaped, coords): (&mut Vec<u32>, &mut Vec<EnvCoords>),
+) {
+    coords.clear();
+    for &i in escaped.iter() {
+        Tracer::environment_coords(scene, &lanes[i as usize].ray, coords);
+    }
+    let mut c = coords.iter().copied();
+    for &i in escaped.iter() {
+        let lane = &mut lanes[i as usize];
+        Tracer::environment(it, scene, lights, &lane.ray, &lane.st, &mut lane.l, &mut c);
+    }
+    escaped.clear();
+}
+
+/// Escaped paths whose environment lookups are batched (`environment`).
+const ESCAPED_BATCH: usize = 32;

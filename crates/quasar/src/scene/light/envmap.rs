@@ -207,6 +207,32 @@ impl EnvironmentMap {
         (radiance, (b as f64 / self.integral) as f32)
     }
 
+    /// The map coordinates of direction `d` (world), its patch's texels
+    /// prefetched: the first of a batch's two passes over the directions
+    /// of escaped paths ([`EnvironmentMap::eval_at_coords`],
+    /// [`EnvironmentMap::eval_pdf_at_coords`] finish them).
+    #[inline]
+    pub fn coords_prefetched(&self, d: Vec3) -> EnvCoords {
+        let c = self.coords(d);
+        let (i, j, _, _) = self.patch_at(c.0, c.1);
+        let k = j * (self.width + 1) + i;
+        prefetch(&self.texels[k]);
+        prefetch(&self.texels[k + self.width + 1]);
+        EnvCoords(c)
+    }
+
+    /// [`EnvironmentMap::eval`] of the direction of coordinates `c`.
+    #[inline]
+    pub fn eval_at_coords(&self, c: EnvCoords) -> Vec3 {
+        self.eval_at(c.0 .0, c.0 .1)
+    }
+
+    /// [`EnvironmentMap::eval_pdf`] of the direction of coordinates `c`.
+    #[inline]
+    pub fn eval_pdf_at_coords(&self, c: EnvCoords) -> (Vec3, f32) {
+        self.lookup(c.0 .0, c.0 .1, c.0 .2)
+    }
+
     /// The radiance arriving from direction `d` (world, towards the
     /// environment).
     pub fn eval(&self, d: Vec3) -> Vec3 {
@@ -305,6 +331,10 @@ impl EnvironmentMap {
         (pdf > 0.0).then_some((d, radiance, pdf))
     }
 }
+
+/// A direction's coordinates on the map (shifted u, t = θ / π, cos θ).
+#[derive(Clone, Copy, Debug)]
+pub struct EnvCoords((f32, f32, f32));
 
 /// A cell of the environment map's sampling grid as
 /// `Distribution2D::sample` gives it: (column, row), the position within

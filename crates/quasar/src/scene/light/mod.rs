@@ -14,7 +14,7 @@ mod spot;
 pub use area::AreaLight;
 pub use constant::ConstantEnvironment;
 pub use directional::DirectionalLight;
-pub use envmap::{EnvCell, EnvironmentMap};
+pub use envmap::{EnvCell, EnvCoords, EnvironmentMap};
 pub use light_sampler::LightSampler;
 pub use point::PointLight;
 pub use spot::SpotLight;
