@@ -137,7 +137,8 @@ impl Tracer<'_, '_, '_> {
     /// What a path that escaped along `ray` (where [`Self::hit`] said so)
     /// receives from the infinite lights, added to `l`; the environment
     /// maps' coordinates are taken from `coords`, in
-    /// [`Self::environment_coords`]' order.
+    /// [`Self::environment_coords`]' order (None: the scene has no
+    /// environment map, and nothing was batched).
     #[inline]
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn environment(
@@ -147,14 +148,17 @@ impl Tracer<'_, '_, '_> {
         ray: &Ray,
         st: &PathState,
         l: &mut Vec3,
-        coords: &mut impl Iterator<Item = crate::scene::light::EnvCoords>,
+        mut coords: Option<&mut dyn Iterator<Item = crate::scene::light::EnvCoords>>,
     ) {
         let dist = scene.light_selection(it.light_sampler);
         for &li in &scene.infinite_lights {
             let light = &scene.lights[li as usize];
-            let env = light
-                .as_envmap()
-                .map(|env| (env, coords.next().expect("coordinates")));
+            let env = match coords.as_mut() {
+                Some(c) => light
+                    .as_envmap()
+                    .map(|env| (env, c.next().expect("coordinates"))),
+                None => None,
+            };
             let (le, w) = if st.prev_delta || !it.nee {
                 match env {
                     Some((env, c)) => (env.eval_at_coords(c), 1.0),

@@ -241,6 +241,13 @@ impl<'a> Wavefront<'a> {
         } else {
             it.max_depth as u32
         };
+        // Escaped paths are batched where an environment map is among the
+        // infinite lights (its cache misses); otherwise they are finished
+        // at once.
+        let env_batch = scene
+            .infinite_lights
+            .iter()
+            .any(|&li| scene.lights[li as usize].as_envmap().is_some());
         while !self.active.is_empty() {
             self.next.clear();
             if let Some(k) = &mut self.kernel {
@@ -259,7 +266,17 @@ impl<'a> Wavefront<'a> {
                 };
                 let mut escaped = false;
                 let Some(its) = t.hit(&lane.ray, &lane.st, &mut lane.l, &mut escaped) else {
-                    if escaped {
+                    if escaped && !env_batch {
+                        Tracer::environment(
+                            it,
+                            scene,
+                            lights,
+                            &lane.ray,
+                            &lane.st,
+                            &mut lane.l,
+                            None,
+                        );
+                    } else if escaped {
                         self.escaped.push(i);
                         if self.escaped.len() == ESCAPED_BATCH {
                             let batch = (&mut self.escaped, &mut self.coords);
@@ -326,7 +343,15 @@ fn environment(
     let mut c = coords.iter().copied();
     for &i in escaped.iter() {
         let lane = &mut lanes[i as usize];
-        Tracer::environment(it, scene, lights, &lane.ray, &lane.st, &mut lane.l, &mut c);
+        Tracer::environment(
+            it,
+            scene,
+            lights,
+            &lane.ray,
+            &lane.st,
+            &mut lane.l,
+            Some(&mut c),
+        );
     }
     escaped.clear();
 }
