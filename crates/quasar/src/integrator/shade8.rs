@@ -252,16 +252,19 @@ mod x86 {
         /// Per light: it is an environment map (whose samples are taken
         /// in batches, `Deferred`).
         envmap: Vec<bool>,
-        /// The admitted lanes whose environment-map sample is still to be
-        /// taken (at the start of `run`), and their cells.
+        /// The admitted lanes whose light sample is still to be taken (at
+        /// the start of `run`), and the environment maps' cells.
         deferred: Vec<Deferred>,
         cells: Vec<crate::scene::light::EnvCell>,
     }
 
-    /// An admitted lane's environment-map sample, taken in `run` with the
-    /// others of the batch: the map's tables are megabytes, and a sample
+    /// An admitted lane's light sample by the scalar code (every light but
+    /// a mesh emitter sampled by area), taken in `run` with the others of
+    /// the batch: an environment map's tables are megabytes, and a sample
     /// reads a guide entry and then its cell's texels, two cache misses
-    /// that a loop over one sample at a time cannot overlap.
+    /// that a loop over one sample at a time cannot overlap; the other
+    /// lights' samples are chains of square roots and divisions, which
+    /// overlap from lane to lane in a loop of their own.
     #[derive(Clone, Copy)]
     struct Deferred {
         /// The lane's place among the admitted (block k / 8, lane k % 8).
@@ -488,7 +491,7 @@ mod x86 {
                 b.pmf[j] = pmf;
                 b.light[j] = li as u32;
                 b.flags[j] = plastic;
-            } else if let Some((li, pmf)) = chosen.filter(|&(li, _)| self.envmap[li]) {
+            } else if let Some((li, pmf)) = chosen {
                 // Taken at the start of `run`, with the batch's others.
                 self.deferred.push(Deferred {
                     k: k as u32,
@@ -499,12 +502,8 @@ mod x86 {
                 b.pmf[j] = pmf;
                 b.flags[j] = SAMPLED | plastic;
             } else {
-                let ls = chosen.and_then(|c| light_sample(scene, lights, c, hit.p, u.light_point));
-                let zero_row = (self.emission.len() - 1) as u32;
-                if let Some((_, pmf, _)) = ls {
-                    b.pmf[j] = pmf;
-                }
-                set_light_sample(b, j, ls.map(|(li, _, ls)| (li, ls)), plastic, zero_row);
+                // No light (the scene has none): the zero row.
+                set_light_sample(b, j, None, plastic, (self.emission.len() - 1) as u32);
             }
             set(&mut b.p, hit.p);
             set(&mut b.ng, hit.n);
@@ -606,32 +605,43 @@ mod x86 {
     }
 
     impl Kernel {
-        /// The deferred environment-map samples, in three passes over the
-        /// batch so that their cache misses overlap: prefetch each guide
-        /// entry, find each cell (prefetching its texels), then finish each
-        /// sample: the same operations as `light_sample`'s for each lane.
+        /// The deferred light samples: the same operations as
+        /// `light_sample`'s for each lane, an environment map's in three
+        /// passes over the batch so that their cache misses overlap
+        /// (prefetch each guide entry, find each cell and prefetch its
+        /// texels, then finish each sample).
         #[inline(never)]
         fn take_deferred(&mut self, scene: &Scene, lights: &LightContext) {
-            let env = |light: u32| {
-                scene.lights[light as usize]
-                    .as_envmap()
-                    .expect("an environment map")
-            };
-            for d in &self.deferred {
-                env(d.light).prefetch_sample(d.u);
-            }
+            let env = |d: &Deferred| scene.lights[d.light as usize].as_envmap();
+            let maps = self.deferred.iter().any(|d| self.envmap[d.light as usize]);
             self.cells.clear();
-            self.cells
-                .extend(self.deferred.iter().map(|d| env(d.light).sample_cell(d.u)));
+            if maps {
+                for d in &self.deferred {
+                    if let Some(e) = env(d) {
+                        e.prefetch_sample(d.u);
+                    }
+                }
+                for d in &self.deferred {
+                    if let Some(e) = env(d) {
+                        self.cells.push(e.sample_cell(d.u));
+                    }
+                }
+            }
             let zero_row = (self.emission.len() - 1) as u32;
-            for (d, &cell) in self.deferred.iter().zip(&self.cells) {
-                let ls = env(d.light)
-                    .sample_li_cell(lights, d.p, cell)
-                    .filter(|ls| ls.radiance != Vec3::ZERO && ls.pdf > 0.0);
+            let mut cells = self.cells.iter();
+            for d in &self.deferred {
+                let li = d.light as usize;
+                let ls = match self.envmap[li].then(|| env(d)).flatten() {
+                    Some(e) => e
+                        .sample_li_cell(lights, d.p, *cells.next().expect("a cell"))
+                        .filter(|ls| ls.radiance != Vec3::ZERO && ls.pdf > 0.0),
+                    // `light_sample`'s pmf is the block's, already set.
+                    None => light_sample(scene, lights, (li, 0.0), d.p, d.u).map(|(_, _, ls)| ls),
+                };
                 let (k, j) = (d.k as usize / 8, d.k as usize % 8);
                 let b = &mut self.blocks[k];
                 let plastic = b.flags[j] & PLASTIC;
-                set_light_sample(b, j, ls.map(|ls| (d.light as usize, ls)), plastic, zero_row);
+                set_light_sample(b, j, ls.map(|ls| (li, ls)), plastic, zero_row);
             }
             self.deferred.clear();
         }
