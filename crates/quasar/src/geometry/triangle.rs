@@ -20,6 +20,24 @@ impl RayShear {
     /// Precomputes the shear of a ray with origin `o` and direction `d`.
     #[inline]
     pub fn new(o: Vec3, d: Vec3) -> Self {
+        Self::with_reads::<false>(o, d)
+    }
+
+    /// [`RayShear::new`] for occlusion queries: the same shear, its
+    /// permuted components read from an array rather than through `Vec3`'s
+    /// `Index` (a match on the axis). For rays of random direction (ambient
+    /// occlusion, `bench rays`' shadow rays) those branches mispredict as
+    /// often as the axis changes, which costs more than the array's loads
+    /// (`bench rays`: the bunny's shadow rays +6 %, the Cornell box's
+    /// +14 %); rays whose axis the branches predict lose (primary rays
+    /// −6 %), so closest-hit queries, a camera's among them, keep `new`.
+    #[inline]
+    pub fn for_occlusion(o: Vec3, d: Vec3) -> Self {
+        Self::with_reads::<true>(o, d)
+    }
+
+    #[inline(always)]
+    fn with_reads<const ARRAY: bool>(o: Vec3, d: Vec3) -> Self {
         let a = d.abs();
         let kz = if a.x > a.y {
             if a.x > a.z {
@@ -34,11 +52,16 @@ impl RayShear {
         };
         let kx = (kz + 1) % 3;
         let ky = (kx + 1) % 3;
-        let dz = d[kz];
+        let (dx, dy, dz) = if ARRAY {
+            let c = d.to_array();
+            (c[kx], c[ky], c[kz])
+        } else {
+            (d[kx], d[ky], d[kz])
+        };
         RayShear {
             o,
             k: [kx, ky, kz],
-            shear: Vec3::new(-d[kx] / dz, -d[ky] / dz, 1.0 / dz),
+            shear: Vec3::new(-dx / dz, -dy / dz, 1.0 / dz),
         }
     }
 

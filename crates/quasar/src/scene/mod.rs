@@ -345,7 +345,7 @@ impl Scene {
     /// True when something blocks the ray on (0, t_max).
     #[inline(always)]
     pub fn occluded(&self, ray: &Ray) -> bool {
-        let shear = RayShear::new(ray.o, ray.d);
+        let shear = RayShear::for_occlusion(ray.o, ray.d);
         self.bvh.occluded(ray, &shear, |leaf, t_max| {
             self.analytic_closest(leaf, ray, &shear, t_max).is_some()
         })
