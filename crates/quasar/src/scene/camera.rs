@@ -129,15 +129,19 @@ impl Camera {
     /// divisions, which eight lanes share.
     pub fn generate_rays(&self, film: &[Vec2], lens: &[Vec2], out: &mut Vec<Ray>) {
         debug_assert_eq!(film.len(), lens.len());
-        let mut done = 0;
+        // The rays taken eight at a time.
         #[cfg(target_arch = "x86_64")]
-        if self.aperture_radius <= 0.0 && std::arch::is_x86_feature_detected!("avx") {
+        let done = if self.aperture_radius <= 0.0 && std::arch::is_x86_feature_detected!("avx") {
             for chunk in film.chunks_exact(8) {
                 // SAFETY: the CPU has AVX.
                 out.extend_from_slice(&unsafe { self.pinhole_rays_avx(chunk.try_into().unwrap()) });
             }
-            done = film.len() / 8 * 8;
-        }
+            film.len() / 8 * 8
+        } else {
+            0
+        };
+        #[cfg(not(target_arch = "x86_64"))]
+        let done = 0;
         for (&f, &l) in film[done..].iter().zip(&lens[done..]) {
             out.push(self.generate_ray(f, l));
         }
