@@ -17,7 +17,13 @@
 //! lane.
 //!
 //! Ray queries stay per lane (`Scene::intersect_shading`,
-//! `Scene::occluded`): the paths of a bounce are incoherent.
+//! `Scene::occluded`): the paths of a bounce are incoherent. What is
+//! batched instead is work whose latency a lane-by-lane loop cannot hide:
+//! the camera rays (eight in AVX lanes, `Camera::generate_rays`), the
+//! kernel's light samples (taken at the start of each of its runs, an
+//! environment map's in passes that prefetch its tables) and the
+//! environment lookups of escaped paths (`environment`). Each is a pure
+//! function of its lane's values, so the batches change no value either.
 //!
 //! ```
 //! use quasar::integrator::{Integrator, PathIntegrator};
