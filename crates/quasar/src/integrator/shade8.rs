@@ -612,31 +612,33 @@ mod x86 {
         /// texels, then finish each sample).
         #[inline(never)]
         fn take_deferred(&mut self, scene: &Scene, lights: &LightContext) {
-            let env = |d: &Deferred| scene.lights[d.light as usize].as_envmap();
-            let maps = self.deferred.iter().any(|d| self.envmap[d.light as usize]);
-            self.cells.clear();
-            if maps {
-                for d in &self.deferred {
-                    if let Some(e) = env(d) {
-                        e.prefetch_sample(d.u);
-                    }
+            // The deferred lane's light as an environment map (the table
+            // spares the other lights the virtual call).
+            let envmap = &self.envmap;
+            let env = |d: &Deferred| {
+                let li = d.light as usize;
+                envmap[li].then(|| scene.lights[li].as_envmap()).flatten()
+            };
+            for d in &self.deferred {
+                if let Some(e) = env(d) {
+                    e.prefetch_sample(d.u);
                 }
-                for d in &self.deferred {
-                    if let Some(e) = env(d) {
-                        self.cells.push(e.sample_cell(d.u));
-                    }
+            }
+            self.cells.clear();
+            for d in &self.deferred {
+                if let Some(e) = env(d) {
+                    self.cells.push(e.sample_cell(d.u));
                 }
             }
             let zero_row = (self.emission.len() - 1) as u32;
             let mut cells = self.cells.iter();
             for d in &self.deferred {
                 let li = d.light as usize;
-                let ls = match self.envmap[li].then(|| env(d)).flatten() {
-                    Some(e) => e
-                        .sample_li_cell(lights, d.p, *cells.next().expect("a cell"))
-                        .filter(|ls| ls.radiance != Vec3::ZERO && ls.pdf > 0.0),
-                    // `light_sample`'s pmf is the block's, already set.
-                    None => light_sample(scene, lights, (li, 0.0), d.p, d.u).map(|(_, _, ls)| ls),
+                let ls = match env(d) {
+                    Some(e) => {
+                        usable(e.sample_li_cell(lights, d.p, *cells.next().expect("a cell")))
+                    }
+                    None => light_sample(scene, lights, li, d.p, d.u),
                 };
                 let (k, j) = (d.k as usize / 8, d.k as usize % 8);
                 let b = &mut self.blocks[k];
@@ -692,27 +694,30 @@ mod x86 {
         [rho.x, rho.y, rho.z, q]
     }
 
-    /// `scatter_with`'s light sample of the chosen light `(li, pmf)` at `p`
-    /// (None where it has no radiance or density), for the lights the
-    /// kernel does not sample itself; out of line, as it is rarer.
+    /// `scatter_with`'s light sample of light `li` at `p` (None where it
+    /// has no radiance or density), for the lights the kernel does not
+    /// sample itself; out of line, as it is rarer.
     #[inline(never)]
     fn light_sample(
         scene: &Scene,
         lights: &LightContext,
-        (li, pmf): (usize, f32),
+        li: usize,
         p: Vec3,
         u: glam::Vec2,
-    ) -> Option<(usize, f32, crate::scene::light::LightSample)> {
+    ) -> Option<crate::scene::light::LightSample> {
         let light = &scene.lights[li];
-        let ls = match light.as_area() {
+        usable(match light.as_area() {
             Some(area) => area.sample_li(lights, p, u),
             None => light.sample_li(lights, p, u),
-        };
-        Some((
-            li,
-            pmf,
-            ls.filter(|ls| ls.radiance != Vec3::ZERO && ls.pdf > 0.0)?,
-        ))
+        })
+    }
+
+    /// A light sample the scalar code keeps: with radiance and density.
+    #[inline(always)]
+    fn usable(
+        ls: Option<crate::scene::light::LightSample>,
+    ) -> Option<crate::scene::light::LightSample> {
+        ls.filter(|ls| ls.radiance != Vec3::ZERO && ls.pdf > 0.0)
     }
 
     /// The survival probability by reflectance (unused by the other rules).

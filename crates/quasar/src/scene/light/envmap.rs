@@ -186,6 +186,15 @@ impl EnvironmentMap {
         [top[0], top[1], bottom[0], bottom[1]]
     }
 
+    /// Prefetches the two texel pairs that [`EnvironmentMap::corners`]
+    /// reads for patch (`i`, `j`).
+    #[inline(always)]
+    fn prefetch_corners(&self, i: usize, j: usize) {
+        let k = j * (self.width + 1) + i;
+        prefetch(&self.texels[k]);
+        prefetch(&self.texels[k + self.width + 1]);
+    }
+
     /// Radiance and density per unit solid angle at shifted coordinates
     /// `us`, `t` with `z = cos θ`, from one fetch of the patch's texels.
     /// The density is the patch's probability over its solid angle times
@@ -215,9 +224,7 @@ impl EnvironmentMap {
     pub fn coords_prefetched(&self, d: Vec3) -> EnvCoords {
         let c = self.coords(d);
         let (i, j, _, _) = self.patch_at(c.0, c.1);
-        let k = j * (self.width + 1) + i;
-        prefetch(&self.texels[k]);
-        prefetch(&self.texels[k + self.width + 1]);
+        self.prefetch_corners(i, j);
         EnvCoords(c)
     }
 
@@ -288,9 +295,7 @@ impl EnvironmentMap {
         let cell = self.distribution.sample(u);
         let ((i, j), _, p) = cell;
         if p > 0.0 {
-            let k = j * (self.width + 1) + i;
-            prefetch(&self.texels[k]);
-            prefetch(&self.texels[k + self.width + 1]);
+            self.prefetch_corners(i, j);
         }
         cell
     }
