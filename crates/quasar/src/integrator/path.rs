@@ -102,7 +102,7 @@ pub(crate) struct PathState {
 impl PathState {
     /// The state of a path leaving the camera along `ray`.
     #[inline]
-    pub(crate) fn camera(ray: &Ray) -> PathState {
+    pub(crate) const fn camera(ray: &Ray) -> PathState {
         PathState {
             beta: Vec3::ONE,
             split: 1.0,
@@ -307,11 +307,12 @@ impl Tracer<'_, '_, '_> {
 
     /// The first half of a vertex, for the wavefront: casts `ray`, adds
     /// what it finds by chance (an emitter where it hits one) to `l`, and
-    /// gives the hit where the path goes on to scatter (None where it
+    /// gives the hit where the path goes on to scatter (false where it
     /// escaped or reached `max_depth`). Where it escaped towards infinite
     /// lights it sets `escaped`: the caller then adds their radiance with
     /// [`Self::environment`] (in batches, for the environment maps' cache
-    /// misses).
+    /// misses). The hit is written into `its`
+    /// ([`Scene::intersect_shading_into`]); true where the path goes on.
     /// The same operations as the top of [`Self::trace`]'s loop, which
     /// keeps its own copy: calling this there cost the scalar tracer 0.7 %
     /// more instructions (callgrind, Cornell box); `tests/wavefront.rs`
@@ -323,19 +324,20 @@ impl Tracer<'_, '_, '_> {
         st: &PathState,
         l: &mut Vec3,
         escaped: &mut bool,
-    ) -> Option<crate::scene::Intersection> {
+        its: &mut crate::scene::Intersection,
+    ) -> bool {
         let scene = self.scene;
         let lights = self.lights;
         let it = self.it;
         let dist = scene.light_selection(it.light_sampler);
         self.counters.rays += 1;
         let visible = !(st.depth == 0 && it.hide_emitters);
-        let Some(its) = scene.intersect_shading(ray) else {
+        if !scene.intersect_shading_into(ray, its) {
             if visible && !scene.infinite_lights.is_empty() {
                 *escaped = true;
             }
-            return None;
-        };
+            return false;
+        }
         let shape = &scene.shapes[its.shape as usize];
         let hit = &its.hit;
         let wi_world = -ray.d;
@@ -354,10 +356,7 @@ impl Tracer<'_, '_, '_> {
                 *l += st.beta * le * (w * st.split);
             }
         }
-        if st.depth + 1 >= self.max_depth {
-            return None;
-        }
-        Some(its)
+        st.depth + 1 < self.max_depth
     }
 
     /// [`Self::scatter`] of a path (no branching) out of line: the

@@ -55,6 +55,23 @@ pub(crate) struct Lane {
     pub(crate) l: Vec3,
 }
 
+impl Lane {
+    /// A placeholder for the camera's lanes to write over.
+    const UNSET: Lane = Lane {
+        ray: Ray {
+            o: Vec3::ZERO,
+            d: Vec3::Z,
+            t_max: 0.0,
+        },
+        st: PathState::camera(&Ray {
+            o: Vec3::ZERO,
+            d: Vec3::Z,
+            t_max: 0.0,
+        }),
+        l: Vec3::ZERO,
+    };
+}
+
 /// The paths of one tile at one sample index, and their scratch space:
 /// allocated once (the render loop keeps one per worker) and reused for every
 /// tile and index.
@@ -237,11 +254,15 @@ impl<'a> Wavefront<'a> {
         }
         // The camera rays, eight at a time.
         camera.generate_rays(&self.film_pos, &self.lens, &mut self.rays);
-        self.lanes.extend(self.rays.iter().map(|ray| Lane {
-            ray: *ray,
-            st: PathState::camera(ray),
-            l: Vec3::ZERO,
-        }));
+        // Field by field into the lanes: a whole `Lane` built on the stack
+        // first is copied back in 16-byte loads that wait on the ray's
+        // overlapping stores (a failed store-to-load forward).
+        self.lanes.resize(self.rays.len(), Lane::UNSET);
+        for (lane, ray) in self.lanes.iter_mut().zip(&self.rays) {
+            lane.ray = *ray;
+            lane.st = PathState::camera(ray);
+            lane.l = Vec3::ZERO;
+        }
         let max_depth = if it.max_depth < 0 {
             u32::MAX
         } else {
@@ -254,6 +275,7 @@ impl<'a> Wavefront<'a> {
             .infinite_lights
             .iter()
             .any(|&li| scene.lights[li as usize].as_envmap().is_some());
+        let mut its = crate::scene::Intersection::UNSET;
         while !self.active.is_empty() {
             self.next.clear();
             if let Some(k) = &mut self.kernel {
@@ -271,7 +293,7 @@ impl<'a> Wavefront<'a> {
                     max_depth,
                 };
                 let mut escaped = false;
-                let Some(its) = t.hit(&lane.ray, &lane.st, &mut lane.l, &mut escaped) else {
+                if !t.hit(&lane.ray, &lane.st, &mut lane.l, &mut escaped, &mut its) {
                     if escaped && !env_batch {
                         Tracer::environment(
                             it,
@@ -290,7 +312,7 @@ impl<'a> Wavefront<'a> {
                         }
                     }
                     continue;
-                };
+                }
                 if let Some(k) = &mut self.kernel {
                     if k.admit(scene, lights, i, &its, lane, t.stream) {
                         if k.is_full() {

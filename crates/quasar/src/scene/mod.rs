@@ -30,6 +30,24 @@ pub struct Intersection {
     pub hit: SurfaceHit,
 }
 
+impl Intersection {
+    /// A placeholder for [`Scene::intersect_shading_into`] to write over.
+    pub(crate) const UNSET: Intersection = Intersection {
+        t: 0.0,
+        shape: u32::MAX,
+        hit: SurfaceHit {
+            p: Vec3::ZERO,
+            n: Vec3::Z,
+            shading: crate::geometry::frame::Frame {
+                s: Vec3::X,
+                t: Vec3::Y,
+                n: Vec3::Z,
+            },
+            uv: Vec2::ZERO,
+        },
+    };
+}
+
 /// Shapes, materials and lights, with a BVH for ray queries.
 #[derive(Debug)]
 pub struct Scene {
@@ -311,6 +329,23 @@ impl Scene {
     #[inline]
     pub fn intersect_shading(&self, ray: &Ray) -> Option<Intersection> {
         self.intersect_with(ray, |s| self.uv_needed[s])
+    }
+
+    /// [`Scene::intersect_shading`] written into `its` (left as it was
+    /// where nothing is hit, and false returned): the surface is then built
+    /// in its final place, where a returned `Option` is built on the stack
+    /// and copied, its 16-byte loads waiting on the narrower stores that
+    /// wrote it (a failed store-to-load forward).
+    #[inline(always)]
+    pub fn intersect_shading_into(&self, ray: &Ray, its: &mut Intersection) -> bool {
+        let Some(h) = self.closest_hit(ray) else {
+            return false;
+        };
+        let s = h.shape as usize;
+        its.t = h.t;
+        its.shape = h.shape;
+        its.hit = self.shapes[s].surface_with(h.prim, ray, h.t, h.coords, self.uv_needed[s]);
+        true
     }
 
     #[inline(always)]
