@@ -815,7 +815,9 @@ fn shape_mesh_quad_with_vertex_normals() {
     let n = (positions[1] - positions[0])
         .cross(positions[2] - positions[0])
         .normalize();
-    let normals = vec![n; 4];
+    // Tilted by about 3° (the face normal itself would be dropped as
+    // carrying nothing, `TriangleMesh::new`).
+    let normals = vec![(n + 0.05 * n.any_orthonormal_vector()).normalize(); 4];
     let mesh = solid_angle_mesh(
         positions.clone(),
         Some(normals),

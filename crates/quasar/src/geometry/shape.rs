@@ -16,7 +16,8 @@ use std::f32::consts::PI;
 pub struct TriangleMesh {
     /// Vertex positions.
     pub positions: Vec<Vec3>,
-    /// Per-vertex shading normals (normalized), if any.
+    /// Per-vertex shading normals (normalized), if any (None also where
+    /// they were every face's own normal, see [`TriangleMesh::new`]).
     pub normals: Option<Vec<Vec3>>,
     /// Per-vertex texture coordinates, if any.
     pub uvs: Option<Vec<Vec2>>,
@@ -43,6 +44,36 @@ pub struct TriangleMesh {
 /// a miss would cost more than the arithmetic.
 const MAX_CACHED_TRIANGLES: usize = 1 << 15;
 
+/// Largest angle (radians) between a vertex normal and its triangle's face
+/// normal that [`normals_are_face_normals`] takes for the same direction:
+/// the normals Mitsuba computes for a planar mesh
+/// (`MeshData::compute_vertex_normals`) differ from the face normals by
+/// rounding, about 1e-7.
+const FACE_NORMAL_TOLERANCE: f64 = 1e-5;
+
+/// True when every vertex normal of every triangle with an area points the
+/// way of the triangle's face normal (within [`FACE_NORMAL_TOLERANCE`]):
+/// the interpolated shading normal is then the face normal, up to
+/// rounding. Planar walls, plates and boxes get such normals from
+/// Mitsuba's rule; interpolating and normalizing them at every hit (two
+/// dependent square roots and divisions) was 12 % of cbox-spheres' time.
+fn normals_are_face_normals(positions: &[Vec3], normals: &[Vec3], indices: &[[u32; 3]]) -> bool {
+    indices.iter().all(|tri| {
+        let [p0, p1, p2] = tri.map(|i| positions[i as usize].as_dvec3());
+        let f = (p1 - p0).cross(p2 - p0);
+        let len = f.length();
+        if !(len > 0.0 && len.is_finite()) {
+            return true;
+        }
+        let f = f / len;
+        tri.iter().all(|&i| {
+            let n = normals[i as usize].as_dvec3();
+            let n_len = n.length();
+            n_len > 0.0 && f.dot(n) > 0.0 && f.cross(n).length() <= FACE_NORMAL_TOLERANCE * n_len
+        })
+    })
+}
+
 /// What the shading geometry of a triangle needs that only its vertices
 /// (and uvs) determine, computed once by [`TriangleMesh::new`] with the
 /// same operations as at a hit, so hits are bit for bit the same.
@@ -59,13 +90,16 @@ enum TriangleConstants {
 
 impl TriangleMesh {
     /// A mesh from world-space data (degenerate triangles are kept but never
-    /// sampled).
+    /// sampled). Vertex normals that are every triangle's face normal (see
+    /// [`normals_are_face_normals`]) are dropped: such a mesh is flat
+    /// shaded either way.
     pub fn new(
         positions: Vec<Vec3>,
         normals: Option<Vec<Vec3>>,
         uvs: Option<Vec<Vec2>>,
         indices: Vec<[u32; 3]>,
     ) -> Self {
+        let normals = normals.filter(|ns| !normals_are_face_normals(&positions, ns, &indices));
         let mut acc = 0.0f64;
         let area_cdf = indices
             .iter()
@@ -850,6 +884,72 @@ mod tests {
                     assert_eq!(a.sample_area(b), p.sample_area(b));
                 }
             }
+        }
+    }
+
+    /// Vertex normals that are the face normals (Mitsuba's rule on a
+    /// tilted planar quad) are dropped, and the hits' shading frames stay
+    /// those the interpolated normals give, up to rounding; normals that
+    /// bend, that point to the other side or that are off by more than the
+    /// tolerance are kept.
+    #[test]
+    fn face_normals_as_vertex_normals_are_dropped() {
+        let positions = vec![
+            Vec3::new(0.1, 0.2, 0.3),
+            Vec3::new(1.2, 0.4, 0.1),
+            Vec3::new(0.3, 1.1, 0.9),
+            Vec3::new(1.4, 1.3, 0.7),
+        ];
+        let indices = vec![[0, 1, 2], [2, 1, 3]];
+        let mut data = crate::load::mesh::MeshData {
+            positions: positions.clone(),
+            normals: None,
+            uvs: None,
+            indices: indices.clone(),
+        };
+        data.compute_vertex_normals();
+        let computed = data.normals.clone().unwrap();
+        let face = (positions[1] - positions[0])
+            .cross(positions[2] - positions[0])
+            .normalize();
+        assert!(computed.iter().all(|n| n.dot(face) > 0.999_999));
+        let flat = TriangleMesh::new(
+            positions.clone(),
+            Some(computed.clone()),
+            None,
+            indices.clone(),
+        );
+        assert!(flat.normals.is_none());
+        // The same hits as with the normals interpolated, within rounding.
+        let mut smooth = flat.clone();
+        smooth.normals = Some(computed.clone());
+        smooth.constants = TriangleConstants::None;
+        for i in 0..2 {
+            for k in 0..25 {
+                let b = Vec2::new((k % 5) as f32 / 5.0, (k / 5) as f32 / 6.0);
+                let (hf, hs) = (
+                    mesh_surface(&flat, i, b, false),
+                    mesh_surface(&smooth, i, b, false),
+                );
+                assert_eq!(hf.p, hs.p);
+                for (a, b) in [
+                    (hf.n, hs.n),
+                    (hf.shading.n, hs.shading.n),
+                    (hf.shading.s, hs.shading.s),
+                    (hf.shading.t, hs.shading.t),
+                ] {
+                    assert!((a - b).length() < 1e-6, "{a} {b}");
+                }
+            }
+        }
+        // Kept: a bent normal (2e-5 rad off), one flipped, one zero.
+        let v = computed[3];
+        let bent = (v + 2e-5 * face.any_orthonormal_vector()).normalize();
+        for changed in [bent, -v, Vec3::ZERO] {
+            let mut ns = computed.clone();
+            ns[3] = changed;
+            let m = TriangleMesh::new(positions.clone(), Some(ns.clone()), None, indices.clone());
+            assert_eq!(m.normals, Some(ns));
         }
     }
 
