@@ -319,7 +319,11 @@ fn beckmann_visible_slope_x(cos_theta: f64, u_x: f32) -> f32 {
             let derivative = 1.0 - slope * tan_theta;
             let step = value / derivative;
             x = (x - step).clamp(-1.0 + 1e-15, maxval);
-            if step.abs() < 1e-12 {
+            // Newton's convergence is quadratic: after a step below 1e-7 the
+            // error is of the order of its square, far below what the f32
+            // slope resolves (waiting for a step below 1e-12 cost a fifth
+            // iteration of ~4.5 on average).
+            if step.abs() < 1e-7 {
                 break;
             }
         }
