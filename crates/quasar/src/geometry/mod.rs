@@ -12,6 +12,8 @@ pub mod shape;
 pub mod simd;
 #[cfg(target_arch = "x86_64")]
 pub mod simd8;
+#[cfg(target_arch = "x86_64")]
+pub mod sphere_cone8;
 pub mod sphere_packet;
 pub mod triangle;
 pub mod triangle_packet;

@@ -90,9 +90,9 @@ enum TriangleConstants {
 
 impl TriangleMesh {
     /// A mesh from world-space data (degenerate triangles are kept but never
-    /// sampled). Vertex normals that are every triangle's face normal (see
-    /// [`normals_are_face_normals`]) are dropped: such a mesh is flat
-    /// shaded either way.
+    /// sampled). Vertex normals that are every triangle's face normal
+    /// (each within 1e-5 rad of it, as Mitsuba's computed normals of a
+    /// planar mesh are) are dropped: such a mesh is flat shaded either way.
     pub fn new(
         positions: Vec<Vec3>,
         normals: Option<Vec<Vec3>>,

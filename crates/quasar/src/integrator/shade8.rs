@@ -77,6 +77,7 @@ mod x86 {
     use super::*;
     use crate::geometry::mesh_solid_angle::may_sample_solid_angle;
     use crate::geometry::ray::{RAY_EPSILON, SHADOW_EPSILON};
+    use crate::geometry::sphere_cone8::{ConeLanes, SphereLight};
     use crate::geometry::{Ray, ShapeGeometry};
     use crate::integrator::hemisphere::Hemisphere;
     use crate::integrator::mis::Mis;
@@ -252,6 +253,9 @@ mod x86 {
         /// Per light: it is an environment map (whose samples are taken
         /// in batches, `Deferred`).
         envmap: Vec<bool>,
+        /// Per light: the sphere of an area light on a sphere (whose
+        /// samples are taken eight at a time, `sphere_cone8`).
+        sphere: Vec<Option<SphereLight>>,
         /// The admitted lanes whose light sample is still to be taken (at
         /// the start of `run`), and the environment maps' cells.
         deferred: Vec<Deferred>,
@@ -264,7 +268,8 @@ mod x86 {
     /// reads a guide entry and then its cell's texels, two cache misses
     /// that a loop over one sample at a time cannot overlap; the other
     /// lights' samples are chains of square roots and divisions, which
-    /// overlap from lane to lane in a loop of their own.
+    /// overlap from lane to lane in a loop of their own (a sphere light's
+    /// eight at a time in AVX lanes, `geometry::sphere_cone8`).
     #[derive(Clone, Copy)]
     struct Deferred {
         /// The lane's place among the admitted (block k / 8, lane k % 8).
@@ -403,6 +408,23 @@ mod x86 {
                     .lights
                     .iter()
                     .map(|l| l.as_envmap().is_some())
+                    .collect(),
+                sphere: scene
+                    .lights
+                    .iter()
+                    .map(|l| {
+                        let area = l.as_area()?;
+                        let shape = &scene.shapes[area.shape as usize];
+                        match &shape.geometry {
+                            ShapeGeometry::Sphere(s) => Some(SphereLight::new(
+                                s.center,
+                                s.radius,
+                                shape.flip_normals,
+                                area.radiance,
+                            )),
+                            _ => None,
+                        }
+                    })
                     .collect(),
                 deferred: Vec::new(),
                 cells: Vec::new(),
@@ -632,8 +654,21 @@ mod x86 {
             }
             let zero_row = (self.emission.len() - 1) as u32;
             let mut cells = self.cells.iter();
-            for d in &self.deferred {
+            // Sphere lights' samples eight at a time.
+            let mut cone = (ConeLanes::default(), [0u32; 8], 0usize);
+            for (di, d) in self.deferred.iter().enumerate() {
                 let li = d.light as usize;
+                if let Some(sl) = &self.sphere[li] {
+                    cone.0.set(cone.2, sl, d.p, d.u);
+                    cone.1[cone.2] = di as u32;
+                    cone.2 += 1;
+                    if cone.2 == 8 {
+                        let spheres = (&self.sphere[..], &self.deferred[..]);
+                        sphere_samples(&mut self.blocks, spheres, &cone, scene, lights, zero_row);
+                        cone.2 = 0;
+                    }
+                    continue;
+                }
                 let ls = match env(d) {
                     Some(e) => {
                         usable(e.sample_li_cell(lights, d.p, *cells.next().expect("a cell")))
@@ -645,7 +680,51 @@ mod x86 {
                 let plastic = b.flags[j] & PLASTIC;
                 set_light_sample(b, j, ls.map(|ls| (li, ls)), plastic, zero_row);
             }
+            if cone.2 > 0 {
+                let spheres = (&self.sphere[..], &self.deferred[..]);
+                sphere_samples(&mut self.blocks, spheres, &cone, scene, lights, zero_row);
+            }
             self.deferred.clear();
+        }
+    }
+
+    /// The first `n` of the sphere-light samples `lanes` (of the deferred
+    /// samples `at`), eight at once, into their rows; a lane whose point
+    /// is inside its sphere is sampled by the scalar code (by area).
+    #[inline(never)]
+    fn sphere_samples(
+        blocks: &mut [Block],
+        (sphere, deferred): (&[Option<SphereLight>], &[Deferred]),
+        (lanes, at, n): &(ConeLanes, [u32; 8], usize),
+        scene: &Scene,
+        lights: &LightContext,
+        zero_row: u32,
+    ) {
+        // SAFETY: the kernel exists only where the CPU has AVX2.
+        let out = unsafe { lanes.sample() };
+        for (k, &di) in at[..*n].iter().enumerate() {
+            let d = &deferred[di as usize];
+            let li = d.light as usize;
+            let ls = if out.inside & 1 << k != 0 {
+                light_sample(scene, lights, li, d.p, d.u)
+            } else if out.usable & 1 << k != 0 {
+                let v = |a: &[[f32; 8]; 3]| Vec3::new(a[0][k], a[1][k], a[2][k]);
+                Some(crate::scene::light::LightSample {
+                    wi: v(&out.wi),
+                    p: v(&out.p),
+                    n: v(&out.n),
+                    radiance: sphere[li].as_ref().expect("a sphere light").radiance(),
+                    pdf: out.pdf[k],
+                    delta: false,
+                    infinite: false,
+                })
+            } else {
+                None
+            };
+            let (kb, j) = (d.k as usize / 8, d.k as usize % 8);
+            let b = &mut blocks[kb];
+            let plastic = b.flags[j] & PLASTIC;
+            set_light_sample(b, j, ls.map(|ls| (li, ls)), plastic, zero_row);
         }
     }
 

@@ -21,7 +21,8 @@
 //! batched instead is work whose latency a lane-by-lane loop cannot hide:
 //! the camera rays (eight in AVX lanes, `Camera::generate_rays`), the
 //! kernel's light samples (taken at the start of each of its runs, an
-//! environment map's in passes that prefetch its tables) and the
+//! environment map's in passes that prefetch its tables, a sphere light's
+//! eight in AVX lanes) and the
 //! environment lookups of escaped paths (`environment`). Each is a pure
 //! function of its lane's values, so the batches change no value either.
 //!
