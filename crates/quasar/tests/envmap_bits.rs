@@ -15,6 +15,9 @@ use glam::{Affine3A, Mat3, Vec2, Vec3};
 use quasar::film::image_io::read_rgb;
 use quasar::sampling::pcg32::Pcg32;
 use quasar::sampling::warp;
+// The map's arc tangent and arc cosine (polynomials, `equirect`) are part
+// of its definition, as the formulas below are.
+use quasar::scene::light::equirect::{acos, atan2};
 use quasar::scene::light::{luminance, EnvironmentMap};
 use std::f32::consts::PI;
 use std::path::Path;
@@ -116,10 +119,10 @@ impl Reference {
 
     fn coords(&self, d: Vec3) -> (f32, f32, f32) {
         let v = (self.to_local * d).normalize_or_zero();
-        let u = v.x.atan2(-v.z) * (0.5 / PI) - 0.5 / self.width as f32;
+        let u = atan2(v.x, -v.z) * (0.5 / PI) - 0.5 / self.width as f32;
         let u = u - u.floor();
         let z = v.y.clamp(-1.0, 1.0);
-        let t = z.acos() / PI;
+        let t = acos(z) / PI;
         (if u >= 1.0 { 0.0 } else { u }, t, z)
     }
 
@@ -172,7 +175,7 @@ impl Reference {
         // Radiance (bilinear in u and t = θ / π) and density (the corners'
         // luminance interpolated at the sampled point) where it was drawn.
         let c = self.corners(i, j);
-        let t = cos_theta.acos() / PI;
+        let t = acos(cos_theta) / PI;
         let fy = (t * (self.height - 1) as f32 - j as f32).clamp(0.0, 1.0);
         let fx = f.x;
         let radiance =

@@ -354,9 +354,9 @@ impl<'a> Wavefront<'a> {
 
 /// Adds the infinite lights' radiance to the paths in `escaped` (their last
 /// contribution, so its place among the other lanes' work changes nothing),
-/// in two passes: every direction's map coordinates first, their texels
-/// prefetched, then the lookups, so that the cache misses of a large
-/// environment map overlap.
+/// in two passes: every direction's map coordinates first (eight at a
+/// time where there is one map), their texels prefetched, then the
+/// lookups, so that the cache misses of a large environment map overlap.
 #[inline(never)]
 fn environment(
     it: &PathIntegrator,
@@ -366,8 +366,28 @@ fn environment(
     (escaped, coords): (&mut Vec<u32>, &mut Vec<EnvCoords>),
 ) {
     coords.clear();
-    for &i in escaped.iter() {
-        Tracer::environment_coords(scene, &lanes[i as usize].ray, coords);
+    // One environment map (the common case): its coordinates eight
+    // directions at a time.
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        let mut maps = scene
+            .infinite_lights
+            .iter()
+            .filter_map(|&li| scene.lights[li as usize].as_envmap());
+        if let (Some(env), None) = (maps.next(), maps.next()) {
+            for chunk in escaped.chunks(8) {
+                let d =
+                    std::array::from_fn(|k| lanes[chunk[k.min(chunk.len() - 1)] as usize].ray.d);
+                // SAFETY: the CPU has AVX2.
+                let c = unsafe { env.coords8_prefetched(&d) };
+                coords.extend_from_slice(&c[..chunk.len()]);
+            }
+        }
+    }
+    if coords.is_empty() {
+        for &i in escaped.iter() {
+            Tracer::environment_coords(scene, &lanes[i as usize].ray, coords);
+        }
     }
     let mut c = coords.iter().copied();
     for &i in escaped.iter() {

@@ -35,7 +35,7 @@
 //! assert!((s.pdf - 1.0 / (4.0 * std::f32::consts::PI)).abs() < 1e-5);
 //! ```
 
-use super::{luminance, Light, LightContext, LightSample};
+use super::{equirect, luminance, Light, LightContext, LightSample};
 use crate::sampling::distribution::{prefetch, Distribution2D};
 use crate::sampling::warp;
 use glam::{Affine3A, Mat3, Vec2, Vec3, Vec4};
@@ -141,14 +141,75 @@ impl EnvironmentMap {
     #[inline]
     fn coords(&self, d: Vec3) -> (f32, f32, f32) {
         let v = (self.to_local * d).normalize_or_zero();
-        let u = v.x.atan2(-v.z) * (0.5 / PI) - self.half_texel;
+        let u = equirect::atan2(v.x, -v.z) * (0.5 / PI) - self.half_texel;
         // u − ⌊u⌋ without the floor: |atan2| ≤ π (f32) and π · (½/π) rounds
         // to ½, so u is in [−½ − ½/W, ½] ⊂ [−1, ½], and never −0 (x − ½/W
         // with ½/W > 0 is not); ⌊u⌋ is −1 or 0, and u − (−1) is u + 1.
         let u = if u < 0.0 { u + 1.0 } else { u };
         let z = v.y.clamp(-1.0, 1.0);
-        let t = z.acos() / PI;
+        let t = equirect::acos(z) / PI;
         (if u >= 1.0 { 0.0 } else { u }, t, z)
+    }
+
+    /// [`EnvironmentMap::coords_prefetched`] of eight directions at once:
+    /// the scalar coordinates' operations in AVX lanes (the same bits).
+    ///
+    /// # Safety
+    /// The CPU must have AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    pub unsafe fn coords8_prefetched(&self, d: &[Vec3; 8]) -> [EnvCoords; 8] {
+        use std::arch::x86_64::*;
+        let c = _mm256_set1_ps;
+        let (add, mul) = (|a, b| _mm256_add_ps(a, b), |a, b| _mm256_mul_ps(a, b));
+        let axis = |a: usize| {
+            _mm256_setr_ps(
+                d[0][a], d[1][a], d[2][a], d[3][a], d[4][a], d[5][a], d[6][a], d[7][a],
+            )
+        };
+        let (dx, dy, dz) = (axis(0), axis(1), axis(2));
+        let m = &self.to_local;
+        // Mat3 * Vec3: (x_axis dx + y_axis dy) + z_axis dz.
+        let row = |a: usize| {
+            add(
+                add(mul(c(m.x_axis[a]), dx), mul(c(m.y_axis[a]), dy)),
+                mul(c(m.z_axis[a]), dz),
+            )
+        };
+        let v = [row(0), row(1), row(2)];
+        // normalize_or_zero: × 1 / √(v · v) where that is finite and > 0.
+        let len = _mm256_sqrt_ps(add(add(mul(v[0], v[0]), mul(v[1], v[1])), mul(v[2], v[2])));
+        let rcp = _mm256_div_ps(c(1.0), len);
+        let ok = _mm256_and_ps(
+            _mm256_cmp_ps::<_CMP_LT_OQ>(_mm256_andnot_ps(c(-0.0), rcp), c(f32::INFINITY)),
+            _mm256_cmp_ps::<_CMP_GT_OQ>(rcp, _mm256_setzero_ps()),
+        );
+        let v = v.map(|x| _mm256_and_ps(ok, mul(x, rcp)));
+        let u = _mm256_sub_ps(
+            mul(
+                equirect::x86::atan2_8(v[0], _mm256_xor_ps(v[2], c(-0.0))),
+                c(0.5 / PI),
+            ),
+            c(self.half_texel),
+        );
+        let neg = _mm256_cmp_ps::<_CMP_LT_OQ>(u, _mm256_setzero_ps());
+        let u = _mm256_blendv_ps(u, add(u, c(1.0)), neg);
+        let wrap = _mm256_cmp_ps::<_CMP_GE_OQ>(u, c(1.0));
+        let u = _mm256_andnot_ps(wrap, u);
+        // clamp(-1, 1): NaN stays NaN.
+        let z = v[1];
+        let z = _mm256_blendv_ps(z, c(-1.0), _mm256_cmp_ps::<_CMP_LT_OQ>(z, c(-1.0)));
+        let z = _mm256_blendv_ps(z, c(1.0), _mm256_cmp_ps::<_CMP_GT_OQ>(z, c(1.0)));
+        let t = _mm256_div_ps(equirect::x86::acos8(z), c(PI));
+        let (mut us, mut ts, mut zs) = ([0.0f32; 8], [0.0f32; 8], [0.0f32; 8]);
+        _mm256_storeu_ps(us.as_mut_ptr(), u);
+        _mm256_storeu_ps(ts.as_mut_ptr(), t);
+        _mm256_storeu_ps(zs.as_mut_ptr(), z);
+        std::array::from_fn(|k| {
+            let (i, j, _, _) = self.patch_at(us[k], ts[k]);
+            self.prefetch_corners(i, j);
+            EnvCoords((us[k], ts[k], zs[k]))
+        })
     }
 
     /// `x / width`, as a product where that rounds the same.
@@ -329,7 +390,7 @@ impl EnvironmentMap {
         // rounding of `d`, which `atan2` and, near the poles, `acos`
         // amplify (at most 9.1e-4 relative on matpreview's 512-wide map;
         // `tests/envmap_bits.rs`).
-        let y = cos_theta.acos() / PI * (self.height - 1) as i32 as f32;
+        let y = equirect::acos(cos_theta) / PI * (self.height - 1) as i32 as f32;
         let fy = (y - j as i32 as f32).clamp(0.0, 1.0);
         let radiance = bilinear_radiance(&corners, f.x, fy);
         let pdf = (warp::bilinear(f, lum) as f64 / self.integral) as f32;

@@ -7,6 +7,7 @@ mod area;
 mod constant;
 mod directional;
 mod envmap;
+pub mod equirect;
 mod light_sampler;
 mod point;
 mod spot;
