@@ -56,23 +56,6 @@ pub(crate) struct Lane {
     pub(crate) l: Vec3,
 }
 
-impl Lane {
-    /// A placeholder for the camera's lanes to write over.
-    const UNSET: Lane = Lane {
-        ray: Ray {
-            o: Vec3::ZERO,
-            d: Vec3::Z,
-            t_max: 0.0,
-        },
-        st: PathState::camera(&Ray {
-            o: Vec3::ZERO,
-            d: Vec3::Z,
-            t_max: 0.0,
-        }),
-        l: Vec3::ZERO,
-    };
-}
-
 /// The paths of one tile at one sample index, and their scratch space:
 /// allocated once (the render loop keeps one per worker) and reused for every
 /// tile and index.
@@ -255,15 +238,26 @@ impl<'a> Wavefront<'a> {
         }
         // The camera rays, eight at a time.
         camera.generate_rays(&self.film_pos, &self.lens, &mut self.rays);
-        // Field by field into the lanes: a whole `Lane` built on the stack
-        // first is copied back in 16-byte loads that wait on the ray's
-        // overlapping stores (a failed store-to-load forward).
-        self.lanes.resize(self.rays.len(), Lane::UNSET);
-        for (lane, ray) in self.lanes.iter_mut().zip(&self.rays) {
-            lane.ray = *ray;
-            lane.st = PathState::camera(ray);
-            lane.l = Vec3::ZERO;
+        // Field by field into the lanes' memory: a whole `Lane` built on the
+        // stack first is copied back in 16-byte loads that wait on the
+        // ray's overlapping stores (a failed store-to-load forward), and
+        // filling the lanes before writing their fields doubles the stores
+        // (spot-sky, whose paths are short, 5 % slower).
+        let n = self.rays.len();
+        self.lanes.reserve(n);
+        for (slot, ray) in self.lanes.spare_capacity_mut().iter_mut().zip(&self.rays) {
+            let p = slot.as_mut_ptr();
+            // SAFETY: `p` points to a lane's uninitialized memory; each field
+            // is written once, with no read.
+            unsafe {
+                std::ptr::addr_of_mut!((*p).ray).write(*ray);
+                std::ptr::addr_of_mut!((*p).st).write(PathState::camera(ray));
+                std::ptr::addr_of_mut!((*p).l).write(Vec3::ZERO);
+            }
         }
+        // SAFETY: the first `n` lanes were written above (`lanes` was
+        // cleared, and `reserve` made room for `n`).
+        unsafe { self.lanes.set_len(n) };
         let max_depth = if it.max_depth < 0 {
             u32::MAX
         } else {
