@@ -102,7 +102,7 @@ pub(crate) struct PathState {
 impl PathState {
     /// The state of a path leaving the camera along `ray`.
     #[inline]
-    pub(crate) const fn camera(ray: &Ray) -> PathState {
+    pub(crate) fn camera(ray: &Ray) -> PathState {
         PathState {
             beta: Vec3::ONE,
             split: 1.0,

@@ -675,10 +675,7 @@ mod x86 {
                     }
                     None => light_sample(scene, lights, li, d.p, d.u),
                 };
-                let (k, j) = (d.k as usize / 8, d.k as usize % 8);
-                let b = &mut self.blocks[k];
-                let plastic = b.flags[j] & PLASTIC;
-                set_light_sample(b, j, ls.map(|ls| (li, ls)), plastic, zero_row);
+                set_deferred_sample(&mut self.blocks, d, ls, zero_row);
             }
             if cone.2 > 0 {
                 let spheres = (&self.sphere[..], &self.deferred[..]);
@@ -721,11 +718,23 @@ mod x86 {
             } else {
                 None
             };
-            let (kb, j) = (d.k as usize / 8, d.k as usize % 8);
-            let b = &mut blocks[kb];
-            let plastic = b.flags[j] & PLASTIC;
-            set_light_sample(b, j, ls.map(|ls| (li, ls)), plastic, zero_row);
+            set_deferred_sample(blocks, d, ls, zero_row);
         }
+    }
+
+    /// [`set_light_sample`] of the deferred sample `d`, into its lane's row
+    /// (whose plastic flag `admit` set).
+    #[inline(always)]
+    fn set_deferred_sample(
+        blocks: &mut [Block],
+        d: &Deferred,
+        ls: Option<crate::scene::light::LightSample>,
+        zero_row: u32,
+    ) {
+        let (k, j) = (d.k as usize / 8, d.k as usize % 8);
+        let b = &mut blocks[k];
+        let plastic = b.flags[j] & PLASTIC;
+        set_light_sample(b, j, ls.map(|ls| (d.light as usize, ls)), plastic, zero_row);
     }
 
     /// Lane `j`'s light sample of light `li` as the scalar code took it

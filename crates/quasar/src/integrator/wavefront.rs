@@ -349,7 +349,7 @@ impl<'a> Wavefront<'a> {
 /// Adds the infinite lights' radiance to the paths in `escaped` (their last
 /// contribution, so its place among the other lanes' work changes nothing),
 /// in two passes: every direction's map coordinates first (eight at a
-/// time where there is one map), their texels prefetched, then the
+/// time where there is one map, `coords8`), their texels prefetched, then the
 /// lookups, so that the cache misses of a large environment map overlap.
 #[inline(never)]
 fn environment(
@@ -360,25 +360,7 @@ fn environment(
     (escaped, coords): (&mut Vec<u32>, &mut Vec<EnvCoords>),
 ) {
     coords.clear();
-    // One environment map (the common case): its coordinates eight
-    // directions at a time.
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        let mut maps = scene
-            .infinite_lights
-            .iter()
-            .filter_map(|&li| scene.lights[li as usize].as_envmap());
-        if let (Some(env), None) = (maps.next(), maps.next()) {
-            for chunk in escaped.chunks(8) {
-                let d =
-                    std::array::from_fn(|k| lanes[chunk[k.min(chunk.len() - 1)] as usize].ray.d);
-                // SAFETY: the CPU has AVX2.
-                let c = unsafe { env.coords8_prefetched(&d) };
-                coords.extend_from_slice(&c[..chunk.len()]);
-            }
-        }
-    }
-    if coords.is_empty() {
+    if !coords8(scene, lanes, escaped, coords) {
         for &i in escaped.iter() {
             Tracer::environment_coords(scene, &lanes[i as usize].ray, coords);
         }
@@ -397,6 +379,35 @@ fn environment(
         );
     }
     escaped.clear();
+}
+
+/// The map coordinates of the `escaped` lanes' directions, eight at a time,
+/// appended to `coords`, where the scene has one environment map (the
+/// common case) and the CPU AVX2; false (nothing appended) elsewhere.
+#[cfg(target_arch = "x86_64")]
+fn coords8(scene: &Scene, lanes: &[Lane], escaped: &[u32], coords: &mut Vec<EnvCoords>) -> bool {
+    if !std::arch::is_x86_feature_detected!("avx2") {
+        return false;
+    }
+    let mut maps = scene
+        .infinite_lights
+        .iter()
+        .filter_map(|&li| scene.lights[li as usize].as_envmap());
+    let (Some(env), None) = (maps.next(), maps.next()) else {
+        return false;
+    };
+    for chunk in escaped.chunks(8) {
+        let d = std::array::from_fn(|k| lanes[chunk[k.min(chunk.len() - 1)] as usize].ray.d);
+        // SAFETY: the CPU has AVX2.
+        let c = unsafe { env.coords8_prefetched(&d) };
+        coords.extend_from_slice(&c[..chunk.len()]);
+    }
+    true
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+fn coords8(_: &Scene, _: &[Lane], _: &[u32], _: &mut Vec<EnvCoords>) -> bool {
+    false
 }
 
 /// Escaped paths whose environment lookups are batched (`environment`).
