@@ -10,8 +10,9 @@
  *   cc -O2 -o embree_bench embree_bench.c -lembree3 -lpthread
  *   ./embree_bench TRIANGLES RAYS [THREADS [REPEAT]]
  *
- * RAYS is the incoherent batch (closest hit); RAYS.primary (closest hit)
- * and RAYS.shadow (occlusion) are read too when present. Records are
+ * RAYS is the incoherent batch (closest hit); RAYS.primary (closest hit),
+ * RAYS.shadow (occlusion) and RAYS.bounce (closest hit) are read too when
+ * present. Records are
  * little-endian float32 `ox oy oz dx dy dz tmin tmax`. */
 
 #include <embree3/rtcore.h>
@@ -205,15 +206,15 @@ int main(int argc, char **argv) {
     }
   }
 
-  const char *names[3] = {"incoherent", "primary", "shadow"};
-  const char *suffix[3] = {"", ".primary", ".shadow"};
+  const char *names[4] = {"incoherent", "primary", "shadow", "bounce"};
+  const char *suffix[4] = {"", ".primary", ".shadow", ".bounce"};
   printf("{\n  \"triangles\": %zu,\n  \"build_ms_1t\": %.3f,\n  \"build_ms\": %.3f,\n"
          "  \"threads\": %d,\n  \"version\": \"%d.%d.%d\",\n  \"mrays_per_s\": {",
          ntri, build_ms[0], build_ms[1], threads, RTC_VERSION_MAJOR, RTC_VERSION_MINOR,
          RTC_VERSION_PATCH);
   char hits_json[512] = "";
   int first = 1;
-  for (int b = 0; b < 3; b++) {
+  for (int b = 0; b < 4; b++) {
     char path[4096];
     snprintf(path, sizeof path, "%s%s", argv[2], suffix[b]);
     size_t rbytes;

@@ -5,7 +5,7 @@ triangles and the same rays, in one run.
     python3 benchmarks/vs_embree.py [--mesh FILE[:SUBDIV]]... [--rounds 3]
 
 For each mesh, `quasar bench rays --json` builds its BVH, times its primary,
-incoherent and shadow batches and writes them (`--dump-rays`,
+incoherent, shadow and bounce batches and writes them (`--dump-rays`,
 `--dump-triangles`); `benchmarks/embree_bench.c` (compiled here with the
 system `cc` against Debian's libembree-dev) traces the very same rays. The
 two alternate for `--rounds` rounds (Quasar, Embree, Quasar, ...), and the
@@ -38,7 +38,7 @@ DEFAULT_MESHES = [
     os.path.join(ROOT, "..", "shared", "meshes", "stanford-bunny.obj") + ":0",
     os.path.join(ROOT, "..", "shared", "meshes", "stanford-bunny.obj") + ":2",
 ]
-BATCHES = ["primary", "incoherent", "shadow"]
+BATCHES = ["primary", "incoherent", "shadow", "bounce"]
 
 
 def load():
@@ -119,19 +119,23 @@ def main():
                 loads.append((l0, load()))
                 print(f"  round {k + 1}: load {l0:.2f} -> {loads[-1][1]:.2f}", file=sys.stderr)
             rows = []
+            nan = float("nan")
             for b in BATCHES:
+                if not all(b in r["mrays_per_s"] for r in ours + theirs):
+                    continue
                 for suffix, label in [("_1t", "1 thread"), ("", f"{args.threads} threads")]:
                     key = b + suffix
                     q = median([r["mrays_per_s"][key] for r in ours])
                     e = median([r["mrays_per_s"][key] for r in theirs])
-                    o = median([r["mrays_per_s"][key] for r in olds])
+                    # A baseline built before a batch existed has no figure for it.
+                    o = median([r["mrays_per_s"].get(key, nan) for r in olds])
                     rows.append((f"{b} Mrays/s, {label}", q, e, q / e, o, o / e))
                 if all(b + "_packet16_1t" in r["mrays_per_s"] for r in theirs):
                     # Reference only: Embree's 16-ray packet API (what a
                     # wavefront renderer calls) against Quasar's single rays.
                     q = median([r["mrays_per_s"][b + "_1t"] for r in ours])
                     e = median([r["mrays_per_s"][b + "_packet16_1t"] for r in theirs])
-                    o = median([r["mrays_per_s"][b + "_1t"] for r in olds])
+                    o = median([r["mrays_per_s"].get(b + "_1t", nan) for r in olds])
                     rows.append((f"{b}, 1 thread, Embree 16-packets", q, e, q / e, o, o / e))
             qb = median([r["build_ms"] for r in ours])
             eb1 = median([r["build_ms_1t"] for r in theirs])

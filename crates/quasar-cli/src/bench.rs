@@ -11,10 +11,15 @@
 //! - *incoherent*: origins uniform in the mesh's bounds, directions uniform
 //!   on the sphere, unbounded (closest hit);
 //! - *shadow*: from a uniform point of the bounds to another one, `t_max`
-//!   their distance (any hit, `Scene::occluded`).
+//!   their distance (any hit, `Scene::occluded`);
+//! - *bounce*: the rays a diffuse path tracer traces after the camera's:
+//!   from each primary hit, up to three bounces in cosine-weighted
+//!   directions about the facing normal, origins offset off the surface as
+//!   the renderer spawns them (`spawn_ray`), issued bounce by bounce over
+//!   each 8×8 tile of primary rays as the wavefront does (closest hit).
 //!
 //! Batches can be written (`--dump-rays FILE`: the incoherent batch in
-//! FILE, the others in FILE.primary and FILE.shadow) and read back
+//! FILE, the others in FILE.primary, FILE.shadow and FILE.bounce) and read back
 //! (`--rays FILE`), as raw little-endian float32 records `ox oy oz dx dy
 //! dz tmin tmax` (32 bytes a ray, unit directions), and the triangles as
 //! float32 `x y z` of three vertices each (`--dump-triangles FILE`), so
@@ -25,13 +30,15 @@ use crate::Failure;
 use clap::{Args, Subcommand};
 use glam::{Vec2, Vec3};
 use quasar::geometry::bvh_wide::BvhWidth;
+use quasar::geometry::frame::Frame;
+use quasar::geometry::ray::spawn_ray;
 use quasar::geometry::shape::TriangleMesh;
 use quasar::geometry::{Ray, Shape, ShapeGeometry};
 use quasar::load::mesh::{load_obj, load_ply, MeshData};
 use quasar::load::{load_scene_file, LoadOptions};
 use quasar::render::{render, RenderOptions, RenderStats};
 use quasar::sampling::pcg32::Pcg32;
-use quasar::sampling::warp::square_to_uniform_sphere;
+use quasar::sampling::warp::{square_to_cosine_hemisphere, square_to_uniform_sphere};
 use quasar::scene::Scene;
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
@@ -77,11 +84,11 @@ struct RaysArgs {
     #[arg(long, default_value_t = 0)]
     seed: u64,
     /// Write the batches: incoherent to FILE, primary to FILE.primary,
-    /// shadow to FILE.shadow.
+    /// shadow to FILE.shadow, bounce to FILE.bounce.
     #[arg(long, value_name = "FILE")]
     dump_rays: Option<PathBuf>,
     /// Read the batches written by --dump-rays instead of generating them
-    /// (FILE.primary and FILE.shadow when present).
+    /// (FILE.primary, FILE.shadow and FILE.bounce when present).
     #[arg(long, value_name = "FILE")]
     rays: Option<PathBuf>,
     /// Write the triangles (9 float32 a triangle, in the mesh's order).
@@ -269,6 +276,48 @@ fn shadow_rays(scene: &Scene, count: usize, seed: u64) -> Vec<Ray> {
     rays
 }
 
+/// Up to `count` diffuse bounce rays from the hits of `primary` (in its
+/// 8×8 tiles): per tile, every path's first bounce, then the second of
+/// those that hit, then the third; the tiles are cycled, with fresh
+/// directions, until there are `count`.
+fn bounce_rays(scene: &Scene, primary: &[Ray], count: usize, seed: u64) -> Vec<Ray> {
+    let mut rng = Pcg32::new(seed, 3);
+    let mut rays = Vec::with_capacity(count);
+    let mut front: Vec<Ray> = Vec::with_capacity(64);
+    'cycle: loop {
+        let before = rays.len();
+        for tile in primary.chunks(64) {
+            front.clear();
+            front.extend_from_slice(tile);
+            for _ in 0..3 {
+                let mut next = Vec::with_capacity(front.len());
+                for r in &front {
+                    let Some(its) = scene.intersect(r) else {
+                        continue;
+                    };
+                    let n = its.hit.n;
+                    let n = if n.dot(r.d) > 0.0 { -n } else { n };
+                    let u = Vec2::new(rng.next_f32(), rng.next_f32());
+                    let d = Frame::from_normal(n).to_world(square_to_cosine_hemisphere(u));
+                    next.push(spawn_ray(its.hit.p, n, d.normalize()));
+                }
+                for r in &next {
+                    if rays.len() == count {
+                        break 'cycle;
+                    }
+                    rays.push(*r);
+                }
+                front = next;
+            }
+        }
+        if rays.len() == before {
+            // No primary ray hits: no bounces to make.
+            break;
+        }
+    }
+    rays
+}
+
 fn write_rays(path: &Path, rays: &[Ray]) -> Result<(), Failure> {
     let mut bytes = Vec::with_capacity(rays.len() * 32);
     for r in rays {
@@ -393,7 +442,7 @@ fn bench_rays(args: RaysArgs) -> Result<(), Failure> {
             args.mesh.display()
         )));
     }
-    let (incoherent, primary, shadow) = match &args.rays {
+    let (incoherent, primary, shadow, bounce) = match &args.rays {
         Some(path) => {
             let inc = read_rays(path)?;
             let opt = |suffix: &str| -> Result<Vec<Ray>, Failure> {
@@ -404,18 +453,24 @@ fn bench_rays(args: RaysArgs) -> Result<(), Failure> {
                     Ok(vec![])
                 }
             };
-            (inc, opt(".primary")?, opt(".shadow")?)
+            (inc, opt(".primary")?, opt(".shadow")?, opt(".bounce")?)
         }
-        None => (
-            incoherent_rays(&scene, args.count, args.seed),
-            primary_rays(&scene, args.count),
-            shadow_rays(&scene, args.count, args.seed),
-        ),
+        None => {
+            let primary = primary_rays(&scene, args.count);
+            let bounce = bounce_rays(&scene, &primary, args.count, args.seed);
+            (
+                incoherent_rays(&scene, args.count, args.seed),
+                primary,
+                shadow_rays(&scene, args.count, args.seed),
+                bounce,
+            )
+        }
     };
     if let Some(path) = &args.dump_rays {
         write_rays(path, &incoherent)?;
         write_rays(&with_suffix(path, ".primary"), &primary)?;
         write_rays(&with_suffix(path, ".shadow"), &shadow)?;
+        write_rays(&with_suffix(path, ".bounce"), &bounce)?;
     }
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(args.threads.unwrap_or(0))
@@ -433,6 +488,7 @@ fn bench_rays(args: RaysArgs) -> Result<(), Failure> {
         ),
         ("incoherent", &incoherent, &closest),
         ("shadow", &shadow, &any),
+        ("bounce", &bounce, &closest),
     ] {
         if rays.is_empty() {
             continue;

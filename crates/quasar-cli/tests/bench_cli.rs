@@ -53,7 +53,7 @@ fn bench_rays_reports_and_round_trips_its_batches() {
     let a = json(&quasar(&first, &d));
     assert_eq!(a["triangles"], 12);
     assert!(a["build_ms"].as_f64().unwrap() >= 0.0);
-    for k in ["primary", "incoherent", "incoherent_1t", "shadow"] {
+    for k in ["primary", "incoherent", "incoherent_1t", "shadow", "bounce"] {
         assert!(a["mrays_per_s"][k].as_f64().unwrap() > 0.0, "{k}");
     }
     assert!(a["memory"]["bytes_per_triangle"].as_f64().unwrap() > 0.0);
@@ -62,6 +62,29 @@ fn bench_rays_reports_and_round_trips_its_batches() {
     assert_eq!(a["hits"]["incoherent"]["hits"], 2000);
     assert_eq!(a["hits"]["shadow"]["hits"], 0);
     assert_eq!(std::fs::metadata(d.join("r.bin")).unwrap().len(), 2000 * 32);
+    // Bounces leave the convex cube's outside away from it: none hits it
+    // again (a wrong facing normal or origin offset would).
+    assert_eq!(a["hits"]["bounce"]["rays"], 2000);
+    assert_eq!(a["hits"]["bounce"]["hits"], 0);
+    let bounce = std::fs::read(d.join("r.bin.bounce")).unwrap();
+    assert_eq!(bounce.len(), 2000 * 32);
+    for rec in bounce.chunks_exact(32) {
+        let f: Vec<f32> = rec
+            .chunks_exact(4)
+            .map(|b| f32::from_le_bytes(b.try_into().unwrap()))
+            .collect();
+        // The origin just outside a face, the direction unit and leaving it.
+        let (axis, &m) = f[..3]
+            .iter()
+            .enumerate()
+            .max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))
+            .unwrap();
+        assert!((1.0..1.001).contains(&m.abs()), "origin {:?}", &f[..3]);
+        assert!(f[3 + axis] * m.signum() > 0.0, "direction {:?}", &f[3..6]);
+        let len = (f[3] * f[3] + f[4] * f[4] + f[5] * f[5]).sqrt();
+        assert!((len - 1.0).abs() < 1e-5);
+        assert_eq!((f[6], f[7]), (0.0, f32::INFINITY));
+    }
     assert_eq!(std::fs::metadata(d.join("t.bin")).unwrap().len(), 12 * 36);
 
     let mut again: Vec<&str> = common.to_vec();
