@@ -38,9 +38,10 @@ pub struct IntegratorArgs {
     /// off (light sampling for direct light, BSDF sampling for the rest).
     #[arg(long, help_heading = "Integrator")]
     pub mis: Option<String>,
-    /// How next-event estimation picks a light: uniform (default; every
-    /// light with probability 1/N, as Mitsuba 3) or power (proportional
-    /// to the lights' power).
+    /// How next-event estimation picks a light: skip-constant (default;
+    /// as uniform, but a constant environment is never picked and BSDF
+    /// sampling alone estimates it), uniform (every light with probability
+    /// 1/N, as Mitsuba 3) or power (proportional to the lights' power).
     #[arg(long, help_heading = "Integrator")]
     pub light_sampler: Option<String>,
     /// How a point on a triangle-mesh emitter is sampled (up to 8 triangles: rectangles,

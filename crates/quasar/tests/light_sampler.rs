@@ -1,7 +1,11 @@
-//! The light sampler (`light_sampler = uniform | power`): both choices are
-//! unbiased, and uniform choice does not starve a weak light close to what
-//! it lights (the failure of choosing by power that Veach's MIS scene
-//! shows). The scene: a floor lit from far above by a large rectangle
+//! The light sampler (`light_sampler = skip-constant | uniform | power`):
+//! every choice is unbiased, and uniform choice does not starve a weak
+//! light close to what it lights (the failure of choosing by power that
+//! Veach's MIS scene shows); leaving a constant environment to BSDF
+//! sampling (`skip-constant`, the default) agrees with uniform choice and
+//! has lower variance, also without MIS and with the sky the only light.
+//!
+//! The scene of the first test: a floor lit from far above by a large rectangle
 //! (3,000× the power of the other light, but a tenth of its irradiance
 //! below it) and, close to the floor, a small sphere, which is what lights
 //! most of the pixels.
@@ -107,7 +111,7 @@ fn uniform_and_power_agree_and_uniform_does_not_starve_the_weak_light() {
 }
 
 #[test]
-fn the_default_is_uniform_and_bad_names_are_errors() {
+fn the_default_is_uniform_without_a_constant_environment_and_bad_names_are_errors() {
     let s = scene();
     let p = s
         .scene
@@ -119,5 +123,108 @@ fn the_default_is_uniform_and_bad_names_are_errors() {
     assert!(p.pmf(0) > 0.999 && (u.pmf(0) - 0.5).abs() < 1e-6);
     let mut it = quasar::integrator::Integrator::default();
     let err = it.set("light_sampler", "bvh").unwrap_err();
-    assert!(err.contains("uniform or power"), "{err}");
+    assert!(err.contains("skip-constant, uniform or power"), "{err}");
+}
+
+/// A diffuse floor with a sphere on it under a sky (`constant`), with or
+/// without a point light above.
+fn sky_scene(point_light: bool) -> LoadedScene {
+    let point = if point_light {
+        r#"<emitter type="point"><point name="position" x="1" y="4" z="1"/>
+           <rgb name="intensity" value="20"/></emitter>"#
+    } else {
+        ""
+    };
+    let xml = format!(
+        r#"<scene version="3.0.0">
+    <integrator type="path"><integer name="max_depth" value="4"/></integrator>
+    <sensor type="perspective">
+        <float name="fov" value="45"/>
+        <transform name="to_world">
+            <lookat origin="0, 2.5, 4" target="0, 0.3, 0" up="0, 1, 0"/>
+        </transform>
+        <sampler type="independent"><integer name="sample_count" value="16"/></sampler>
+        <film type="hdrfilm">
+            <integer name="width" value="32"/>
+            <integer name="height" value="32"/>
+            <rfilter type="box"/>
+        </film>
+    </sensor>
+    <shape type="rectangle">
+        <transform name="to_world">
+            <scale value="4"/>
+            <rotate x="1" angle="-90"/>
+        </transform>
+        <bsdf type="diffuse"><rgb name="reflectance" value="0.6"/></bsdf>
+    </shape>
+    <shape type="sphere">
+        <point name="center" x="0" y="0.7" z="0"/>
+        <float name="radius" value="0.7"/>
+        <bsdf type="roughplastic"><float name="alpha" value="0.2"/></bsdf>
+    </shape>
+    <emitter type="constant"><rgb name="radiance" value="0.8"/></emitter>
+    {point}
+</scene>"#
+    );
+    load_scene_str(&xml, "sky.xml".as_ref(), &LoadOptions::default()).unwrap()
+}
+
+/// Σ over the pixels of the channel-mean variance of the pixel mean.
+fn total_variance(film: &Film) -> f64 {
+    film.pixels
+        .iter()
+        .map(|p| {
+            let v = p.variance_of_mean();
+            (v.x + v.y + v.z) as f64 / 3.0
+        })
+        .sum()
+}
+
+#[test]
+fn skipping_the_constant_environment_agrees_with_uniform_choice_and_lowers_the_variance() {
+    // (scene, integrator, MIS, least variance ratio uniform / skip-constant)
+    let cases = [
+        (true, "path", "power", 3.0),
+        (true, "direct", "power", 1.5),
+        (true, "path", "off", 10.0),
+        (false, "path", "power", 1.5),
+    ];
+    for (point, integrator, mis, least) in cases {
+        let mut s = sky_scene(point);
+        let mut run = |sampler: &str, seed: u64| {
+            let mut it =
+                quasar::integrator::Integrator::with_name(integrator, &s.integrator).unwrap();
+            it.set("light_sampler", sampler).unwrap();
+            it.set("mis", mis).unwrap();
+            s.integrator = it;
+            render_independent(&mut s, 256, seed)
+        };
+        let uniform = run("uniform", 1);
+        let skip = run("skip-constant", 2);
+        let (whole, block) = deviation(&skip, &uniform, BLOCK);
+        let ratio = total_variance(&uniform) / total_variance(&skip);
+        let what = format!("point light {point}, {integrator}, mis {mis}");
+        eprintln!(
+            "{what}: skip-constant - uniform {whole:+.2} SE, worst block {block:.2} SE; \
+             variance uniform / skip-constant {ratio:.2}"
+        );
+        assert!(
+            whole.abs() < 3.0 && block < 4.0,
+            "{what}: the light samplers disagree: {whole:+.2} SE, block {block:.2} SE"
+        );
+        assert!(
+            ratio > least,
+            "{what}: variance ratio {ratio:.2}, expected above {least}"
+        );
+    }
+    // The sky alone: no light is ever chosen, so no shadow ray is traced.
+    let s = sky_scene(false);
+    let skip = s
+        .scene
+        .light_selection(quasar::scene::light::LightSampler::SkipConstant);
+    assert_eq!((skip.sample(0.3), skip.pmf(0)), (None, 0.0));
+    let uniform = s
+        .scene
+        .light_selection(quasar::scene::light::LightSampler::Uniform);
+    assert_eq!(uniform.sample(0.3), Some((0, 1.0)));
 }

@@ -12,7 +12,7 @@
 //! | `hide_emitters` | boolean | false |
 //! | `mis` | string | `power`, `balance` (multi-sample heuristics, Veach eq. 9.13) or `off` |
 //! | `hemisphere` | string | `cosine` or `uniform` at diffuse surfaces |
-//! | `light_sampler` | string | `uniform` or `power` ([`LightSampler`]) |
+//! | `light_sampler` | string | `skip-constant` (default), `uniform` or `power` ([`LightSampler`]) |
 //!
 //! Dimensions: sample j of either strategy uses bounce block j
 //! (`dims::bounce(j)`: light choice and point for the j-th light sample,
@@ -55,7 +55,7 @@ impl Default for DirectIntegrator {
             hide_emitters: false,
             mis: Mis::Power,
             hemisphere: Hemisphere::Cosine,
-            light_sampler: LightSampler::Uniform,
+            light_sampler: LightSampler::SkipConstant,
         }
     }
 }

@@ -330,7 +330,8 @@ fn parse_mis(v: &str) -> Result<Mis, String> {
 }
 
 fn parse_light_sampler(v: &str) -> Result<LightSampler, String> {
-    LightSampler::parse(v).ok_or_else(|| format!("expected uniform or power, got '{v}'"))
+    LightSampler::parse(v)
+        .ok_or_else(|| format!("expected skip-constant, uniform or power, got '{v}'"))
 }
 
 fn parse_hemisphere(v: &str) -> Result<Hemisphere, String> {

@@ -12,7 +12,7 @@
 //! | `hemisphere` | string | `cosine` or `uniform` at diffuse surfaces ([`Hemisphere`]) |
 //! | `nee` | boolean | true: next-event estimation (light sampling) |
 //! | `mis` | string | `power`, `balance` or `off` ([`Mis`]) |
-//! | `light_sampler` | string | `uniform` or `power`: how NEE picks a light ([`LightSampler`]) |
+//! | `light_sampler` | string | `skip-constant` (default; as `uniform`, but a constant environment is left to BSDF sampling), `uniform` (Mitsuba 3's) or `power`: how NEE picks a light ([`LightSampler`]) |
 //! | `wavefront` | boolean | true: a tile's paths in lockstep, common shading eight lanes wide ([`super::wavefront`]; the same image bit for bit), where the scene has a diffuse or smooth plastic surface (else path by path); false: path by path |
 //!
 //! With `nee` off, emitters count only when a BSDF-sampled ray hits them
@@ -74,7 +74,7 @@ impl Default for PathIntegrator {
             hemisphere: Hemisphere::Cosine,
             nee: true,
             mis: Mis::Power,
-            light_sampler: LightSampler::Uniform,
+            light_sampler: LightSampler::SkipConstant,
             wavefront: true,
         }
     }

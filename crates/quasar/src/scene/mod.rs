@@ -65,6 +65,9 @@ pub struct Scene {
     pub light_distribution: LightDistribution,
     /// Every light with the same probability ([`LightSampler::Uniform`]).
     pub uniform_light_distribution: LightDistribution,
+    /// Every light but a constant environment with the same probability
+    /// ([`LightSampler::SkipConstant`]).
+    pub skip_constant_light_distribution: LightDistribution,
     /// Indices of lights at infinity.
     pub infinite_lights: Vec<u32>,
     /// (shape, primitive) per BVH slot; `NO_PRIM` pads a leaf to whole
@@ -248,6 +251,7 @@ impl Scene {
             lights,
             light_distribution: LightDistribution::default(),
             uniform_light_distribution: LightDistribution::default(),
+            skip_constant_light_distribution: LightDistribution::default(),
             infinite_lights,
             prims,
             bvh,
@@ -262,8 +266,15 @@ impl Scene {
         };
         let ctx = scene.light_context();
         let powers: Vec<f32> = scene.lights.iter().map(|l| l.power(&ctx)).collect();
-        scene.light_distribution = LightSampler::Power.distribution(&powers);
-        scene.uniform_light_distribution = LightSampler::Uniform.distribution(&powers);
+        let constant: Vec<bool> = scene
+            .lights
+            .iter()
+            .map(|l| l.is_constant_environment())
+            .collect();
+        scene.light_distribution = LightSampler::Power.distribution(&powers, &constant);
+        scene.uniform_light_distribution = LightSampler::Uniform.distribution(&powers, &constant);
+        scene.skip_constant_light_distribution =
+            LightSampler::SkipConstant.distribution(&powers, &constant);
         scene
     }
 
@@ -271,6 +282,7 @@ impl Scene {
     #[inline]
     pub fn light_selection(&self, sampler: LightSampler) -> &LightDistribution {
         match sampler {
+            LightSampler::SkipConstant => &self.skip_constant_light_distribution,
             LightSampler::Uniform => &self.uniform_light_distribution,
             LightSampler::Power => &self.light_distribution,
         }

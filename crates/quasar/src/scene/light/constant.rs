@@ -52,4 +52,8 @@ impl Light for ConstantEnvironment {
     fn is_infinite(&self) -> bool {
         true
     }
+
+    fn is_constant_environment(&self) -> bool {
+        true
+    }
 }

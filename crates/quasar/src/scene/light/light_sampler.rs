@@ -3,8 +3,26 @@
 //!
 //! | value | probability of light i | |
 //! |---|---|---|
-//! | `uniform` (default) | 1 / N | Mitsuba 3's choice |
+//! | `skip-constant` (default) | 1 / N' over the N' lights other than a constant environment, 0 for that one | `uniform` where the scene has no constant environment |
+//! | `uniform` | 1 / N | Mitsuba 3's choice |
 //! | `power` | Φ_i / Σ Φ | pbrt-v4's `power` |
+//!
+//! `skip-constant` leaves a constant environment (`constant`) to BSDF
+//! sampling alone: a path that escapes counts its radiance with MIS weight
+//! 1, as the light's density in the mixture is 0 (pbrt-v4 returns no light
+//! sample for its uniform infinite light, `allowIncompletePDF`; here the
+//! light is not chosen either, so its share of the light samples goes to
+//! the other lights). The estimate stays unbiased because BSDF sampling
+//! reaches every direction where the BSDF is not zero. It is the better
+//! strategy because a uniform direction on the sphere never samples the
+//! sky better than the BSDF does: half of them point below the surface, and
+//! the rest ignore the cosine and the lobe. At 64 spp on `scenes/spot-sky.xml`
+//! (a point light and a sky) the relMSE falls 15× (2.9e-3 to 1.9e-4), as
+//! the point light's samples no longer carry the choice between two lights;
+//! on `scenes/materials.xml` (two area lights and a sky) by 31 %; on a sky
+//! alone, by 36 % while a quarter of the rays (the shadow rays towards the
+//! sky) are saved (`docs/performance.md`, "Skipping the constant
+//! environment in the light choice").
 //!
 //! Choosing by power is optimal only where every light contributes in
 //! proportion to its power. It is not where a weak light is close or seen
@@ -19,11 +37,19 @@
 //! ```
 //! use quasar::scene::light::{LightDistribution, LightSampler};
 //! let powers = [200.0, 1.0, 1.0];
-//! let by_power = LightSampler::Power.distribution(&powers);
-//! let uniform = LightSampler::Uniform.distribution(&powers);
+//! // The third light is a constant environment.
+//! let constant = [false, false, true];
+//! let by_power = LightSampler::Power.distribution(&powers, &constant);
+//! let uniform = LightSampler::Uniform.distribution(&powers, &constant);
+//! let skip = LightSampler::SkipConstant.distribution(&powers, &constant);
 //! assert!((by_power.pmf(0) - 200.0 / 202.0).abs() < 1e-6);
 //! assert_eq!(uniform.pmf(2), 1.0 / 3.0);
+//! assert_eq!((skip.pmf(0), skip.pmf(2)), (0.5, 0.0));
+//! // A constant environment alone: no light is ever chosen.
+//! let sky = LightSampler::SkipConstant.distribution(&[1.0], &[true]);
+//! assert_eq!(sky.sample(0.5), None);
 //! assert_eq!(LightSampler::parse("power"), Some(LightSampler::Power));
+//! assert_eq!(LightSampler::default(), LightSampler::SkipConstant);
 //! ```
 
 use super::LightDistribution;
@@ -31,8 +57,11 @@ use super::LightDistribution;
 /// How a light is chosen for next-event estimation.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum LightSampler {
-    /// Every light with probability 1/N.
+    /// Every light but a constant environment with the same probability;
+    /// the constant environment never (BSDF sampling estimates it).
     #[default]
+    SkipConstant,
+    /// Every light with probability 1/N.
     Uniform,
     /// Proportional to the lights' power.
     Power,
@@ -40,11 +69,12 @@ pub enum LightSampler {
 
 impl LightSampler {
     /// The names [`LightSampler::parse`] takes.
-    pub const NAMES: &'static [&'static str] = &["uniform", "power"];
+    pub const NAMES: &'static [&'static str] = &["skip-constant", "uniform", "power"];
 
-    /// `uniform` or `power`.
+    /// `skip-constant`, `uniform` or `power`.
     pub fn parse(s: &str) -> Option<LightSampler> {
         match s {
+            "skip-constant" => Some(LightSampler::SkipConstant),
             "uniform" => Some(LightSampler::Uniform),
             "power" => Some(LightSampler::Power),
             _ => None,
@@ -54,14 +84,24 @@ impl LightSampler {
     /// The name [`LightSampler::parse`] reads.
     pub fn name(self) -> &'static str {
         match self {
+            LightSampler::SkipConstant => "skip-constant",
             LightSampler::Uniform => "uniform",
             LightSampler::Power => "power",
         }
     }
 
-    /// The distribution over lights of power `powers`.
-    pub fn distribution(self, powers: &[f32]) -> LightDistribution {
+    /// The distribution over lights of power `powers`, of which those
+    /// flagged in `constant_environment` are constant environments.
+    pub fn distribution(self, powers: &[f32], constant_environment: &[bool]) -> LightDistribution {
+        debug_assert_eq!(powers.len(), constant_environment.len());
         match self {
+            LightSampler::SkipConstant => {
+                let w: Vec<f32> = constant_environment
+                    .iter()
+                    .map(|&c| if c { 0.0 } else { 1.0 })
+                    .collect();
+                LightDistribution::excluding(&w)
+            }
             LightSampler::Uniform => LightDistribution::new(&vec![1.0; powers.len()]),
             LightSampler::Power => LightDistribution::new(powers),
         }

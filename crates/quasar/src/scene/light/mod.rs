@@ -90,6 +90,12 @@ pub trait Light: Send + Sync + std::fmt::Debug {
     fn is_delta(&self) -> bool;
     /// True for lights at infinity (environment, directional).
     fn is_infinite(&self) -> bool;
+    /// True for an environment of the same radiance in every direction
+    /// (`constant`), which BSDF sampling estimates at least as well as
+    /// light sampling can ([`LightSampler::SkipConstant`]).
+    fn is_constant_environment(&self) -> bool {
+        false
+    }
     /// The light as an [`AreaLight`], if it is one: integrators call the
     /// concrete type's methods, which inline, for the commonest emitter.
     fn as_area(&self) -> Option<&AreaLight> {
@@ -109,7 +115,8 @@ pub fn luminance(c: Vec3) -> f32 {
 }
 
 /// A discrete distribution over lights proportional to weights (lights of
-/// zero weight get none; all zero: uniform); [`LightSampler::distribution`]
+/// zero weight get none; all zero: uniform, or with
+/// [`LightDistribution::excluding`] none at all); [`LightSampler::distribution`]
 /// makes the one a light sampler uses.
 #[derive(Clone, Debug, Default)]
 pub struct LightDistribution {
@@ -141,6 +148,20 @@ impl LightDistribution {
         LightDistribution { cdf, pmf }
     }
 
+    /// The distribution for weights `w` (non-negative) where a zero weight
+    /// always means "never chosen": with every weight zero no light is
+    /// ever chosen ([`LightDistribution::sample`] gives None) and every
+    /// probability is 0.
+    pub fn excluding(weights: &[f32]) -> Self {
+        if weights.iter().any(|&w| w > 0.0) {
+            return Self::new(weights);
+        }
+        LightDistribution {
+            cdf: vec![0.0; weights.len()],
+            pmf: vec![0.0; weights.len()],
+        }
+    }
+
     /// True when there is no light.
     pub fn is_empty(&self) -> bool {
         self.pmf.is_empty()
@@ -152,10 +173,14 @@ impl LightDistribution {
         match self.pmf.len() {
             0 => return None,
             // What the search below gives for one light, without it.
-            1 => return Some((0, self.pmf[0])),
+            1 => return (self.pmf[0] > 0.0).then_some((0, self.pmf[0])),
             _ => {}
         }
         let total = *self.cdf.last().unwrap();
+        if !(total > 0.0) {
+            // `excluding` with every light excluded.
+            return None;
+        }
         let i = self
             .cdf
             .partition_point(|&c| c <= u * total)
