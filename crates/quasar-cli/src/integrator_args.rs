@@ -44,6 +44,12 @@ pub struct IntegratorArgs {
     /// 1/N, as Mitsuba 3) or power (proportional to the lights' power).
     #[arg(long, help_heading = "Integrator")]
     pub light_sampler: Option<String>,
+    /// Point, spot and directional lights in next-event estimation: all
+    /// (each one at every vertex, a shadow ray each, apart from the light
+    /// picked among the others), choose (picked like any other light, as
+    /// Mitsuba 3) or auto (default: all with at most 4 of them).
+    #[arg(long, help_heading = "Integrator")]
+    pub delta_lights: Option<String>,
     /// How a point on a triangle-mesh emitter is sampled (up to 8 triangles: rectangles,
     /// quads): auto (default; by solid angle where the light subtends at
     /// least 0.2 sr, by area elsewhere), solid-angle (wherever it is well
@@ -112,6 +118,7 @@ impl IntegratorArgs {
         push("nee", self.nee.clone());
         push("mis", self.mis.clone());
         push("light_sampler", self.light_sampler.clone());
+        push("delta_lights", self.delta_lights.clone());
         push(
             "emitter_samples",
             self.emitter_samples.map(|x| x.to_string()),

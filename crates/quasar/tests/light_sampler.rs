@@ -3,7 +3,10 @@
 //! light close to what it lights (the failure of choosing by power that
 //! Veach's MIS scene shows); leaving a constant environment to BSDF
 //! sampling (`skip-constant`, the default) agrees with uniform choice and
-//! has lower variance, also without MIS and with the sky the only light.
+//! has lower variance, also without MIS and with the sky the only light;
+//! taking every delta light at each vertex (`delta_lights = all`, the
+//! default with up to four) agrees with choosing among them and has lower
+//! variance.
 //!
 //! The scene of the first test: a floor lit from far above by a large rectangle
 //! (3,000× the power of the other light, but a tenth of its irradiance
@@ -127,7 +130,8 @@ fn the_default_is_uniform_without_a_constant_environment_and_bad_names_are_error
 }
 
 /// A diffuse floor with a sphere on it under a sky (`constant`), with or
-/// without a point light above.
+/// without a point light above (taking part in the light choice, so that
+/// only the sky's treatment differs).
 fn sky_scene(point_light: bool) -> LoadedScene {
     let point = if point_light {
         r#"<emitter type="point"><point name="position" x="1" y="4" z="1"/>
@@ -195,6 +199,10 @@ fn skipping_the_constant_environment_agrees_with_uniform_choice_and_lowers_the_v
             let mut it =
                 quasar::integrator::Integrator::with_name(integrator, &s.integrator).unwrap();
             it.set("light_sampler", sampler).unwrap();
+            if integrator == "path" {
+                // (`direct` always chooses among every light.)
+                it.set("delta_lights", "choose").unwrap();
+            }
             it.set("mis", mis).unwrap();
             s.integrator = it;
             render_independent(&mut s, 256, seed)
@@ -227,4 +235,96 @@ fn skipping_the_constant_environment_agrees_with_uniform_choice_and_lowers_the_v
         .scene
         .light_selection(quasar::scene::light::LightSampler::Uniform);
     assert_eq!(uniform.sample(0.3), Some((0, 1.0)));
+}
+
+/// Two point lights and a spot light above the floor and the sphere of
+/// [`sky_scene`], and a small area light, without the sky.
+fn delta_scene() -> LoadedScene {
+    let xml = r#"<scene version="3.0.0">
+    <integrator type="path"><integer name="max_depth" value="4"/></integrator>
+    <sensor type="perspective">
+        <float name="fov" value="45"/>
+        <transform name="to_world">
+            <lookat origin="0, 2.5, 4" target="0, 0.3, 0" up="0, 1, 0"/>
+        </transform>
+        <sampler type="independent"><integer name="sample_count" value="16"/></sampler>
+        <film type="hdrfilm">
+            <integer name="width" value="32"/>
+            <integer name="height" value="32"/>
+            <rfilter type="box"/>
+        </film>
+    </sensor>
+    <shape type="rectangle">
+        <transform name="to_world"><scale value="4"/><rotate x="1" angle="-90"/></transform>
+        <bsdf type="diffuse"><rgb name="reflectance" value="0.6"/></bsdf>
+    </shape>
+    <shape type="sphere">
+        <point name="center" x="0" y="0.7" z="0"/>
+        <float name="radius" value="0.7"/>
+        <bsdf type="roughplastic"><float name="alpha" value="0.2"/></bsdf>
+    </shape>
+    <shape type="sphere">
+        <point name="center" x="-1.6" y="1.6" z="0.8"/>
+        <float name="radius" value="0.6"/>
+        <emitter type="area"><rgb name="radiance" value="4"/></emitter>
+    </shape>
+    <emitter type="point"><point name="position" x="1" y="4" z="1"/>
+        <rgb name="intensity" value="20"/></emitter>
+    <emitter type="point"><point name="position" x="-2" y="1.5" z="-1"/>
+        <rgb name="intensity" value="4"/></emitter>
+    <emitter type="spot">
+        <transform name="to_world"><lookat origin="2, 3, -1" target="0, 0, 0"/></transform>
+        <rgb name="intensity" value="15"/>
+    </emitter>
+</scene>"#;
+    load_scene_str(xml, "delta.xml".as_ref(), &LoadOptions::default()).unwrap()
+}
+
+#[test]
+fn taking_every_delta_light_agrees_with_choosing_and_lowers_the_variance() {
+    use quasar::scene::light::{DeltaLights, LightSampler};
+    let s = delta_scene();
+    // Apart, the choice is the area light's alone; `auto` is `all` here.
+    assert!(s
+        .scene
+        .samples_delta_lights_apart(LightSampler::SkipConstant, DeltaLights::Auto));
+    assert!(!s
+        .scene
+        .samples_delta_lights_apart(LightSampler::SkipConstant, DeltaLights::Choose));
+    let apart = s
+        .scene
+        .light_selection_without_delta(LightSampler::SkipConstant);
+    assert_eq!(apart.sample(0.7), Some((0, 1.0)));
+    // (integrator, MIS, least variance ratio choose / all)
+    for (integrator, mis, least) in [("path", "power", 2.0), ("path", "off", 2.0)] {
+        let mut s = delta_scene();
+        let mut run = |delta: &str, seed: u64| {
+            let mut it =
+                quasar::integrator::Integrator::with_name(integrator, &s.integrator).unwrap();
+            it.set("delta_lights", delta).unwrap();
+            it.set("mis", mis).unwrap();
+            s.integrator = it;
+            render_independent(&mut s, 256, seed)
+        };
+        let choose = run("choose", 3);
+        let all = run("all", 4);
+        let (whole, block) = deviation(&all, &choose, BLOCK);
+        let ratio = total_variance(&choose) / total_variance(&all);
+        let what = format!("{integrator}, mis {mis}");
+        eprintln!(
+            "{what}: all - choose {whole:+.2} SE, worst block {block:.2} SE; \
+             variance choose / all {ratio:.2}"
+        );
+        assert!(
+            whole.abs() < 3.0 && block < 4.0,
+            "{what}: the delta-light strategies disagree: {whole:+.2} SE, block {block:.2} SE"
+        );
+        assert!(
+            ratio > least,
+            "{what}: variance ratio {ratio:.2}, expected above {least}"
+        );
+    }
+    let mut it = quasar::integrator::Integrator::default();
+    let err = it.set("delta_lights", "some").unwrap_err();
+    assert!(err.contains("auto, all or choose"), "{err}");
 }

@@ -423,6 +423,15 @@ fn two_sided_textured_surfaces_are_bit_identical() {
 </scene>"#;
     let mut s = load_scene_str(xml, std::path::Path::new("."), &LoadOptions::default()).unwrap();
     assert_same_with("two-sided cards", &mut s, 3, BOTH_ROULETTES);
+    // The spot light sampled apart (the default: the kernel's vertices get
+    // it from the scalar code as they are admitted) and in the light
+    // choice, with the sky skipped or chosen.
+    let choices: &[&[(&str, &str)]] = &[
+        &[("delta_lights", "choose")],
+        &[("light_sampler", "uniform")],
+        &[("light_sampler", "uniform"), ("delta_lights", "choose")],
+    ];
+    assert_same_with("two-sided cards", &mut s, 3, choices);
 }
 
 /// Smooth plastic takes the kernel (constant reflectances: the default,

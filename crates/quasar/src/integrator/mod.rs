@@ -39,7 +39,7 @@ pub use stochastic::StochasticIntegrator;
 
 use crate::geometry::Ray;
 use crate::sampling::SampleStream;
-use crate::scene::light::{LightContext, LightSampler};
+use crate::scene::light::{DeltaLights, LightContext, LightSampler};
 use crate::scene::Scene;
 use glam::Vec3;
 use hemisphere::Hemisphere;
@@ -72,6 +72,7 @@ pub const OPTION_NAMES: &[&str] = &[
     "nee",
     "mis",
     "light_sampler",
+    "delta_lights",
     "hide_emitters",
     "branching",
     "branch_depth",
@@ -329,6 +330,10 @@ fn parse_mis(v: &str) -> Result<Mis, String> {
     Mis::parse(v).ok_or_else(|| format!("expected power, balance or off, got '{v}'"))
 }
 
+fn parse_delta_lights(v: &str) -> Result<DeltaLights, String> {
+    DeltaLights::parse(v).ok_or_else(|| format!("expected auto, all or choose, got '{v}'"))
+}
+
 fn parse_light_sampler(v: &str) -> Result<LightSampler, String> {
     LightSampler::parse(v)
         .ok_or_else(|| format!("expected skip-constant, uniform or power, got '{v}'"))
@@ -365,6 +370,7 @@ fn set_path(p: &mut PathIntegrator, key: &str, v: &str) -> Option<Result<(), Str
             "nee" => p.nee = parse_bool(v)?,
             "mis" => p.mis = parse_mis(v)?,
             "light_sampler" => p.light_sampler = parse_light_sampler(v)?,
+            "delta_lights" => p.delta_lights = parse_delta_lights(v)?,
             "hide_emitters" => p.hide_emitters = parse_bool(v)?,
             "wavefront" => p.wavefront = parse_bool(v)?,
             _ => return Err(String::new()),

@@ -13,6 +13,7 @@
 //! | `nee` | boolean | true: next-event estimation (light sampling) |
 //! | `mis` | string | `power`, `balance` or `off` ([`Mis`]) |
 //! | `light_sampler` | string | `skip-constant` (default; as `uniform`, but a constant environment is left to BSDF sampling), `uniform` (Mitsuba 3's) or `power`: how NEE picks a light ([`LightSampler`]) |
+//! | `delta_lights` | string | `auto` (default), `all` or `choose`: whether NEE takes every point, spot and directional light at each vertex, apart from the light it picks ([`DeltaLights`]) |
 //! | `wavefront` | boolean | true: a tile's paths in lockstep, common shading eight lanes wide ([`super::wavefront`]; the same image bit for bit), where the scene has a diffuse or smooth plastic surface (else path by path); false: path by path |
 //!
 //! With `nee` off, emitters count only when a BSDF-sampled ray hits them
@@ -32,7 +33,7 @@ use crate::geometry::ray::{spawn_ray, spawn_ray_to};
 use crate::geometry::Ray;
 use crate::sampling::SampleStream;
 use crate::scene::bsdf::{Bsdf, BsdfContext};
-use crate::scene::light::{Light, LightContext, LightSampler};
+use crate::scene::light::{DeltaLights, Light, LightContext, LightDistribution, LightSampler};
 use crate::scene::Scene;
 use glam::Vec3;
 
@@ -58,6 +59,9 @@ pub struct PathIntegrator {
     pub mis: Mis,
     /// How next-event estimation picks a light.
     pub light_sampler: LightSampler,
+    /// Whether next-event estimation takes every delta light at each
+    /// vertex, apart from the light it picks.
+    pub delta_lights: DeltaLights,
     /// Render a tile's paths in lockstep ([`super::wavefront`]) where the
     /// render loop can (splatting, not adaptive); the image is the same.
     pub wavefront: bool,
@@ -75,6 +79,7 @@ impl Default for PathIntegrator {
             nee: true,
             mis: Mis::Power,
             light_sampler: LightSampler::SkipConstant,
+            delta_lights: DeltaLights::Auto,
             wavefront: true,
         }
     }
@@ -150,7 +155,7 @@ impl Tracer<'_, '_, '_> {
         l: &mut Vec3,
         mut coords: Option<&mut dyn Iterator<Item = crate::scene::light::EnvCoords>>,
     ) {
-        let dist = scene.light_selection(it.light_sampler);
+        let dist = it.light_choice(scene);
         for &li in &scene.infinite_lights {
             let light = &scene.lights[li as usize];
             let env = match coords.as_mut() {
@@ -178,6 +183,25 @@ impl Tracer<'_, '_, '_> {
 }
 
 impl PathIntegrator {
+    /// Whether next-event estimation takes every delta light of `scene`
+    /// at each vertex ([`Scene::samples_delta_lights_apart`]).
+    #[inline]
+    pub fn delta_lights_apart(&self, scene: &Scene) -> bool {
+        scene.samples_delta_lights_apart(self.light_sampler, self.delta_lights)
+    }
+
+    /// The distribution next-event estimation picks its light from: over
+    /// every light, or over the others where the delta lights are
+    /// sampled apart.
+    #[inline]
+    pub fn light_choice<'s>(&self, scene: &'s Scene) -> &'s LightDistribution {
+        if self.delta_lights_apart(scene) {
+            scene.light_selection_without_delta(self.light_sampler)
+        } else {
+            scene.light_selection(self.light_sampler)
+        }
+    }
+
     /// One path's estimate of the radiance arriving along `ray`.
     pub fn radiance(
         &self,
@@ -241,7 +265,7 @@ impl Tracer<'_, '_, '_> {
         let scene = self.scene;
         let lights = self.lights;
         let it = self.it;
-        let dist = scene.light_selection(it.light_sampler);
+        let dist = it.light_choice(scene);
         loop {
             self.counters.rays += 1;
             let visible = !(st.depth == 0 && it.hide_emitters);
@@ -329,7 +353,7 @@ impl Tracer<'_, '_, '_> {
         let scene = self.scene;
         let lights = self.lights;
         let it = self.it;
-        let dist = scene.light_selection(it.light_sampler);
+        let dist = it.light_choice(scene);
         self.counters.rays += 1;
         let visible = !(st.depth == 0 && it.hide_emitters);
         if !scene.intersect_shading_into(ray, its) {
@@ -396,6 +420,71 @@ impl Tracer<'_, '_, '_> {
         self.scatter_with(bsdf, its, wi_world, st, edge, split, l)
     }
 
+    /// The delta lights' next-event estimates at the vertex `its` (seen
+    /// from `wi_world`), added to `l`: what [`Self::scatter`] adds before
+    /// its light sample where the delta lights are sampled apart, for the
+    /// wavefront's kernel, which takes the rest of the vertex.
+    pub(crate) fn delta_lights_at(
+        &mut self,
+        its: &crate::scene::Intersection,
+        wi_world: Vec3,
+        st: &PathState,
+        l: &mut Vec3,
+    ) {
+        let wi = its.hit.shading.to_local(wi_world);
+        if let Some(diffuse) = self.scene.diffuse_bsdf(its.shape) {
+            return self.delta_lights_with(diffuse, its, wi, st.beta, st.split, l);
+        }
+        let shape = &self.scene.shapes[its.shape as usize];
+        let bsdf = self.scene.bsdfs[shape.bsdf as usize].as_ref();
+        self.delta_lights_with(bsdf, its, wi, st.beta, st.split, l)
+    }
+
+    /// Each delta light's sample at `its` (local direction `wi`), with
+    /// throughput `beta` and branch weight `split`, added to `l`.
+    fn delta_lights_with<B: Bsdf + ?Sized>(
+        &mut self,
+        bsdf: &B,
+        its: &crate::scene::Intersection,
+        wi: Vec3,
+        beta: Vec3,
+        split: f32,
+        l: &mut Vec3,
+    ) {
+        let (scene, it, hit) = (self.scene, self.it, &its.hit);
+        let ctx = BsdfContext {
+            uv: hit.uv,
+            ..Default::default()
+        };
+        for &li in &scene.delta_lights {
+            let light = &scene.lights[li as usize];
+            // A delta light's sample reads no random numbers.
+            let Some(ls) = light.sample_li(self.lights, hit.p, glam::Vec2::ZERO) else {
+                continue;
+            };
+            if ls.radiance == Vec3::ZERO || !(ls.pdf > 0.0) {
+                continue;
+            }
+            let wo = hit.shading.to_local(ls.wi);
+            let (f, _) = it.hemisphere.eval_pdf(bsdf, &ctx, wi, wo);
+            if f == Vec3::ZERO {
+                continue;
+            }
+            let shadow = if ls.infinite {
+                let mut r = spawn_ray(hit.p, hit.n, ls.wi);
+                r.t_max = f32::INFINITY;
+                r
+            } else {
+                spawn_ray_to(hit.p, hit.n, ls.p, ls.n)
+            };
+            self.counters.rays += 1;
+            if !scene.occluded(&shadow) {
+                // Weight 1: no other strategy samples a delta light.
+                *l += beta * f * ls.radiance * (split / ls.pdf);
+            }
+        }
+    }
+
     /// [`Self::scatter`] at a surface with the BSDF `bsdf`.
     #[allow(clippy::too_many_arguments)]
     fn scatter_with<B: Bsdf + ?Sized>(
@@ -410,7 +499,7 @@ impl Tracer<'_, '_, '_> {
     ) -> Option<(Ray, PathState)> {
         let scene = self.scene;
         let it = self.it;
-        let dist = scene.light_selection(it.light_sampler);
+        let dist = it.light_choice(scene);
         let hit = &its.hit;
         let ctx = BsdfContext {
             uv: hit.uv,
@@ -425,7 +514,12 @@ impl Tracer<'_, '_, '_> {
         let (u_lobe, u_dir, u_rr) = (u.bsdf_lobe, u.bsdf_direction, u.russian_roulette);
         let beta = st.beta;
 
-        // Next-event estimation.
+        // Next-event estimation: every delta light where they are sampled
+        // apart (no random numbers: the bounce's dimensions are the same),
+        // then the light picked from the others.
+        if it.nee && !bsdf.is_delta() && it.delta_lights_apart(scene) {
+            self.delta_lights_with(bsdf, its, wi, beta, split, l);
+        }
         if it.nee && !bsdf.is_delta() {
             if let Some((li, pmf)) = dist.sample(u_light) {
                 let light = &scene.lights[li];

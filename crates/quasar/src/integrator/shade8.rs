@@ -50,6 +50,9 @@ impl Kernel {
     pub(crate) fn is_full(&self) -> bool {
         false
     }
+    pub(crate) fn delta_apart(&self) -> bool {
+        false
+    }
     pub(crate) fn admit(
         &mut self,
         _: &Scene,
@@ -223,6 +226,10 @@ mod x86 {
         rr: RussianRoulette,
         rr_depth: u32,
         light_sampler: LightSampler,
+        /// Delta lights are sampled apart (by the scalar code, when the
+        /// vertex is admitted: `Tracer::delta_lights_at`); the light
+        /// sample is then chosen among the others.
+        pub(crate) delta_apart: bool,
         radiance_threshold: f32,
         blocks: Vec<Block>,
         /// Per light: its shape where it is an area light on a mesh (what
@@ -399,6 +406,7 @@ mod x86 {
                 rr: it.rr,
                 rr_depth: it.rr_depth,
                 light_sampler: it.light_sampler,
+                delta_apart: it.delta_lights_apart(scene),
                 radiance_threshold: it.radiance_threshold,
                 blocks,
                 admitted: 0,
@@ -445,6 +453,13 @@ mod x86 {
         #[inline(always)]
         pub(crate) fn is_full(&self) -> bool {
             self.count == FLUSH_LANES
+        }
+
+        /// Whether the delta lights are sampled apart: the caller adds
+        /// their samples for each vertex the kernel admits.
+        #[inline(always)]
+        pub(crate) fn delta_apart(&self) -> bool {
+            self.delta_apart
         }
 
         /// Takes lane `i` (at the hit `its`) into the kernel if its vertex
@@ -496,7 +511,11 @@ mod x86 {
             };
             // The light sample: a mesh emitter sampled by area in the
             // kernel, any other by the scalar code (`scatter_with`'s).
-            let dist = scene.light_selection(self.light_sampler);
+            let dist = if self.delta_apart {
+                scene.light_selection_without_delta(self.light_sampler)
+            } else {
+                scene.light_selection(self.light_sampler)
+            };
             let chosen = dist.sample(u.light_choice);
             let mesh = chosen.and_then(|(li, pmf)| {
                 let shape = &lights.shapes[self.area_lights[li]? as usize];

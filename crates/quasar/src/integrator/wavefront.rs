@@ -310,6 +310,11 @@ impl<'a> Wavefront<'a> {
                 }
                 if let Some(k) = &mut self.kernel {
                     if k.admit(scene, lights, i, &its, lane, t.stream) {
+                        if k.delta_apart() {
+                            // The scalar code's delta-light samples, in its
+                            // order: before the kernel's light sample.
+                            t.delta_lights_at(&its, -lane.ray.d, &lane.st, &mut lane.l);
+                        }
                         if k.is_full() {
                             k.run(scene, lights, &mut self.lanes, &mut self.next, counters);
                             k.begin();

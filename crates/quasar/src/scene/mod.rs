@@ -16,7 +16,7 @@ use crate::geometry::triangle_packet::LANES;
 use crate::geometry::{Aabb, Bvh, Ray, Shape, ShapeGeometry, SurfaceHit, WideBvh};
 use bsdf::Bsdf;
 use glam::{Vec2, Vec3};
-use light::{Light, LightContext, LightDistribution, LightSampler};
+use light::{DeltaLights, Light, LightContext, LightDistribution, LightSampler};
 use std::sync::Arc;
 
 /// A ray's closest hit.
@@ -60,14 +60,12 @@ pub struct Scene {
     pub bsdfs: Vec<Arc<dyn Bsdf>>,
     /// Emitters.
     pub lights: Vec<Box<dyn Light>>,
-    /// Light selection probabilities proportional to power
-    /// ([`LightSampler::Power`]).
-    pub light_distribution: LightDistribution,
-    /// Every light with the same probability ([`LightSampler::Uniform`]).
-    pub uniform_light_distribution: LightDistribution,
-    /// Every light but a constant environment with the same probability
-    /// ([`LightSampler::SkipConstant`]).
-    pub skip_constant_light_distribution: LightDistribution,
+    /// The light choice of each [`LightSampler`] (in its declaration
+    /// order): over every light, and over the lights other than the delta
+    /// lights (when those are sampled apart, [`DeltaLights`]).
+    light_choice: [[LightDistribution; 2]; 3],
+    /// Indices of the delta lights (point, spot, directional).
+    pub delta_lights: Vec<u32>,
     /// Indices of lights at infinity.
     pub infinite_lights: Vec<u32>,
     /// (shape, primitive) per BVH slot; `NO_PRIM` pads a leaf to whole
@@ -249,9 +247,8 @@ impl Scene {
             shapes,
             bsdfs,
             lights,
-            light_distribution: LightDistribution::default(),
-            uniform_light_distribution: LightDistribution::default(),
-            skip_constant_light_distribution: LightDistribution::default(),
+            light_choice: Default::default(),
+            delta_lights: Vec::new(),
             infinite_lights,
             prims,
             bvh,
@@ -271,21 +268,47 @@ impl Scene {
             .iter()
             .map(|l| l.is_constant_environment())
             .collect();
-        scene.light_distribution = LightSampler::Power.distribution(&powers, &constant);
-        scene.uniform_light_distribution = LightSampler::Uniform.distribution(&powers, &constant);
-        scene.skip_constant_light_distribution =
-            LightSampler::SkipConstant.distribution(&powers, &constant);
+        let delta: Vec<bool> = scene.lights.iter().map(|l| l.is_delta()).collect();
+        scene.delta_lights = (0..delta.len() as u32)
+            .filter(|&i| delta[i as usize])
+            .collect();
+        for s in [
+            LightSampler::SkipConstant,
+            LightSampler::Uniform,
+            LightSampler::Power,
+        ] {
+            scene.light_choice[s as usize] = [
+                s.distribution(&powers, &constant),
+                s.distribution_without(&powers, &constant, &delta),
+            ];
+        }
         scene
     }
 
-    /// The light choice of `sampler`.
+    /// The light choice of `sampler` over every light.
     #[inline]
     pub fn light_selection(&self, sampler: LightSampler) -> &LightDistribution {
-        match sampler {
-            LightSampler::SkipConstant => &self.skip_constant_light_distribution,
-            LightSampler::Uniform => &self.uniform_light_distribution,
-            LightSampler::Power => &self.light_distribution,
-        }
+        &self.light_choice[sampler as usize][0]
+    }
+
+    /// The light choice of `sampler` over the lights other than the delta
+    /// lights, for when those are sampled apart.
+    #[inline]
+    pub fn light_selection_without_delta(&self, sampler: LightSampler) -> &LightDistribution {
+        &self.light_choice[sampler as usize][1]
+    }
+
+    /// Whether next-event estimation with `sampler` and `delta` samples
+    /// every delta light at each vertex apart from the light choice. Not
+    /// where it would make no difference: without delta lights, or with
+    /// one that the choice over every light gives probability 1 anyway.
+    pub fn samples_delta_lights_apart(&self, sampler: LightSampler, delta: DeltaLights) -> bool {
+        let n = self.delta_lights.len();
+        let others = self
+            .light_selection_without_delta(sampler)
+            .sample(0.5)
+            .is_some();
+        delta.all(n) && n >= 1 && (n >= 2 || others)
     }
 
     /// The BSDF of shape `s` if it is a [`bsdf::Diffuse`]: what

@@ -93,17 +93,117 @@ impl LightSampler {
     /// The distribution over lights of power `powers`, of which those
     /// flagged in `constant_environment` are constant environments.
     pub fn distribution(self, powers: &[f32], constant_environment: &[bool]) -> LightDistribution {
+        LightDistribution::from_weights(&self.weights(powers, constant_environment), self)
+    }
+
+    /// [`LightSampler::distribution`] without the lights flagged in
+    /// `apart` (sampled apart: [`DeltaLights`]); with none left, no light
+    /// is ever chosen.
+    pub fn distribution_without(
+        self,
+        powers: &[f32],
+        constant_environment: &[bool],
+        apart: &[bool],
+    ) -> LightDistribution {
+        let mut w = self.weights(powers, constant_environment);
+        for (w, &a) in w.iter_mut().zip(apart) {
+            if a {
+                *w = 0.0;
+            }
+        }
+        LightDistribution::excluding(&w)
+    }
+
+    fn weights(self, powers: &[f32], constant_environment: &[bool]) -> Vec<f32> {
         debug_assert_eq!(powers.len(), constant_environment.len());
         match self {
-            LightSampler::SkipConstant => {
-                let w: Vec<f32> = constant_environment
-                    .iter()
-                    .map(|&c| if c { 0.0 } else { 1.0 })
-                    .collect();
-                LightDistribution::excluding(&w)
-            }
-            LightSampler::Uniform => LightDistribution::new(&vec![1.0; powers.len()]),
-            LightSampler::Power => LightDistribution::new(powers),
+            LightSampler::SkipConstant => constant_environment
+                .iter()
+                .map(|&c| if c { 0.0 } else { 1.0 })
+                .collect(),
+            LightSampler::Uniform => vec![1.0; powers.len()],
+            LightSampler::Power => powers.to_vec(),
+        }
+    }
+}
+
+impl LightDistribution {
+    /// The distribution of `sampler` over `weights`: all zero means none
+    /// for `skip-constant` (every light is a constant environment), uniform
+    /// for the others (as before there was a choice to skip).
+    fn from_weights(weights: &[f32], sampler: LightSampler) -> LightDistribution {
+        match sampler {
+            LightSampler::SkipConstant => LightDistribution::excluding(weights),
+            _ => LightDistribution::new(weights),
+        }
+    }
+}
+
+/// How next-event estimation treats point-like lights (`point`, `spot`,
+/// `directional`), whose sample needs no random numbers: the integrator
+/// property `delta_lights`.
+///
+/// | value | |
+/// |---|---|
+/// | `auto` (default) | `all` with at most [`DeltaLights::AUTO_MAX`] of them, else `choose` |
+/// | `all` | each one at every vertex (a shadow ray each), apart from the one light chosen among the others |
+/// | `choose` | one light chosen among all of them, these included (Mitsuba 3) |
+///
+/// Choosing one light among several leaves each delta light's contribution
+/// to the chance of being chosen: a deterministic term (given visibility)
+/// becomes a coin flip, with variance of the order of its square. Taking
+/// every one of them at each vertex removes that variance at the price of
+/// their shadow rays and BSDF evaluations (pbrt-v3's "sample all lights"
+/// for the lights that need no samples). The light choice is then over the
+/// other lights only (delta lights are never hit by BSDF samples, so the
+/// MIS weights are unchanged), and the dimension budget of a bounce is
+/// unchanged. On `scenes/lights-textures.xml` (a spot light, a directional
+/// light and an environment map) at 32 spp the relMSE halves (3.30e-3 to
+/// 1.60e-3) for 36 % more render time (`docs/performance.md`, "Delta
+/// lights apart").
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum DeltaLights {
+    /// `All` with at most [`DeltaLights::AUTO_MAX`] delta lights.
+    #[default]
+    Auto,
+    /// Every delta light at every vertex.
+    All,
+    /// Delta lights take part in the light choice.
+    Choose,
+}
+
+impl DeltaLights {
+    /// The names [`DeltaLights::parse`] takes.
+    pub const NAMES: &'static [&'static str] = &["auto", "all", "choose"];
+
+    /// Most delta lights `Auto` samples at every vertex: a shadow ray each.
+    pub const AUTO_MAX: usize = 4;
+
+    /// `auto`, `all` or `choose`.
+    pub fn parse(s: &str) -> Option<DeltaLights> {
+        match s {
+            "auto" => Some(DeltaLights::Auto),
+            "all" => Some(DeltaLights::All),
+            "choose" => Some(DeltaLights::Choose),
+            _ => None,
+        }
+    }
+
+    /// The name [`DeltaLights::parse`] reads.
+    pub fn name(self) -> &'static str {
+        match self {
+            DeltaLights::Auto => "auto",
+            DeltaLights::All => "all",
+            DeltaLights::Choose => "choose",
+        }
+    }
+
+    /// Whether `count` delta lights are sampled at every vertex.
+    pub fn all(self, count: usize) -> bool {
+        match self {
+            DeltaLights::Auto => count <= Self::AUTO_MAX,
+            DeltaLights::All => true,
+            DeltaLights::Choose => false,
         }
     }
 }

@@ -16,7 +16,7 @@ pub use area::AreaLight;
 pub use constant::ConstantEnvironment;
 pub use directional::DirectionalLight;
 pub use envmap::{EnvCell, EnvCoords, EnvironmentMap};
-pub use light_sampler::LightSampler;
+pub use light_sampler::{DeltaLights, LightSampler};
 pub use point::PointLight;
 pub use spot::SpotLight;
 
