@@ -50,6 +50,11 @@ pub struct IntegratorArgs {
     /// Mitsuba 3) or auto (default: all with at most 4 of them).
     #[arg(long, help_heading = "Integrator")]
     pub delta_lights: Option<String>,
+    /// Environment maps' light samples: on (default; by their luminance
+    /// above the mean, leaving the rest to BSDF sampling: MIS compensation)
+    /// or off (by their full luminance, as Mitsuba 3).
+    #[arg(long, help_heading = "Integrator")]
+    pub mis_compensation: Option<String>,
     /// How a point on a triangle-mesh emitter is sampled (up to 8 triangles: rectangles,
     /// quads): auto (default; by solid angle where the light subtends at
     /// least 0.2 sr, by area elsewhere), solid-angle (wherever it is well
@@ -119,6 +124,7 @@ impl IntegratorArgs {
         push("mis", self.mis.clone());
         push("light_sampler", self.light_sampler.clone());
         push("delta_lights", self.delta_lights.clone());
+        push("mis_compensation", self.mis_compensation.clone());
         push(
             "emitter_samples",
             self.emitter_samples.map(|x| x.to_string()),

@@ -209,7 +209,10 @@ pub fn render(
     let kernel_vertices = AtomicU64::new(0);
     let dropped = AtomicU64::new(0);
     let stopped = AtomicBool::new(false);
-    let lights = job.scene.light_context();
+    let lights = crate::scene::light::LightContext {
+        complete_light_pdfs: job.integrator.needs_complete_light_pdfs(),
+        ..job.scene.light_context()
+    };
     let kernel = splats.then(|| SplatKernel::new(&spec.filter));
     // Passes of a few samples keep progress and cancellation responsive.
     let pass = ((s1.saturating_sub(s0)) / 8).clamp(1, 16);

@@ -234,7 +234,10 @@ pub fn render_adaptive(
     on_round: &mut dyn FnMut(RoundInfo, &Film),
     cancel: &AtomicBool,
 ) -> Result<(Film, RenderStats, u32)> {
-    let lights = job.scene.light_context();
+    let lights = crate::scene::light::LightContext {
+        complete_light_pdfs: job.integrator.needs_complete_light_pdfs(),
+        ..job.scene.light_context()
+    };
     if !job.film.splats() {
         let (cw, ch) = job.film.crop_size;
         let (ox, oy) = job.film.crop_offset;

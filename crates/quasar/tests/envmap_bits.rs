@@ -6,7 +6,9 @@
 //! and divisions by the width, a plain binary search over each cumulative
 //! table). The fast versions (guide tables whose entries carry their cells,
 //! texels with their luminance, padded rows) must change no result: images
-//! are compared byte for byte across such changes.
+//! are compared byte for byte across such changes. Both densities are
+//! checked: the compensated one the map samples by default (luminance
+//! above the map's mean, MIS compensation) and the full one.
 
 // `!(x > 0.0)` is the NaN-rejecting test the library writes.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
@@ -18,7 +20,7 @@ use quasar::sampling::warp;
 // The map's arc tangent and arc cosine (polynomials, `equirect`) are part
 // of its definition, as the formulas below are.
 use quasar::scene::light::equirect::{acos, atan2};
-use quasar::scene::light::{luminance, EnvironmentMap};
+use quasar::scene::light::{luminance, EnvironmentMap, LightContext};
 use std::f32::consts::PI;
 use std::path::Path;
 
@@ -73,31 +75,51 @@ struct Reference {
     marginal: Table,
     boundary_cos: Vec<f32>,
     integral: f64,
+    /// The luminance the sampling follows is `max(0, L − mean)`
+    /// (`None`: L itself).
+    mean: Option<f32>,
 }
 
 impl Reference {
-    fn new(width: usize, height: usize, texels: &[[f32; 3]], scale: f32, m: Affine3A) -> Self {
+    fn new(
+        width: usize,
+        height: usize,
+        texels: &[[f32; 3]],
+        scale: f32,
+        m: Affine3A,
+        compensate: bool,
+    ) -> Self {
         let texels: Vec<Vec3> = texels.iter().map(|&t| Vec3::from(t) * scale).collect();
-        let lum: Vec<f32> = texels.iter().map(|&t| luminance(t).max(0.0)).collect();
+        let full: Vec<f32> = texels.iter().map(|&t| luminance(t).max(0.0)).collect();
         let rows = height - 1;
         let pi = std::f64::consts::PI;
         let dphi = 2.0 * pi / width as f64;
-        let mut weights = vec![0.0f32; width * rows];
-        let mut integral = 0.0f64;
-        for j in 0..rows {
-            let band =
-                (pi * j as f64 / rows as f64).cos() - (pi * (j + 1) as f64 / rows as f64).cos();
-            let omega = dphi * band;
-            for i in 0..width {
-                let i1 = (i + 1) % width;
-                let m = 0.25
-                    * (lum[j * width + i]
-                        + lum[j * width + i1]
-                        + lum[(j + 1) * width + i]
-                        + lum[(j + 1) * width + i1]) as f64;
-                weights[j * width + i] = (m * omega) as f32;
-                integral += m * omega;
+        let integrate = |lum: &[f32]| {
+            let mut weights = vec![0.0f32; width * rows];
+            let mut integral = 0.0f64;
+            for j in 0..rows {
+                let band =
+                    (pi * j as f64 / rows as f64).cos() - (pi * (j + 1) as f64 / rows as f64).cos();
+                let omega = dphi * band;
+                for i in 0..width {
+                    let i1 = (i + 1) % width;
+                    let m = 0.25
+                        * (lum[j * width + i]
+                            + lum[j * width + i1]
+                            + lum[(j + 1) * width + i]
+                            + lum[(j + 1) * width + i1]) as f64;
+                    weights[j * width + i] = (m * omega) as f32;
+                    integral += m * omega;
+                }
             }
+            (weights, integral)
+        };
+        let (mut weights, mut integral) = integrate(&full);
+        let mean = (integral / (4.0 * pi)) as f32;
+        let above: Vec<f32> = full.iter().map(|&l| (l - mean).max(0.0)).collect();
+        let mean = (compensate && above.iter().any(|&l| l > 0.0)).then_some(mean);
+        if mean.is_some() {
+            (weights, integral) = integrate(&above);
         }
         let row_tables: Vec<Table> = weights.chunks(width).map(Table::new).collect();
         let totals: Vec<f32> = row_tables.iter().map(|t| t.cdf[width] as f32).collect();
@@ -114,6 +136,16 @@ impl Reference {
                 .map(|j| (PI * j as f32 / rows as f32).cos())
                 .collect(),
             integral,
+            mean,
+        }
+    }
+
+    /// The luminance the sampling follows for a texel.
+    fn sampled_luminance(&self, t: Vec3) -> f32 {
+        let l = luminance(t).max(0.0);
+        match self.mean {
+            Some(mean) => (l - mean).max(0.0),
+            None => l,
         }
     }
 
@@ -151,7 +183,7 @@ impl Reference {
         }
         let (c0, c1) = (self.boundary_cos[j], self.boundary_cos[j + 1]);
         let yc = ((c0 - z) / (c0 - c1)).clamp(0.0, 1.0);
-        let lum = c.map(|t| luminance(t).max(0.0));
+        let lum = c.map(|t| self.sampled_luminance(t));
         let b = warp::bilinear(Vec2::new(fx.clamp(0.0, 1.0), yc), lum);
         (radiance, (b as f64 / self.integral) as f32)
     }
@@ -162,7 +194,7 @@ impl Reference {
         if !(px * py > 0.0) {
             return None;
         }
-        let lum = self.corners(i, j).map(|t| luminance(t).max(0.0));
+        let lum = self.corners(i, j).map(|t| self.sampled_luminance(t));
         let f = warp::square_to_bilinear(Vec2::new(fx, fy), lum);
         let us = (i as f32 + f.x) / self.width as f32;
         let (c0, c1) = (self.boundary_cos[j], self.boundary_cos[j + 1]);
@@ -193,7 +225,26 @@ fn bits(v: Vec3) -> [u32; 3] {
 /// the seam and the axes) give the same bits from both.
 fn check(width: usize, height: usize, texels: &[[f32; 3]], scale: f32, m: Affine3A, count: usize) {
     let env = EnvironmentMap::new(width, height, texels.to_vec(), scale, m);
-    let r = Reference::new(width, height, texels, scale, m);
+    let complete = LightContext {
+        shapes: &[],
+        scene_center: Vec3::ZERO,
+        scene_radius: 1.0,
+        complete_light_pdfs: true,
+    };
+    for compensated in [true, false] {
+        let map = if compensated {
+            &env
+        } else {
+            env.for_context(&complete)
+        };
+        let r = Reference::new(width, height, texels, scale, m, compensated);
+        assert_eq!(map.is_compensated(), r.mean.is_some());
+        check_map(map, &r, m, count);
+    }
+}
+
+fn check_map(env: &EnvironmentMap, r: &Reference, m: Affine3A, count: usize) {
+    let (width, height) = (r.width, r.height);
     let mut rng = Pcg32::new(width as u64, height as u64);
     let mut us: Vec<Vec2> = (0..count)
         .map(|_| Vec2::new(rng.next_f32(), rng.next_f32()))
@@ -216,9 +267,16 @@ fn check(width: usize, height: usize, texels: &[[f32; 3]], scale: f32, m: Affine
             let (l, p) = r.eval_pdf(a.0);
             if (r.to_local * a.0).y.abs() < 1.0 {
                 let rel = (a.1 - l).abs().max_element() / a.1.max(l).max_element();
-                assert!(rel <= 2e-3, "radiance at u = {u}: {a:?} vs {l}");
+                // Compensated, the samples gather at the sun's edge, where
+                // the radiance changes by 10⁴ across a texel: the same
+                // position error costs more there.
+                let bound = if r.mean.is_some() { 1e-2 } else { 2e-3 };
+                assert!(rel <= bound, "radiance at u = {u}: {a:?} vs {l}");
+                // (Relative to the uniform density where the density is
+                // below it: a compensated density near 0 inside a patch
+                // is steep relative to its value.)
                 assert!(
-                    (a.2 - p).abs() <= 2e-3 * a.2.max(p),
+                    (a.2 - p).abs() <= 2e-3 * a.2.max(p).max(0.25 / PI),
                     "pdf at u = {u}: {a:?} vs {p}"
                 );
             }

@@ -6,7 +6,8 @@
 //! has lower variance, also without MIS and with the sky the only light;
 //! taking every delta light at each vertex (`delta_lights = all`, the
 //! default with up to four) agrees with choosing among them and has lower
-//! variance.
+//! variance; so does an environment map's MIS compensation against its
+//! full density, which direct lighting by light samples alone still gets.
 //!
 //! The scene of the first test: a floor lit from far above by a large rectangle
 //! (3,000× the power of the other light, but a tenth of its irradiance
@@ -327,4 +328,111 @@ fn taking_every_delta_light_agrees_with_choosing_and_lowers_the_variance() {
     let mut it = quasar::integrator::Integrator::default();
     let err = it.set("delta_lights", "some").unwrap_err();
     assert!(err.contains("auto, all or choose"), "{err}");
+}
+
+/// A floor and a rough sphere under an environment map with a small hot
+/// spot (a sun) over a dimmer sky gradient, written as a PFM next to the
+/// scene; `max_depth` segments.
+fn envmap_scene(max_depth: u32) -> LoadedScene {
+    use quasar::film::image_io::{write_pfm, RgbImage};
+    let dir = std::env::temp_dir().join(format!("quasar-light-sampler-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (w, h) = (32usize, 16usize);
+    let mut pixels = Vec::with_capacity(w * h);
+    for y in 0..h {
+        for x in 0..w {
+            let sky = [0.3 + 0.04 * y as f32, 0.4, 0.6 - 0.03 * y as f32];
+            pixels.push(if (x == 9 || x == 10) && y == 4 {
+                [60.0, 50.0, 40.0]
+            } else {
+                sky
+            });
+        }
+    }
+    write_pfm(
+        &dir.join("sky.pfm"),
+        &RgbImage {
+            width: w,
+            height: h,
+            pixels,
+        },
+    )
+    .unwrap();
+    let xml = format!(
+        r#"<scene version="3.0.0">
+    <integrator type="path"><integer name="max_depth" value="{max_depth}"/></integrator>
+    <sensor type="perspective">
+        <float name="fov" value="45"/>
+        <transform name="to_world">
+            <lookat origin="0, 2.5, 4" target="0, 0.3, 0" up="0, 1, 0"/>
+        </transform>
+        <sampler type="independent"><integer name="sample_count" value="16"/></sampler>
+        <film type="hdrfilm">
+            <integer name="width" value="32"/>
+            <integer name="height" value="32"/>
+            <rfilter type="box"/>
+        </film>
+    </sensor>
+    <shape type="rectangle">
+        <transform name="to_world"><scale value="4"/><rotate x="1" angle="-90"/></transform>
+        <bsdf type="diffuse"><rgb name="reflectance" value="0.6"/></bsdf>
+    </shape>
+    <shape type="sphere">
+        <point name="center" x="0" y="0.7" z="0"/>
+        <float name="radius" value="0.7"/>
+        <bsdf type="roughplastic"><float name="alpha" value="0.2"/></bsdf>
+    </shape>
+    <emitter type="envmap"><string name="filename" value="sky.pfm"/></emitter>
+</scene>"#
+    );
+    load_scene_str(&xml, &dir.join("envmap.xml"), &LoadOptions::default()).unwrap()
+}
+
+#[test]
+fn mis_compensation_agrees_with_the_full_density_and_lowers_the_variance() {
+    let s = envmap_scene(4);
+    let env = s.scene.lights[0].as_envmap().expect("the map");
+    assert!(env.is_compensated());
+    // (MIS, least variance ratio full / compensated)
+    for (mis, least) in [("power", 3.0), ("off", 3.0)] {
+        let mut s = envmap_scene(4);
+        let mut run = |compensation: &str, seed: u64| {
+            s.integrator.set("mis_compensation", compensation).unwrap();
+            s.integrator.set("mis", mis).unwrap();
+            render_independent(&mut s, 256, seed)
+        };
+        let full = run("false", 5);
+        let compensated = run("true", 6);
+        let (whole, block) = deviation(&compensated, &full, BLOCK);
+        let ratio = total_variance(&full) / total_variance(&compensated);
+        eprintln!(
+            "mis {mis}: compensated - full {whole:+.2} SE, worst block {block:.2} SE; \
+             variance full / compensated {ratio:.2}"
+        );
+        assert!(
+            whole.abs() < 3.0 && block < 4.0,
+            "mis {mis}: compensated and full densities disagree: {whole:+.2} SE, block {block:.2} SE"
+        );
+        assert!(
+            ratio > least,
+            "mis {mis}: variance ratio {ratio:.2}, expected above {least}"
+        );
+    }
+    // Direct light by light samples alone needs the full density (the
+    // compensated one leaves most of the sky out): `direct` with
+    // `bsdf_samples = 0` against the path tracer's direct light.
+    let mut path = envmap_scene(2);
+    let reference = render_independent(&mut path, 256, 7);
+    let mut direct = envmap_scene(2);
+    let mut it = quasar::integrator::Integrator::with_name("direct", &direct.integrator).unwrap();
+    it.set("bsdf_samples", "0").unwrap();
+    direct.integrator = it;
+    assert!(direct.integrator.needs_complete_light_pdfs());
+    let light_only = render_independent(&mut direct, 256, 8);
+    let (whole, block) = deviation(&light_only, &reference, BLOCK);
+    eprintln!("direct by light samples - path: {whole:+.2} SE, worst block {block:.2} SE");
+    assert!(
+        whole.abs() < 3.0 && block < 4.0,
+        "direct light by light samples disagrees: {whole:+.2} SE, block {block:.2} SE"
+    );
 }

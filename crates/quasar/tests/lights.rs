@@ -20,6 +20,7 @@ fn ctx() -> LightContext<'static> {
         shapes: &[],
         scene_center: Vec3::ZERO,
         scene_radius: 1.0,
+        complete_light_pdfs: false,
     }
 }
 
@@ -211,7 +212,20 @@ fn from_local(to_world: &Affine3A, phi: f64, z: f64) -> Vec3 {
 fn envmap_sampling_matches_its_pdf_chi2() {
     let to_world = Affine3A::from_rotation_x(0.4) * Affine3A::from_rotation_y(1.1);
     let env = hdr_envmap(to_world);
-    let c = ctx();
+    assert!(env.is_compensated());
+    // The compensated density (MIS compensation, the default) and the
+    // full one (for integrators without BSDF samples).
+    for complete in [false, true] {
+        envmap_chi2(&env, &to_world, complete);
+    }
+}
+
+fn envmap_chi2(env: &EnvironmentMap, to_world: &Affine3A, complete: bool) {
+    let to_world = *to_world;
+    let c = LightContext {
+        complete_light_pdfs: complete,
+        ..ctx()
+    };
     // Bins equal in (φ, cos θ): equal solid angle.
     let (nphi, nz) = (48usize, 24usize);
     let n = 400_000usize;
@@ -223,10 +237,13 @@ fn envmap_sampling_matches_its_pdf_chi2() {
         assert!(s.pdf > 0.0 && s.pdf.is_finite() && !s.delta && s.infinite);
         // The sample's pdf is what pdf_li says, its radiance what the
         // environment says (up to the rounding of the direction, which
-        // acos amplifies near the poles: see tests/envmap_bits.rs).
+        // acos amplifies near the poles: see tests/envmap_bits.rs), the error
+        // bounded relative to the uniform density where the density is below
+        // it: the compensated density falls to 0 inside patches, so it
+        // varies more across one than the full density does.
         let p = env.pdf_li(&c, Vec3::ZERO, s.wi, Vec3::ZERO);
         assert!(
-            (p - s.pdf).abs() <= 1e-4 * p,
+            (p - s.pdf).abs() <= 5e-4 * p.max(0.25 / std::f32::consts::PI),
             "pdf_li {p} vs sample {}",
             s.pdf
         );
@@ -316,78 +333,101 @@ fn envmap_sampling_matches_its_pdf_chi2() {
         dof += 1;
     }
     let p = 1.0 - ChiSquared::new((dof - 1) as f64).unwrap().cdf(chi2);
-    assert!(p > 1e-3, "chi2 = {chi2} with {} dof: p = {p}", dof - 1);
+    assert!(
+        p > 1e-3,
+        "complete {complete}: chi2 = {chi2} with {} dof: p = {p}",
+        dof - 1
+    );
 }
 
 #[test]
 fn envmap_pdf_is_proportional_to_luminance() {
     // On a map constant along rows, the density per solid angle is
     // constant on each patch and proportional to the patch's luminance:
-    // pdf(d) = L(d) / ∫L dω where L is constant on the patch.
+    // pdf(d) = L(d) / ∫L dω where L is constant on the patch (the full
+    // density); compensated, (L(d) − L̄)⁺ / ∫(L − L̄)⁺ dω, L̄ = ∫L dω / 4π.
     let (w, h) = (16, 9);
+    let lum = |x: usize, y: usize| {
+        if y < 3 {
+            4.0
+        } else if x < 8 {
+            1.0
+        } else {
+            0.25
+        }
+    };
     let mut t = Vec::new();
     for y in 0..h {
         for x in 0..w {
-            let v = if y < 3 {
-                4.0
-            } else if x < 8 {
-                1.0
-            } else {
-                0.25
-            };
-            t.push([v; 3]);
+            t.push([lum(x, y) as f32; 3]);
         }
     }
     let env = EnvironmentMap::new(w, h, t, 1.0, Affine3A::IDENTITY);
-    let integral = env.luminance_integral();
-    let c = ctx();
-    let mut rng = Pcg32::new(11, 1);
-    let mut checked = 0;
-    for _ in 0..2000 {
-        let d = quasar::sampling::warp::square_to_uniform_sphere(Vec2::new(
-            rng.next_f32(),
-            rng.next_f32(),
-        ));
-        // Directions well inside patches of uniform texels (rows 0-1: 4;
-        // rows 3-7 away from the 8-column boundary).
-        let (phi, z) = local(&Affine3A::IDENTITY, d);
-        let t_ = z.acos() / PI * (h - 1) as f64;
-        let u_ = (phi / (2.0 * PI) - 0.5 / w as f64).rem_euclid(1.0) * w as f64;
-        let uniform_row = t_ < 1.9 || (t_ > 3.1 && t_ < 7.9);
-        let uniform_col = t_ < 1.9 || (u_ > 0.1 && u_ < 6.9) || (u_ > 8.1 && u_ < 14.9);
-        if !(uniform_row && uniform_col) {
-            continue;
-        }
-        let l = luminance(env.environment(d)) as f64;
-        let pdf = env.pdf_li(&c, Vec3::ZERO, d, Vec3::ZERO) as f64;
-        assert!(
-            (pdf - l / integral).abs() <= 1e-4 * pdf,
-            "pdf {pdf} vs L/∫L {}",
-            l / integral
-        );
-        checked += 1;
-    }
-    assert!(checked > 500);
-    // ∫L dω of the map, computed independently: bands of rows.
+    assert!(env.is_compensated());
+    // ∫ f(L) dω of the map, computed independently: bands of rows.
     let band = |j: usize| (PI * j as f64 / 8.0).cos() - (PI * (j + 1) as f64 / 8.0).cos();
-    let mut want = 0.0;
-    for j in 0..8 {
-        let lum = |x: usize, y: usize| {
-            if y < 3 {
-                4.0
-            } else if x < 8 {
-                1.0
-            } else {
-                0.25
+    let integral_of = |f: &dyn Fn(f64) -> f64| {
+        let mut sum = 0.0;
+        for j in 0..8 {
+            for i in 0..16 {
+                let m = (f(lum(i, j))
+                    + f(lum((i + 1) % 16, j))
+                    + f(lum(i, j + 1))
+                    + f(lum((i + 1) % 16, j + 1)))
+                    / 4.0;
+                sum += m * 2.0 * PI / 16.0 * band(j);
             }
-        };
-        for i in 0..16 {
-            let m =
-                (lum(i, j) + lum((i + 1) % 16, j) + lum(i, j + 1) + lum((i + 1) % 16, j + 1)) / 4.0;
-            want += m * 2.0 * PI / 16.0 * band(j);
         }
+        sum
+    };
+    let want = integral_of(&|l| l);
+    assert!((env.luminance_integral() - want).abs() < 1e-6 * want);
+    let mean = want / (4.0 * PI);
+    let compensated = integral_of(&|l| (l - mean).max(0.0));
+    for complete in [true, false] {
+        let c = LightContext {
+            complete_light_pdfs: complete,
+            ..ctx()
+        };
+        let mut rng = Pcg32::new(11, 1);
+        let (mut checked, mut zero) = (0, 0);
+        for _ in 0..2000 {
+            let d = quasar::sampling::warp::square_to_uniform_sphere(Vec2::new(
+                rng.next_f32(),
+                rng.next_f32(),
+            ));
+            // Directions well inside patches of uniform texels (rows 0-1: 4;
+            // rows 3-7 away from the 8-column boundary).
+            let (phi, z) = local(&Affine3A::IDENTITY, d);
+            let t_ = z.acos() / PI * (h - 1) as f64;
+            let u_ = (phi / (2.0 * PI) - 0.5 / w as f64).rem_euclid(1.0) * w as f64;
+            let uniform_row = t_ < 1.9 || (t_ > 3.1 && t_ < 7.9);
+            let uniform_col = t_ < 1.9 || (u_ > 0.1 && u_ < 6.9) || (u_ > 8.1 && u_ < 14.9);
+            if !(uniform_row && uniform_col) {
+                continue;
+            }
+            let l = luminance(env.environment(d)) as f64;
+            let want_pdf = if complete {
+                l / want
+            } else {
+                (l - mean).max(0.0) / compensated
+            };
+            let pdf = env.pdf_li(&c, Vec3::ZERO, d, Vec3::ZERO) as f64;
+            assert!(
+                (pdf - want_pdf).abs() <= 1e-4 * pdf,
+                "complete {complete}: pdf {pdf} vs {want_pdf}"
+            );
+            checked += 1;
+            zero += (pdf == 0.0) as u32;
+        }
+        assert!(checked > 500);
+        // Compensated, the patches of 1 and 0.25 (below the mean) are left
+        // to BSDF sampling.
+        assert_eq!(zero > 0, !complete, "{zero} directions of density 0");
     }
-    assert!((integral - want).abs() < 1e-6 * want);
+    // A constant map has no texel above its mean: not compensated.
+    let constant = EnvironmentMap::new(4, 3, vec![[0.7; 3]; 12], 1.0, Affine3A::IDENTITY);
+    assert!(!constant.is_compensated());
 }
 
 #[test]
@@ -400,6 +440,7 @@ fn envmap_power_matches_constant() {
         shapes: &[],
         scene_center: Vec3::ZERO,
         scene_radius: 3.0,
+        complete_light_pdfs: false,
     };
     assert!((env.power(&c) - constant.power(&c)).abs() < 1e-3 * constant.power(&c));
 }
@@ -464,6 +505,7 @@ fn directional_irradiance() {
         shapes: &[],
         scene_center: Vec3::ZERO,
         scene_radius: 2.0,
+        complete_light_pdfs: false,
     };
     for r in [Vec3::ZERO, Vec3::new(5.0, -3.0, 1.0)] {
         let s = sun.sample_li(&c, r, Vec2::new(0.3, 0.7)).unwrap();

@@ -296,6 +296,7 @@ mod tests {
                 shapes: &shapes,
                 scene_center: Vec3::ZERO,
                 scene_radius: 10.0,
+                complete_light_pdfs: false,
             };
             let area = AreaLight { shape: 0, radiance };
             let light = SphereLight::new(center, radius, flip, radiance);

@@ -73,6 +73,7 @@ pub const OPTION_NAMES: &[&str] = &[
     "mis",
     "light_sampler",
     "delta_lights",
+    "mis_compensation",
     "hide_emitters",
     "branching",
     "branch_depth",
@@ -132,6 +133,20 @@ impl Integrator {
             Integrator::Stochastic(s) => s.radiance(scene, lights, ray, stream, counters),
             Integrator::Direct(d) => d.radiance(scene, lights, ray, stream, counters),
             Integrator::Ao(a) => a.radiance(scene, ray, stream, counters),
+        }
+    }
+
+    /// Whether the integrator needs light densities that cover every
+    /// direction a light reaches ([`LightContext::complete_light_pdfs`]):
+    /// `direct` without BSDF samples has no other technique to count the
+    /// directions an environment map's compensated density leaves out, and
+    /// `path` with `mis_compensation = false` asks for it.
+    pub fn needs_complete_light_pdfs(&self) -> bool {
+        match self {
+            Integrator::Path(p) => !p.mis_compensation,
+            Integrator::Stochastic(s) => !s.path.mis_compensation,
+            Integrator::Direct(d) => d.bsdf_samples == 0,
+            Integrator::Ao(_) => false,
         }
     }
 
@@ -371,6 +386,7 @@ fn set_path(p: &mut PathIntegrator, key: &str, v: &str) -> Option<Result<(), Str
             "mis" => p.mis = parse_mis(v)?,
             "light_sampler" => p.light_sampler = parse_light_sampler(v)?,
             "delta_lights" => p.delta_lights = parse_delta_lights(v)?,
+            "mis_compensation" => p.mis_compensation = parse_bool(v)?,
             "hide_emitters" => p.hide_emitters = parse_bool(v)?,
             "wavefront" => p.wavefront = parse_bool(v)?,
             _ => return Err(String::new()),

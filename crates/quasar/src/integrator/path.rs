@@ -13,6 +13,7 @@
 //! | `nee` | boolean | true: next-event estimation (light sampling) |
 //! | `mis` | string | `power`, `balance` or `off` ([`Mis`]) |
 //! | `light_sampler` | string | `skip-constant` (default; as `uniform`, but a constant environment is left to BSDF sampling), `uniform` (Mitsuba 3's) or `power`: how NEE picks a light ([`LightSampler`]) |
+//! | `mis_compensation` | boolean | true: environment maps are light-sampled by their luminance above the mean, leaving the rest to BSDF sampling (Karlík et al. 2019, [`crate::scene::light::EnvironmentMap`]); false: by their full luminance (Mitsuba 3) |
 //! | `delta_lights` | string | `auto` (default), `all` or `choose`: whether NEE takes every point, spot and directional light at each vertex, apart from the light it picks ([`DeltaLights`]) |
 //! | `wavefront` | boolean | true: a tile's paths in lockstep, common shading eight lanes wide ([`super::wavefront`]; the same image bit for bit), where the scene has a diffuse or smooth plastic surface (else path by path); false: path by path |
 //!
@@ -62,6 +63,10 @@ pub struct PathIntegrator {
     /// Whether next-event estimation takes every delta light at each
     /// vertex, apart from the light it picks.
     pub delta_lights: DeltaLights,
+    /// Environment maps sample by their luminance above the mean (MIS
+    /// compensation, [`crate::scene::light::EnvironmentMap`]); false: by
+    /// their full luminance, as Mitsuba 3.
+    pub mis_compensation: bool,
     /// Render a tile's paths in lockstep ([`super::wavefront`]) where the
     /// render loop can (splatting, not adaptive); the image is the same.
     pub wavefront: bool,
@@ -80,6 +85,7 @@ impl Default for PathIntegrator {
             mis: Mis::Power,
             light_sampler: LightSampler::SkipConstant,
             delta_lights: DeltaLights::Auto,
+            mis_compensation: true,
             wavefront: true,
         }
     }
@@ -161,7 +167,7 @@ impl Tracer<'_, '_, '_> {
             let env = match coords.as_mut() {
                 Some(c) => light
                     .as_envmap()
-                    .map(|env| (env, c.next().expect("coordinates"))),
+                    .map(|env| (env.for_context(lights), c.next().expect("coordinates"))),
                 None => None,
             };
             let (le, w) = if st.prev_delta || !it.nee {

@@ -658,7 +658,10 @@ mod x86 {
             let envmap = &self.envmap;
             let env = |d: &Deferred| {
                 let li = d.light as usize;
-                envmap[li].then(|| scene.lights[li].as_envmap()).flatten()
+                envmap[li]
+                    .then(|| scene.lights[li].as_envmap())
+                    .flatten()
+                    .map(|e| e.for_context(lights))
             };
             for d in &self.deferred {
                 if let Some(e) = env(d) {

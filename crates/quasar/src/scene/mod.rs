@@ -348,6 +348,7 @@ impl Scene {
             shapes: &self.shapes,
             scene_center: center,
             scene_radius: radius,
+            complete_light_pdfs: false,
         }
     }
 

@@ -11,7 +11,7 @@
 //! use glam::{Vec2, Vec3};
 //! use quasar::scene::light::{DirectionalLight, Light, LightContext};
 //! let sun = DirectionalLight::new(Vec3::new(0.0, 0.0, -1.0), Vec3::splat(2.0));
-//! let ctx = LightContext { shapes: &[], scene_center: Vec3::ZERO, scene_radius: 1.0 };
+//! let ctx = LightContext { shapes: &[], scene_center: Vec3::ZERO, scene_radius: 1.0, complete_light_pdfs: false };
 //! let s = sun.sample_li(&ctx, Vec3::ZERO, Vec2::ZERO).unwrap();
 //! assert_eq!(s.wi, Vec3::Z);
 //! assert_eq!(s.radiance, Vec3::splat(2.0));

@@ -25,12 +25,28 @@
 //! angle follows the luminance inside a patch as well as across patches, so
 //! a patch with one bright corner (the edge of a sun) is not sampled evenly.
 //!
+//! MIS compensation (Karlík, Šik, Vévoda, Skřivan and Křivánek 2019, "MIS
+//! compensation: optimizing sampling techniques in multiple importance
+//! sampling"): the luminance the sampling follows is `max(0, L − L̄)`, L̄
+//! the map's mean over the sphere, so that light samples go where the map
+//! is brighter than what BSDF sampling, the other technique of the MIS
+//! mixture, already covers evenly. The density is then zero where the map
+//! is at most its mean: BSDF sampling alone estimates those directions
+//! (their MIS weight is 1, with `mis = off` too), and an integrator without
+//! BSDF samples asks for the full density instead
+//! ([`LightContext::complete_light_pdfs`]; `direct` with `bsdf_samples = 0`,
+//! `path` with `mis_compensation = false`). A map with no texel above its
+//! mean (a constant one) keeps the full density. At 16 spp the relMSE falls
+//! by 47 % on `scenes/envmap-hdr.xml`, 26 % on `scenes/matpreview-diffuse.xml`,
+//! 21 % on matpreview and 46 % on `scenes/lights-textures.xml`
+//! (`docs/performance.md`, "MIS compensation").
+//!
 //! ```
 //! use glam::{Affine3A, Vec2, Vec3};
 //! use quasar::scene::light::{EnvironmentMap, Light, LightContext};
 //! let env = EnvironmentMap::new(4, 3, vec![[1.0; 3]; 12], 2.0, Affine3A::IDENTITY);
 //! assert_eq!(env.environment(Vec3::Y), Vec3::splat(2.0));
-//! let ctx = LightContext { shapes: &[], scene_center: Vec3::ZERO, scene_radius: 1.0 };
+//! let ctx = LightContext { shapes: &[], scene_center: Vec3::ZERO, scene_radius: 1.0, complete_light_pdfs: false };
 //! let s = env.sample_li(&ctx, Vec3::ZERO, Vec2::new(0.3, 0.6)).unwrap();
 //! assert!((s.pdf - 1.0 / (4.0 * std::f32::consts::PI)).abs() < 1e-5);
 //! ```
@@ -40,14 +56,16 @@ use crate::sampling::distribution::{prefetch, Distribution2D};
 use crate::sampling::warp;
 use glam::{Affine3A, Mat3, Vec2, Vec3, Vec4};
 use std::f32::consts::PI;
+use std::sync::OnceLock;
 
 /// Mitsuba's environment map emitter.
 #[derive(Clone, Debug)]
 pub struct EnvironmentMap {
     width: usize,
     height: usize,
-    /// Linear RGB texels × scale and their luminance (clamped at 0, as the
-    /// sampling weighs them) in the fourth lane, row-major, top row (+y
+    /// Linear RGB texels × scale and the luminance the sampling follows
+    /// (clamped at 0; less the map's mean where compensated) in the fourth
+    /// lane, row-major, top row (+y
     /// pole) first; `width + 1` per row, the last a copy of the first, so a
     /// patch's corners are two adjacent pairs.
     texels: Vec<Vec4>,
@@ -64,8 +82,17 @@ pub struct EnvironmentMap {
     /// `cos(π j / rows)` for the `rows + 1` row boundaries (f32, as the
     /// sampling computed them).
     boundary_cos: Vec<f32>,
-    /// ∫ luminance dω (per patch mean luminance × solid angle, summed).
+    /// ∫ sampled luminance dω (per patch mean × solid angle, summed).
     integral: f64,
+    /// ∫ luminance dω of the map itself (the integral above without the
+    /// compensation).
+    full_integral: f64,
+    /// Whether the sampling follows the compensated luminance.
+    compensated: bool,
+    /// The same map sampled by its full luminance, for integrators that
+    /// need a light density covering every direction the map lights
+    /// (built on first use; only where `compensated`).
+    complete: OnceLock<Box<EnvironmentMap>>,
 }
 
 impl EnvironmentMap {
@@ -81,7 +108,24 @@ impl EnvironmentMap {
     ) -> Self {
         assert!(width >= 1 && height >= 2 && texels.len() == width * height);
         let texels: Vec<Vec3> = texels.iter().map(|&t| Vec3::from(t) * scale).collect();
+        Self::build(width, height, texels, Mat3::from(to_world.matrix3), true)
+    }
+
+    /// The map of the scaled `texels`, its sampling compensated where
+    /// `compensate` and some texel lies above the mean.
+    fn build(
+        width: usize,
+        height: usize,
+        texels: Vec<Vec3>,
+        to_world: Mat3,
+        compensate: bool,
+    ) -> Self {
         let lum: Vec<f32> = texels.iter().map(|&t| luminance(t).max(0.0)).collect();
+        let full_integral = Self::luminance_integral_of(&lum, width, height);
+        let mean = (full_integral / (4.0 * std::f64::consts::PI)) as f32;
+        let compensated_lum: Vec<f32> = lum.iter().map(|&l| (l - mean).max(0.0)).collect();
+        let compensated = compensate && compensated_lum.iter().any(|&l| l > 0.0);
+        let lum = if compensated { compensated_lum } else { lum };
         let padded: Vec<Vec4> = (0..height)
             .flat_map(|j| (0..=width).map(move |i| j * width + i % width))
             .map(|k| texels[k].extend(lum[k]))
@@ -103,7 +147,6 @@ impl EnvironmentMap {
                 integral += m * omega;
             }
         }
-        let to_world = Mat3::from(to_world.matrix3);
         let boundary_cos = (0..=rows)
             .map(|j| (PI * j as f32 / rows as f32).cos())
             .collect();
@@ -123,7 +166,54 @@ impl EnvironmentMap {
             distribution: Distribution2D::new(&weights, width, rows),
             boundary_cos,
             integral,
+            full_integral,
+            compensated,
+            complete: OnceLock::new(),
         }
+    }
+
+    /// ∫ `lum` dω over the bilinear patches (per patch mean × solid angle).
+    fn luminance_integral_of(lum: &[f32], width: usize, height: usize) -> f64 {
+        let rows = height - 1;
+        let dphi = 2.0 * std::f64::consts::PI / width as f64;
+        let mut integral = 0.0f64;
+        for j in 0..rows {
+            let omega = dphi * band(j, rows);
+            for i in 0..width {
+                let i1 = (i + 1) % width;
+                let m = 0.25
+                    * (lum[j * width + i]
+                        + lum[j * width + i1]
+                        + lum[(j + 1) * width + i]
+                        + lum[(j + 1) * width + i1]) as f64;
+                integral += m * omega;
+            }
+        }
+        integral
+    }
+
+    /// Whether the sampling follows the compensated luminance (MIS
+    /// compensation; false for a map with no texel above its mean).
+    pub fn is_compensated(&self) -> bool {
+        self.compensated
+    }
+
+    /// The map whose light density `ctx` asks for: this one, or where
+    /// `ctx.complete_light_pdfs` and this one is compensated, the same map
+    /// sampled by its full luminance.
+    #[inline]
+    pub fn for_context(&self, ctx: &LightContext) -> &EnvironmentMap {
+        if !(ctx.complete_light_pdfs && self.compensated) {
+            return self;
+        }
+        self.complete.get_or_init(|| {
+            let w = self.width;
+            let texels = (0..self.height)
+                .flat_map(|j| (0..w).map(move |i| j * (w + 1) + i))
+                .map(|k| self.texels[k].truncate())
+                .collect();
+            Box::new(Self::build(w, self.height, texels, self.to_world, false))
+        })
     }
 
     /// Width and height in texels.
@@ -133,7 +223,7 @@ impl EnvironmentMap {
 
     /// ∫ luminance dω over the sphere (of the bilinear patches' means).
     pub fn luminance_integral(&self) -> f64 {
-        self.integral
+        self.full_integral
     }
 
     /// (Shifted u with texel centres at `(i + ½)/W` moved to `i/W`, in
@@ -451,26 +541,27 @@ impl Light for EnvironmentMap {
     }
 
     fn sample_li(&self, ctx: &LightContext, r: Vec3, u: Vec2) -> Option<LightSample> {
-        self.sample_li_cell(ctx, r, self.distribution.sample(u))
+        let env = self.for_context(ctx);
+        env.sample_li_cell(ctx, r, env.distribution.sample(u))
     }
 
-    fn pdf_li(&self, _: &LightContext, _: Vec3, p: Vec3, _: Vec3) -> f32 {
-        self.pdf(p)
+    fn pdf_li(&self, ctx: &LightContext, _: Vec3, p: Vec3, _: Vec3) -> f32 {
+        self.for_context(ctx).pdf(p)
     }
 
     fn environment(&self, d: Vec3) -> Vec3 {
         self.eval(d)
     }
 
-    fn environment_pdf(&self, _: &LightContext, _: Vec3, d: Vec3) -> (Vec3, f32) {
-        self.eval_pdf(d)
+    fn environment_pdf(&self, ctx: &LightContext, _: Vec3, d: Vec3) -> (Vec3, f32) {
+        self.for_context(ctx).eval_pdf(d)
     }
 
     fn power(&self, ctx: &LightContext) -> f32 {
         // Flux through the scene's bounding sphere: π R² ∫ L dω (for a
         // constant L: π L · 4π R², as `constant`).
         let r = ctx.scene_radius.max(1e-3) as f64;
-        (std::f64::consts::PI * r * r * self.integral) as f32
+        (std::f64::consts::PI * r * r * self.full_integral) as f32
     }
 
     fn is_delta(&self) -> bool {

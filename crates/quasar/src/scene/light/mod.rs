@@ -31,6 +31,11 @@ pub struct LightContext<'a> {
     pub scene_center: Vec3,
     /// Radius of the scene's bounding sphere.
     pub scene_radius: f32,
+    /// Light densities must cover every direction a light reaches: an
+    /// integrator without BSDF samples to count the rest asks for this
+    /// (an environment map's MIS compensation is then off,
+    /// [`EnvironmentMap::for_context`]).
+    pub complete_light_pdfs: bool,
 }
 
 /// Incident radiance sampled towards a light from a reference point.

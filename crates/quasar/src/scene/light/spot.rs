@@ -13,7 +13,7 @@
 //! use glam::{Affine3A, Vec2, Vec3};
 //! use quasar::scene::light::{Light, LightContext, SpotLight};
 //! let spot = SpotLight::new(Affine3A::IDENTITY, Vec3::ONE, 20.0, 15.0);
-//! let ctx = LightContext { shapes: &[], scene_center: Vec3::ZERO, scene_radius: 1.0 };
+//! let ctx = LightContext { shapes: &[], scene_center: Vec3::ZERO, scene_radius: 1.0, complete_light_pdfs: false };
 //! let s = spot.sample_li(&ctx, Vec3::new(0.0, 0.0, 2.0), Vec2::ZERO).unwrap();
 //! assert!((s.radiance.x - 0.25).abs() < 1e-6); // I / r² on the axis
 //! assert!(spot.sample_li(&ctx, Vec3::new(0.0, 2.0, 0.1), Vec2::ZERO).is_none());
