@@ -130,119 +130,12 @@ fn the_default_is_uniform_without_a_constant_environment_and_bad_names_are_error
     assert!(err.contains("skip-constant, uniform or power"), "{err}");
 }
 
-/// A diffuse floor with a sphere on it under a sky (`constant`), with or
-/// without a point light above (taking part in the light choice, so that
-/// only the sky's treatment differs).
-fn sky_scene(point_light: bool) -> LoadedScene {
-    let point = if point_light {
-        r#"<emitter type="point"><point name="position" x="1" y="4" z="1"/>
-           <rgb name="intensity" value="20"/></emitter>"#
-    } else {
-        ""
-    };
+/// A diffuse floor with a rough plastic sphere on it, `max_depth`
+/// segments, lit by `lights` (XML).
+fn floor_and_sphere(max_depth: u32, lights: &str, path: &std::path::Path) -> LoadedScene {
     let xml = format!(
         r#"<scene version="3.0.0">
-    <integrator type="path"><integer name="max_depth" value="4"/></integrator>
-    <sensor type="perspective">
-        <float name="fov" value="45"/>
-        <transform name="to_world">
-            <lookat origin="0, 2.5, 4" target="0, 0.3, 0" up="0, 1, 0"/>
-        </transform>
-        <sampler type="independent"><integer name="sample_count" value="16"/></sampler>
-        <film type="hdrfilm">
-            <integer name="width" value="32"/>
-            <integer name="height" value="32"/>
-            <rfilter type="box"/>
-        </film>
-    </sensor>
-    <shape type="rectangle">
-        <transform name="to_world">
-            <scale value="4"/>
-            <rotate x="1" angle="-90"/>
-        </transform>
-        <bsdf type="diffuse"><rgb name="reflectance" value="0.6"/></bsdf>
-    </shape>
-    <shape type="sphere">
-        <point name="center" x="0" y="0.7" z="0"/>
-        <float name="radius" value="0.7"/>
-        <bsdf type="roughplastic"><float name="alpha" value="0.2"/></bsdf>
-    </shape>
-    <emitter type="constant"><rgb name="radiance" value="0.8"/></emitter>
-    {point}
-</scene>"#
-    );
-    load_scene_str(&xml, "sky.xml".as_ref(), &LoadOptions::default()).unwrap()
-}
-
-/// Σ over the pixels of the channel-mean variance of the pixel mean.
-fn total_variance(film: &Film) -> f64 {
-    film.pixels
-        .iter()
-        .map(|p| {
-            let v = p.variance_of_mean();
-            (v.x + v.y + v.z) as f64 / 3.0
-        })
-        .sum()
-}
-
-#[test]
-fn skipping_the_constant_environment_agrees_with_uniform_choice_and_lowers_the_variance() {
-    // (scene, integrator, MIS, least variance ratio uniform / skip-constant)
-    let cases = [
-        (true, "path", "power", 3.0),
-        (true, "direct", "power", 1.5),
-        (true, "path", "off", 10.0),
-        (false, "path", "power", 1.5),
-    ];
-    for (point, integrator, mis, least) in cases {
-        let mut s = sky_scene(point);
-        let mut run = |sampler: &str, seed: u64| {
-            let mut it =
-                quasar::integrator::Integrator::with_name(integrator, &s.integrator).unwrap();
-            it.set("light_sampler", sampler).unwrap();
-            if integrator == "path" {
-                // (`direct` always chooses among every light.)
-                it.set("delta_lights", "choose").unwrap();
-            }
-            it.set("mis", mis).unwrap();
-            s.integrator = it;
-            render_independent(&mut s, 256, seed)
-        };
-        let uniform = run("uniform", 1);
-        let skip = run("skip-constant", 2);
-        let (whole, block) = deviation(&skip, &uniform, BLOCK);
-        let ratio = total_variance(&uniform) / total_variance(&skip);
-        let what = format!("point light {point}, {integrator}, mis {mis}");
-        eprintln!(
-            "{what}: skip-constant - uniform {whole:+.2} SE, worst block {block:.2} SE; \
-             variance uniform / skip-constant {ratio:.2}"
-        );
-        assert!(
-            whole.abs() < 3.0 && block < 4.0,
-            "{what}: the light samplers disagree: {whole:+.2} SE, block {block:.2} SE"
-        );
-        assert!(
-            ratio > least,
-            "{what}: variance ratio {ratio:.2}, expected above {least}"
-        );
-    }
-    // The sky alone: no light is ever chosen, so no shadow ray is traced.
-    let s = sky_scene(false);
-    let skip = s
-        .scene
-        .light_selection(quasar::scene::light::LightSampler::SkipConstant);
-    assert_eq!((skip.sample(0.3), skip.pmf(0)), (None, 0.0));
-    let uniform = s
-        .scene
-        .light_selection(quasar::scene::light::LightSampler::Uniform);
-    assert_eq!(uniform.sample(0.3), Some((0, 1.0)));
-}
-
-/// Two point lights and a spot light above the floor and the sphere of
-/// [`sky_scene`], and a small area light, without the sky.
-fn delta_scene() -> LoadedScene {
-    let xml = r#"<scene version="3.0.0">
-    <integrator type="path"><integer name="max_depth" value="4"/></integrator>
+    <integrator type="path"><integer name="max_depth" value="{max_depth}"/></integrator>
     <sensor type="perspective">
         <float name="fov" value="45"/>
         <transform name="to_world">
@@ -264,7 +157,110 @@ fn delta_scene() -> LoadedScene {
         <float name="radius" value="0.7"/>
         <bsdf type="roughplastic"><float name="alpha" value="0.2"/></bsdf>
     </shape>
-    <shape type="sphere">
+    {lights}
+</scene>"#
+    );
+    load_scene_str(&xml, path, &LoadOptions::default()).unwrap()
+}
+
+/// The floor and sphere under a sky (`constant`), with or without a point
+/// light above.
+fn sky_scene(point_light: bool) -> LoadedScene {
+    let point = if point_light {
+        r#"<emitter type="point"><point name="position" x="1" y="4" z="1"/>
+           <rgb name="intensity" value="20"/></emitter>"#
+    } else {
+        ""
+    };
+    let lights =
+        format!(r#"<emitter type="constant"><rgb name="radiance" value="0.8"/></emitter>{point}"#);
+    floor_and_sphere(4, &lights, "sky.xml".as_ref())
+}
+
+/// Σ over the pixels of the channel-mean variance of the pixel mean.
+fn total_variance(film: &Film) -> f64 {
+    film.pixels
+        .iter()
+        .map(|p| {
+            let v = p.variance_of_mean();
+            (v.x + v.y + v.z) as f64 / 3.0
+        })
+        .sum()
+}
+
+/// `test` and `reference` (independent renders of one scene by two
+/// estimators) agree within 3 standard errors over the image and 4 per
+/// block, and `test`'s summed variance is below `reference`'s by more than
+/// the factor `least`.
+fn assert_agree_and_lower(test: &Film, reference: &Film, what: &str, least: f64) {
+    let (whole, block) = deviation(test, reference, BLOCK);
+    let ratio = total_variance(reference) / total_variance(test);
+    eprintln!("{what}: {whole:+.2} SE, worst block {block:.2} SE; variance ratio {ratio:.2}");
+    assert!(
+        whole.abs() < 3.0 && block < 4.0,
+        "{what}: the estimators disagree: {whole:+.2} SE, block {block:.2} SE"
+    );
+    assert!(
+        ratio > least,
+        "{what}: variance ratio {ratio:.2}, expected above {least}"
+    );
+}
+
+/// Renders `s` with `integrator` (from the scene's settings) and the
+/// properties `set`, 256 independent samples a pixel.
+fn render_with(s: &mut LoadedScene, integrator: &str, set: &[(&str, &str)], seed: u64) -> Film {
+    let mut it = quasar::integrator::Integrator::with_name(integrator, &s.integrator).unwrap();
+    for (k, v) in set {
+        it.set(k, v).unwrap();
+    }
+    s.integrator = it;
+    render_independent(s, 256, seed)
+}
+
+#[test]
+fn skipping_the_constant_environment_agrees_with_uniform_choice_and_lowers_the_variance() {
+    // (scene, integrator, MIS, least variance ratio uniform / skip-constant)
+    let cases = [
+        (true, "path", "power", 3.0),
+        (true, "direct", "power", 1.5),
+        (true, "path", "off", 10.0),
+        (false, "path", "power", 1.5),
+    ];
+    for (point, integrator, mis, least) in cases {
+        let mut s = sky_scene(point);
+        // The point light in the light choice, so that only the sky's
+        // treatment differs (`direct` always chooses among every light).
+        let delta: &[(&str, &str)] = if integrator == "path" {
+            &[("delta_lights", "choose")]
+        } else {
+            &[]
+        };
+        let mut run = |sampler: &str, seed: u64| {
+            let set = [delta, &[("light_sampler", sampler), ("mis", mis)]].concat();
+            render_with(&mut s, integrator, &set, seed)
+        };
+        let uniform = run("uniform", 1);
+        let skip = run("skip-constant", 2);
+        let what =
+            format!("point light {point}, {integrator}, mis {mis}: skip-constant against uniform");
+        assert_agree_and_lower(&skip, &uniform, &what, least);
+    }
+    // The sky alone: no light is ever chosen, so no shadow ray is traced.
+    let s = sky_scene(false);
+    let skip = s
+        .scene
+        .light_selection(quasar::scene::light::LightSampler::SkipConstant);
+    assert_eq!((skip.sample(0.3), skip.pmf(0)), (None, 0.0));
+    let uniform = s
+        .scene
+        .light_selection(quasar::scene::light::LightSampler::Uniform);
+    assert_eq!(uniform.sample(0.3), Some((0, 1.0)));
+}
+
+/// The floor and sphere under two point lights, a spot light and a
+/// sphere light, without a sky.
+fn delta_scene() -> LoadedScene {
+    let lights = r#"<shape type="sphere">
         <point name="center" x="-1.6" y="1.6" z="0.8"/>
         <float name="radius" value="0.6"/>
         <emitter type="area"><rgb name="radiance" value="4"/></emitter>
@@ -276,9 +272,8 @@ fn delta_scene() -> LoadedScene {
     <emitter type="spot">
         <transform name="to_world"><lookat origin="2, 3, -1" target="0, 0, 0"/></transform>
         <rgb name="intensity" value="15"/>
-    </emitter>
-</scene>"#;
-    load_scene_str(xml, "delta.xml".as_ref(), &LoadOptions::default()).unwrap()
+    </emitter>"#;
+    floor_and_sphere(4, lights, "delta.xml".as_ref())
 }
 
 #[test]
@@ -296,33 +291,20 @@ fn taking_every_delta_light_agrees_with_choosing_and_lowers_the_variance() {
         .scene
         .light_selection_without_delta(LightSampler::SkipConstant);
     assert_eq!(apart.sample(0.7), Some((0, 1.0)));
-    // (integrator, MIS, least variance ratio choose / all)
-    for (integrator, mis, least) in [("path", "power", 2.0), ("path", "off", 2.0)] {
+    for mis in ["power", "off"] {
         let mut s = delta_scene();
-        let mut run = |delta: &str, seed: u64| {
-            let mut it =
-                quasar::integrator::Integrator::with_name(integrator, &s.integrator).unwrap();
-            it.set("delta_lights", delta).unwrap();
-            it.set("mis", mis).unwrap();
-            s.integrator = it;
-            render_independent(&mut s, 256, seed)
-        };
-        let choose = run("choose", 3);
-        let all = run("all", 4);
-        let (whole, block) = deviation(&all, &choose, BLOCK);
-        let ratio = total_variance(&choose) / total_variance(&all);
-        let what = format!("{integrator}, mis {mis}");
-        eprintln!(
-            "{what}: all - choose {whole:+.2} SE, worst block {block:.2} SE; \
-             variance choose / all {ratio:.2}"
+        let choose = render_with(
+            &mut s,
+            "path",
+            &[("delta_lights", "choose"), ("mis", mis)],
+            3,
         );
-        assert!(
-            whole.abs() < 3.0 && block < 4.0,
-            "{what}: the delta-light strategies disagree: {whole:+.2} SE, block {block:.2} SE"
-        );
-        assert!(
-            ratio > least,
-            "{what}: variance ratio {ratio:.2}, expected above {least}"
+        let all = render_with(&mut s, "path", &[("delta_lights", "all"), ("mis", mis)], 4);
+        assert_agree_and_lower(
+            &all,
+            &choose,
+            &format!("mis {mis}: all against choose"),
+            2.0,
         );
     }
     let mut it = quasar::integrator::Integrator::default();
@@ -330,9 +312,9 @@ fn taking_every_delta_light_agrees_with_choosing_and_lowers_the_variance() {
     assert!(err.contains("auto, all or choose"), "{err}");
 }
 
-/// A floor and a rough sphere under an environment map with a small hot
-/// spot (a sun) over a dimmer sky gradient, written as a PFM next to the
-/// scene; `max_depth` segments.
+/// The floor and sphere under an environment map with a small hot spot
+/// (a sun) over a dimmer sky gradient, written as a PFM next to the scene;
+/// `max_depth` segments.
 fn envmap_scene(max_depth: u32) -> LoadedScene {
     use quasar::film::image_io::{write_pfm, RgbImage};
     let dir = std::env::temp_dir().join(format!("quasar-light-sampler-{}", std::process::id()));
@@ -358,34 +340,8 @@ fn envmap_scene(max_depth: u32) -> LoadedScene {
         },
     )
     .unwrap();
-    let xml = format!(
-        r#"<scene version="3.0.0">
-    <integrator type="path"><integer name="max_depth" value="{max_depth}"/></integrator>
-    <sensor type="perspective">
-        <float name="fov" value="45"/>
-        <transform name="to_world">
-            <lookat origin="0, 2.5, 4" target="0, 0.3, 0" up="0, 1, 0"/>
-        </transform>
-        <sampler type="independent"><integer name="sample_count" value="16"/></sampler>
-        <film type="hdrfilm">
-            <integer name="width" value="32"/>
-            <integer name="height" value="32"/>
-            <rfilter type="box"/>
-        </film>
-    </sensor>
-    <shape type="rectangle">
-        <transform name="to_world"><scale value="4"/><rotate x="1" angle="-90"/></transform>
-        <bsdf type="diffuse"><rgb name="reflectance" value="0.6"/></bsdf>
-    </shape>
-    <shape type="sphere">
-        <point name="center" x="0" y="0.7" z="0"/>
-        <float name="radius" value="0.7"/>
-        <bsdf type="roughplastic"><float name="alpha" value="0.2"/></bsdf>
-    </shape>
-    <emitter type="envmap"><string name="filename" value="sky.pfm"/></emitter>
-</scene>"#
-    );
-    load_scene_str(&xml, &dir.join("envmap.xml"), &LoadOptions::default()).unwrap()
+    let lights = r#"<emitter type="envmap"><string name="filename" value="sky.pfm"/></emitter>"#;
+    floor_and_sphere(max_depth, lights, &dir.join("envmap.xml"))
 }
 
 #[test]
@@ -393,30 +349,22 @@ fn mis_compensation_agrees_with_the_full_density_and_lowers_the_variance() {
     let s = envmap_scene(4);
     let env = s.scene.lights[0].as_envmap().expect("the map");
     assert!(env.is_compensated());
-    // (MIS, least variance ratio full / compensated)
-    for (mis, least) in [("power", 3.0), ("off", 3.0)] {
+    for mis in ["power", "off"] {
         let mut s = envmap_scene(4);
-        let mut run = |compensation: &str, seed: u64| {
-            s.integrator.set("mis_compensation", compensation).unwrap();
-            s.integrator.set("mis", mis).unwrap();
-            render_independent(&mut s, 256, seed)
-        };
-        let full = run("false", 5);
-        let compensated = run("true", 6);
-        let (whole, block) = deviation(&compensated, &full, BLOCK);
-        let ratio = total_variance(&full) / total_variance(&compensated);
-        eprintln!(
-            "mis {mis}: compensated - full {whole:+.2} SE, worst block {block:.2} SE; \
-             variance full / compensated {ratio:.2}"
+        let full = render_with(
+            &mut s,
+            "path",
+            &[("mis_compensation", "false"), ("mis", mis)],
+            5,
         );
-        assert!(
-            whole.abs() < 3.0 && block < 4.0,
-            "mis {mis}: compensated and full densities disagree: {whole:+.2} SE, block {block:.2} SE"
+        let compensated = render_with(
+            &mut s,
+            "path",
+            &[("mis_compensation", "true"), ("mis", mis)],
+            6,
         );
-        assert!(
-            ratio > least,
-            "mis {mis}: variance ratio {ratio:.2}, expected above {least}"
-        );
+        let what = format!("mis {mis}: compensated against full density");
+        assert_agree_and_lower(&compensated, &full, &what, 3.0);
     }
     // Direct light by light samples alone needs the full density (the
     // compensated one leaves most of the sky out): `direct` with

@@ -22,7 +22,7 @@
 use super::hemisphere::Hemisphere;
 use super::mis::Mis;
 use super::Counters;
-use crate::geometry::ray::{spawn_ray, spawn_ray_to};
+use crate::geometry::ray::spawn_ray;
 use crate::geometry::Ray;
 use crate::sampling::{dims, SampleStream};
 use crate::scene::bsdf::BsdfContext;
@@ -117,13 +117,7 @@ impl DirectIntegrator {
             if ls.radiance == Vec3::ZERO || f == Vec3::ZERO || ls.pdf <= 0.0 {
                 continue;
             }
-            let shadow = if ls.infinite {
-                let mut r = spawn_ray(hit.p, hit.n, ls.wi);
-                r.t_max = f32::INFINITY;
-                r
-            } else {
-                spawn_ray_to(hit.p, hit.n, ls.p, ls.n)
-            };
+            let shadow = ls.shadow_ray(hit.p, hit.n);
             counters.rays += 1;
             if scene.occluded(&shadow) {
                 continue;

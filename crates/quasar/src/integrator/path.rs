@@ -30,7 +30,7 @@ use super::mis::Mis;
 use super::roulette::RussianRoulette;
 use super::stochastic::Branching;
 use super::Counters;
-use crate::geometry::ray::{spawn_ray, spawn_ray_to};
+use crate::geometry::ray::spawn_ray;
 use crate::geometry::Ray;
 use crate::sampling::SampleStream;
 use crate::scene::bsdf::{Bsdf, BsdfContext};
@@ -476,13 +476,7 @@ impl Tracer<'_, '_, '_> {
             if f == Vec3::ZERO {
                 continue;
             }
-            let shadow = if ls.infinite {
-                let mut r = spawn_ray(hit.p, hit.n, ls.wi);
-                r.t_max = f32::INFINITY;
-                r
-            } else {
-                spawn_ray_to(hit.p, hit.n, ls.p, ls.n)
-            };
+            let shadow = ls.shadow_ray(hit.p, hit.n);
             self.counters.rays += 1;
             if !scene.occluded(&shadow) {
                 // Weight 1: no other strategy samples a delta light.
@@ -538,13 +532,7 @@ impl Tracer<'_, '_, '_> {
                     let wo = frame.to_local(ls.wi);
                     let (f, bsdf_pdf) = it.hemisphere.eval_pdf(bsdf, &ctx, wi, wo);
                     if f != Vec3::ZERO {
-                        let shadow = if ls.infinite {
-                            let mut r = spawn_ray(hit.p, hit.n, ls.wi);
-                            r.t_max = f32::INFINITY;
-                            r
-                        } else {
-                            spawn_ray_to(hit.p, hit.n, ls.p, ls.n)
-                        };
+                        let shadow = ls.shadow_ray(hit.p, hit.n);
                         self.counters.rays += 1;
                         if !scene.occluded(&shadow) {
                             let light_pdf = pmf * ls.pdf;

@@ -121,7 +121,7 @@ impl EnvironmentMap {
         compensate: bool,
     ) -> Self {
         let lum: Vec<f32> = texels.iter().map(|&t| luminance(t).max(0.0)).collect();
-        let full_integral = Self::luminance_integral_of(&lum, width, height);
+        let (_, full_integral) = patch_weights(&lum, width, height);
         let mean = (full_integral / (4.0 * std::f64::consts::PI)) as f32;
         let compensated_lum: Vec<f32> = lum.iter().map(|&l| (l - mean).max(0.0)).collect();
         let compensated = compensate && compensated_lum.iter().any(|&l| l > 0.0);
@@ -130,23 +130,8 @@ impl EnvironmentMap {
             .flat_map(|j| (0..=width).map(move |i| j * width + i % width))
             .map(|k| texels[k].extend(lum[k]))
             .collect();
+        let (weights, integral) = patch_weights(&lum, width, height);
         let rows = height - 1;
-        let dphi = 2.0 * std::f64::consts::PI / width as f64;
-        let patch_omega: Vec<f64> = (0..rows).map(|j| dphi * band(j, rows)).collect();
-        let mut weights = vec![0.0f32; width * rows];
-        let mut integral = 0.0f64;
-        for (j, &omega) in patch_omega.iter().enumerate() {
-            for i in 0..width {
-                let i1 = (i + 1) % width;
-                let m = 0.25
-                    * (lum[j * width + i]
-                        + lum[j * width + i1]
-                        + lum[(j + 1) * width + i]
-                        + lum[(j + 1) * width + i1]) as f64;
-                weights[j * width + i] = (m * omega) as f32;
-                integral += m * omega;
-            }
-        }
         let boundary_cos = (0..=rows)
             .map(|j| (PI * j as f32 / rows as f32).cos())
             .collect();
@@ -170,26 +155,6 @@ impl EnvironmentMap {
             compensated,
             complete: OnceLock::new(),
         }
-    }
-
-    /// ∫ `lum` dω over the bilinear patches (per patch mean × solid angle).
-    fn luminance_integral_of(lum: &[f32], width: usize, height: usize) -> f64 {
-        let rows = height - 1;
-        let dphi = 2.0 * std::f64::consts::PI / width as f64;
-        let mut integral = 0.0f64;
-        for j in 0..rows {
-            let omega = dphi * band(j, rows);
-            for i in 0..width {
-                let i1 = (i + 1) % width;
-                let m = 0.25
-                    * (lum[j * width + i]
-                        + lum[j * width + i1]
-                        + lum[(j + 1) * width + i]
-                        + lum[(j + 1) * width + i1]) as f64;
-                integral += m * omega;
-            }
-        }
-        integral
     }
 
     /// Whether the sampling follows the compensated luminance (MIS
@@ -503,6 +468,29 @@ pub type EnvCell = ((usize, usize), Vec2, f32);
 #[inline]
 fn bilinear_radiance(c: &[Vec4; 4], fx: f32, fy: f32) -> Vec3 {
     ((c[0] * (1.0 - fx) + c[1] * fx) * (1.0 - fy) + (c[2] * (1.0 - fx) + c[3] * fx) * fy).truncate()
+}
+
+/// Each bilinear patch's weight for the sampling, its mean `lum` (of the
+/// four corners) times its solid angle, and their sum ∫ lum dω.
+fn patch_weights(lum: &[f32], width: usize, height: usize) -> (Vec<f32>, f64) {
+    let rows = height - 1;
+    let dphi = 2.0 * std::f64::consts::PI / width as f64;
+    let mut weights = vec![0.0f32; width * rows];
+    let mut integral = 0.0f64;
+    for j in 0..rows {
+        let omega = dphi * band(j, rows);
+        for i in 0..width {
+            let i1 = (i + 1) % width;
+            let m = 0.25
+                * (lum[j * width + i]
+                    + lum[j * width + i1]
+                    + lum[(j + 1) * width + i]
+                    + lum[(j + 1) * width + i1]) as f64;
+            weights[j * width + i] = (m * omega) as f32;
+            integral += m * omega;
+        }
+    }
+    (weights, integral)
 }
 
 /// cos θ_j − cos θ_{j+1} for row band `j` of `rows` bands over [0, π].

@@ -59,6 +59,23 @@ pub struct LightSample {
     pub infinite: bool,
 }
 
+impl LightSample {
+    /// The shadow ray from the surface point `p` (geometric normal `n`)
+    /// towards this sample: unbounded for a light at infinity, else
+    /// stopping short of the light's point.
+    #[inline]
+    pub fn shadow_ray(&self, p: Vec3, n: Vec3) -> crate::geometry::Ray {
+        use crate::geometry::ray::{spawn_ray, spawn_ray_to};
+        if self.infinite {
+            let mut r = spawn_ray(p, n, self.wi);
+            r.t_max = f32::INFINITY;
+            r
+        } else {
+            spawn_ray_to(p, n, self.p, self.n)
+        }
+    }
+}
+
 /// An emitter.
 pub trait Light: Send + Sync + std::fmt::Debug {
     /// Samples a point on the light as seen from `r`.
