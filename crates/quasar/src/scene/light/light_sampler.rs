@@ -20,8 +20,8 @@
 //! (a point light and a sky) the relMSE falls 15× (2.9e-3 to 1.9e-4), as
 //! the point light's samples no longer carry the choice between two lights;
 //! on `scenes/materials.xml` (two area lights and a sky) by 31 %; on a sky
-//! alone, by 36 % while a quarter of the rays (the shadow rays towards the
-//! sky) are saved (`docs/performance.md`, "Skipping the constant
+//! alone, by 36 % while a fifth of the rays (the shadow rays towards the
+//! sky: 3.03 to 2.42 million at 16 spp) are saved (`docs/performance.md`, "Skipping the constant
 //! environment in the light choice").
 //!
 //! Choosing by power is optimal only where every light contributes in
@@ -155,11 +155,11 @@ impl LightDistribution {
 /// every one of them at each vertex removes that variance at the price of
 /// their shadow rays and BSDF evaluations (pbrt-v3's "sample all lights"
 /// for the lights that need no samples). The light choice is then over the
-/// other lights only (delta lights are never hit by BSDF samples, so the
-/// MIS weights are unchanged), and the dimension budget of a bounce is
+/// other lights only (delta lights are never hit by BSDF samples, so no
+/// MIS weight involves them), and the dimension budget of a bounce is
 /// unchanged. On `scenes/lights-textures.xml` (a spot light, a directional
 /// light and an environment map) at 32 spp the relMSE halves (3.30e-3 to
-/// 1.60e-3) for 36 % more render time (`docs/performance.md`, "Delta
+/// 1.60e-3) for 47 % more render time (`docs/performance.md`, "Delta
 /// lights apart").
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum DeltaLights {
