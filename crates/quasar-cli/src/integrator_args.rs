@@ -50,6 +50,11 @@ pub struct IntegratorArgs {
     /// Mitsuba 3) or auto (default: all with at most 4 of them).
     #[arg(long, help_heading = "Integrator")]
     pub delta_lights: Option<String>,
+    /// Lights sampled by next-event estimation at a vertex: all (one sample
+    /// of every light, a shadow ray each), one (one light chosen by the
+    /// light sampler, as Mitsuba 3) or auto (default: all with at most 8).
+    #[arg(long, help_heading = "Integrator")]
+    pub light_samples: Option<String>,
     /// Environment maps' light samples: on (default; by their luminance
     /// above the mean, leaving the rest to BSDF sampling: MIS compensation)
     /// or off (by their full luminance, as Mitsuba 3).
@@ -124,6 +129,7 @@ impl IntegratorArgs {
         push("mis", self.mis.clone());
         push("light_sampler", self.light_sampler.clone());
         push("delta_lights", self.delta_lights.clone());
+        push("light_samples", self.light_samples.clone());
         push("mis_compensation", self.mis_compensation.clone());
         push(
             "emitter_samples",

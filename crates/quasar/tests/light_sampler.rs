@@ -71,6 +71,10 @@ fn scene() -> LoadedScene {
 fn run(scene: &mut LoadedScene, sampler: &str, integrator: &str, spp: u32, seed: u64) -> Film {
     let mut it = quasar::integrator::Integrator::with_name(integrator, &scene.integrator).unwrap();
     it.set("light_sampler", sampler).unwrap();
+    if integrator == "path" {
+        // One light chosen a vertex: the choice is what this test is about.
+        it.set("light_samples", "one").unwrap();
+    }
     scene.integrator = it;
     render_independent(scene, spp, seed)
 }
@@ -383,4 +387,57 @@ fn mis_compensation_agrees_with_the_full_density_and_lowers_the_variance() {
         whole.abs() < 3.0 && block < 4.0,
         "direct light by light samples disagrees: {whole:+.2} SE, block {block:.2} SE"
     );
+}
+
+/// The floor and sphere under three sphere lights of different sizes.
+fn area_lights_scene() -> LoadedScene {
+    let lights = r#"<shape type="sphere">
+        <point name="center" x="-1.6" y="1.6" z="0.8"/>
+        <float name="radius" value="0.5"/>
+        <emitter type="area"><rgb name="radiance" value="3"/></emitter>
+    </shape>
+    <shape type="sphere">
+        <point name="center" x="1.5" y="2.5" z="-0.5"/>
+        <float name="radius" value="0.15"/>
+        <emitter type="area"><rgb name="radiance" value="40"/></emitter>
+    </shape>
+    <shape type="sphere">
+        <point name="center" x="0.3" y="3" z="1.5"/>
+        <float name="radius" value="0.3"/>
+        <emitter type="area"><rgb name="radiance" value="8"/></emitter>
+    </shape>"#;
+    floor_and_sphere(4, lights, "area.xml".as_ref())
+}
+
+#[test]
+fn sampling_every_light_agrees_with_choosing_one_and_lowers_the_variance() {
+    use quasar::scene::light::{LightSampler, LightSamples};
+    let s = area_lights_scene();
+    assert!(s
+        .scene
+        .samples_every_light(LightSampler::SkipConstant, LightSamples::Auto));
+    assert!(!s
+        .scene
+        .samples_every_light(LightSampler::SkipConstant, LightSamples::One));
+    let every = s.scene.light_selection_every(LightSampler::SkipConstant);
+    assert_eq!(every.every_light().collect::<Vec<_>>(), [0, 1, 2]);
+    // One light besides the sky: `all` would be `one`, and is not taken.
+    let sky = sky_scene(true);
+    assert!(!sky
+        .scene
+        .samples_every_light(LightSampler::SkipConstant, LightSamples::All));
+    for mis in ["power", "off"] {
+        let mut s = area_lights_scene();
+        let one = render_with(&mut s, "path", &[("light_samples", "one"), ("mis", mis)], 9);
+        let all = render_with(
+            &mut s,
+            "path",
+            &[("light_samples", "all"), ("mis", mis)],
+            10,
+        );
+        assert_agree_and_lower(&all, &one, &format!("mis {mis}: all against one"), 1.2);
+    }
+    let mut it = quasar::integrator::Integrator::default();
+    let err = it.set("light_samples", "two").unwrap_err();
+    assert!(err.contains("auto, all or one"), "{err}");
 }

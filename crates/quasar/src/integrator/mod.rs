@@ -39,7 +39,7 @@ pub use stochastic::StochasticIntegrator;
 
 use crate::geometry::Ray;
 use crate::sampling::SampleStream;
-use crate::scene::light::{DeltaLights, LightContext, LightSampler};
+use crate::scene::light::{DeltaLights, LightContext, LightSampler, LightSamples};
 use crate::scene::Scene;
 use glam::Vec3;
 use hemisphere::Hemisphere;
@@ -73,6 +73,7 @@ pub const OPTION_NAMES: &[&str] = &[
     "mis",
     "light_sampler",
     "delta_lights",
+    "light_samples",
     "mis_compensation",
     "hide_emitters",
     "branching",
@@ -345,6 +346,10 @@ fn parse_mis(v: &str) -> Result<Mis, String> {
     Mis::parse(v).ok_or_else(|| format!("expected power, balance or off, got '{v}'"))
 }
 
+fn parse_light_samples(v: &str) -> Result<LightSamples, String> {
+    LightSamples::parse(v).ok_or_else(|| format!("expected auto, all or one, got '{v}'"))
+}
+
 fn parse_delta_lights(v: &str) -> Result<DeltaLights, String> {
     DeltaLights::parse(v).ok_or_else(|| format!("expected auto, all or choose, got '{v}'"))
 }
@@ -386,6 +391,7 @@ fn set_path(p: &mut PathIntegrator, key: &str, v: &str) -> Option<Result<(), Str
             "mis" => p.mis = parse_mis(v)?,
             "light_sampler" => p.light_sampler = parse_light_sampler(v)?,
             "delta_lights" => p.delta_lights = parse_delta_lights(v)?,
+            "light_samples" => p.light_samples = parse_light_samples(v)?,
             "mis_compensation" => p.mis_compensation = parse_bool(v)?,
             "hide_emitters" => p.hide_emitters = parse_bool(v)?,
             "wavefront" => p.wavefront = parse_bool(v)?,

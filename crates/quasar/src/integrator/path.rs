@@ -14,6 +14,7 @@
 //! | `mis` | string | `power`, `balance` or `off` ([`Mis`]) |
 //! | `light_sampler` | string | `skip-constant` (default; as `uniform`, but a constant environment is left to BSDF sampling), `uniform` (Mitsuba 3's) or `power`: how NEE picks a light ([`LightSampler`]) |
 //! | `mis_compensation` | boolean | true: environment maps are light-sampled by their luminance above the mean, leaving the rest to BSDF sampling (Karlík et al. 2019, [`crate::scene::light::EnvironmentMap`]); false: by their full luminance (Mitsuba 3) |
+//! | `light_samples` | string | `auto` (default), `all` or `one`: whether NEE takes a sample of every light at each vertex or chooses one ([`LightSamples`]) |
 //! | `delta_lights` | string | `auto` (default), `all` or `choose`: whether NEE takes every point, spot and directional light at each vertex, apart from the light it picks ([`DeltaLights`]) |
 //! | `wavefront` | boolean | true: a tile's paths in lockstep, common shading eight lanes wide ([`super::wavefront`]; the same image bit for bit), where the scene has a diffuse or smooth plastic surface (else path by path); false: path by path |
 //!
@@ -34,7 +35,9 @@ use crate::geometry::ray::spawn_ray;
 use crate::geometry::Ray;
 use crate::sampling::SampleStream;
 use crate::scene::bsdf::{Bsdf, BsdfContext};
-use crate::scene::light::{DeltaLights, Light, LightContext, LightDistribution, LightSampler};
+use crate::scene::light::{
+    DeltaLights, Light, LightContext, LightDistribution, LightSampler, LightSamples,
+};
 use crate::scene::Scene;
 use glam::Vec3;
 
@@ -63,6 +66,9 @@ pub struct PathIntegrator {
     /// Whether next-event estimation takes every delta light at each
     /// vertex, apart from the light it picks.
     pub delta_lights: DeltaLights,
+    /// Whether next-event estimation takes a sample of every light at each
+    /// vertex instead of choosing one.
+    pub light_samples: LightSamples,
     /// Environment maps sample by their luminance above the mean (MIS
     /// compensation, [`crate::scene::light::EnvironmentMap`]); false: by
     /// their full luminance, as Mitsuba 3.
@@ -85,6 +91,7 @@ impl Default for PathIntegrator {
             mis: Mis::Power,
             light_sampler: LightSampler::SkipConstant,
             delta_lights: DeltaLights::Auto,
+            light_samples: LightSamples::Auto,
             mis_compensation: true,
             wavefront: true,
         }
@@ -108,6 +115,9 @@ pub(crate) struct PathState {
     pub(crate) prev_delta: bool,
     pub(crate) prev_pdf: f32,
     pub(crate) prev_p: glam::Vec3,
+    /// The previous vertex sampled every light ([`LightSamples`]): an
+    /// emitter's light density there had probability 1, not its choice's.
+    pub(crate) prev_every: bool,
 }
 
 impl PathState {
@@ -123,6 +133,7 @@ impl PathState {
             prev_delta: true,
             prev_pdf: 0.0,
             prev_p: ray.o,
+            prev_every: false,
         }
     }
 }
@@ -161,7 +172,6 @@ impl Tracer<'_, '_, '_> {
         l: &mut Vec3,
         mut coords: Option<&mut dyn Iterator<Item = crate::scene::light::EnvCoords>>,
     ) {
-        let dist = it.light_choice(scene);
         for &li in &scene.infinite_lights {
             let light = &scene.lights[li as usize];
             let env = match coords.as_mut() {
@@ -180,7 +190,7 @@ impl Tracer<'_, '_, '_> {
                     Some((env, c)) => env.eval_pdf_at_coords(c),
                     None => light.environment_pdf(lights, st.prev_p, ray.d),
                 };
-                let pdf = dist.pmf(li as usize) * pdf;
+                let pdf = it.emitter_choice(scene, st).pmf(li as usize) * pdf;
                 (le, it.mis.bsdf_weight(st.prev_pdf, pdf))
             };
             *l += st.beta * le * (w * st.split);
@@ -194,6 +204,29 @@ impl PathIntegrator {
     #[inline]
     pub fn delta_lights_apart(&self, scene: &Scene) -> bool {
         scene.samples_delta_lights_apart(self.light_sampler, self.delta_lights)
+    }
+
+    /// Whether next-event estimation takes a sample of every light of
+    /// `scene` at each vertex ([`Scene::samples_every_light`]).
+    #[inline]
+    pub fn every_light(&self, scene: &Scene) -> bool {
+        scene.samples_every_light(self.light_sampler, self.light_samples)
+    }
+
+    /// The light choice whose probability an emitter found by the BSDF
+    /// sample leaving the vertex of `st` had: probability 1 where that
+    /// vertex sampled every light, else [`Self::light_choice`]'s.
+    #[inline]
+    pub(crate) fn emitter_choice<'s>(
+        &self,
+        scene: &'s Scene,
+        st: &PathState,
+    ) -> &'s LightDistribution {
+        if st.prev_every {
+            scene.light_selection_every(self.light_sampler)
+        } else {
+            self.light_choice(scene)
+        }
     }
 
     /// The distribution next-event estimation picks its light from: over
@@ -271,7 +304,6 @@ impl Tracer<'_, '_, '_> {
         let scene = self.scene;
         let lights = self.lights;
         let it = self.it;
-        let dist = it.light_choice(scene);
         loop {
             self.counters.rays += 1;
             let visible = !(st.depth == 0 && it.hide_emitters);
@@ -283,7 +315,7 @@ impl Tracer<'_, '_, '_> {
                             (light.environment(ray.d), 1.0)
                         } else {
                             let (le, pdf) = light.environment_pdf(lights, st.prev_p, ray.d);
-                            let pdf = dist.pmf(li as usize) * pdf;
+                            let pdf = it.emitter_choice(scene, &st).pmf(li as usize) * pdf;
                             (le, it.mis.bsdf_weight(st.prev_pdf, pdf))
                         };
                         *l += st.beta * le * (w * st.split);
@@ -303,8 +335,8 @@ impl Tracer<'_, '_, '_> {
                     let w = if st.prev_delta || !it.nee {
                         1.0
                     } else {
-                        let pdf =
-                            dist.pmf(li as usize) * light.pdf_li(lights, st.prev_p, hit.p, hit.n);
+                        let pdf = it.emitter_choice(scene, &st).pmf(li as usize)
+                            * light.pdf_li(lights, st.prev_p, hit.p, hit.n);
                         it.mis.bsdf_weight(st.prev_pdf, pdf)
                     };
                     *l += st.beta * le * (w * st.split);
@@ -359,7 +391,6 @@ impl Tracer<'_, '_, '_> {
         let scene = self.scene;
         let lights = self.lights;
         let it = self.it;
-        let dist = it.light_choice(scene);
         self.counters.rays += 1;
         let visible = !(st.depth == 0 && it.hide_emitters);
         if !scene.intersect_shading_into(ray, its) {
@@ -380,7 +411,8 @@ impl Tracer<'_, '_, '_> {
                 let w = if st.prev_delta || !it.nee {
                     1.0
                 } else {
-                    let pdf = dist.pmf(li as usize) * light.pdf_li(lights, st.prev_p, hit.p, hit.n);
+                    let pdf = it.emitter_choice(scene, st).pmf(li as usize)
+                        * light.pdf_li(lights, st.prev_p, hit.p, hit.n);
                     it.mis.bsdf_weight(st.prev_pdf, pdf)
                 };
                 *l += st.beta * le * (w * st.split);
@@ -485,6 +517,54 @@ impl Tracer<'_, '_, '_> {
         }
     }
 
+    /// The next-event estimate of light `li` (chosen with probability
+    /// `pmf`) at `its` (local direction `wi`) from the sample `u`, with
+    /// throughput `beta` and branch weight `split`, added to `l`.
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    fn light_sample_with<B: Bsdf + ?Sized>(
+        &mut self,
+        bsdf: &B,
+        its: &crate::scene::Intersection,
+        wi: Vec3,
+        (li, pmf): (usize, f32),
+        u: glam::Vec2,
+        beta: Vec3,
+        split: f32,
+        l: &mut Vec3,
+    ) {
+        let (scene, it, hit) = (self.scene, self.it, &its.hit);
+        let light = &scene.lights[li];
+        let ls = match light.as_area() {
+            Some(area) => area.sample_li(self.lights, hit.p, u),
+            None => light.sample_li(self.lights, hit.p, u),
+        };
+        // A light sample facing away (zero radiance) needs no BSDF.
+        let Some(ls) = ls.filter(|ls| ls.radiance != Vec3::ZERO && ls.pdf > 0.0) else {
+            return;
+        };
+        let ctx = BsdfContext {
+            uv: hit.uv,
+            ..Default::default()
+        };
+        let wo = hit.shading.to_local(ls.wi);
+        let (f, bsdf_pdf) = it.hemisphere.eval_pdf(bsdf, &ctx, wi, wo);
+        if f == Vec3::ZERO {
+            return;
+        }
+        let shadow = ls.shadow_ray(hit.p, hit.n);
+        self.counters.rays += 1;
+        if !scene.occluded(&shadow) {
+            let light_pdf = pmf * ls.pdf;
+            let w = if ls.delta {
+                1.0
+            } else {
+                it.mis.light_weight(light_pdf, bsdf_pdf)
+            };
+            *l += beta * f * ls.radiance * (w * split / light_pdf);
+        }
+    }
+
     /// [`Self::scatter`] at a surface with the BSDF `bsdf`.
     #[allow(clippy::too_many_arguments)]
     fn scatter_with<B: Bsdf + ?Sized>(
@@ -517,34 +597,18 @@ impl Tracer<'_, '_, '_> {
         // Next-event estimation: every delta light where they are sampled
         // apart (no random numbers: the bounce's dimensions are the same),
         // then the light picked from the others.
-        if it.nee && !bsdf.is_delta() && it.delta_lights_apart(scene) {
+        let every = it.nee && !bsdf.is_delta() && it.every_light(scene);
+        if it.nee && !bsdf.is_delta() && (every || it.delta_lights_apart(scene)) {
             self.delta_lights_with(bsdf, its, wi, beta, split, l);
         }
         if it.nee && !bsdf.is_delta() {
-            if let Some((li, pmf)) = dist.sample(u_light) {
-                let light = &scene.lights[li];
-                let ls = match light.as_area() {
-                    Some(area) => area.sample_li(self.lights, hit.p, u_light_point),
-                    None => light.sample_li(self.lights, hit.p, u_light_point),
-                };
-                // A light sample facing away (zero radiance) needs no BSDF.
-                if let Some(ls) = ls.filter(|ls| ls.radiance != Vec3::ZERO && ls.pdf > 0.0) {
-                    let wo = frame.to_local(ls.wi);
-                    let (f, bsdf_pdf) = it.hemisphere.eval_pdf(bsdf, &ctx, wi, wo);
-                    if f != Vec3::ZERO {
-                        let shadow = ls.shadow_ray(hit.p, hit.n);
-                        self.counters.rays += 1;
-                        if !scene.occluded(&shadow) {
-                            let light_pdf = pmf * ls.pdf;
-                            let w = if ls.delta {
-                                1.0
-                            } else {
-                                it.mis.light_weight(light_pdf, bsdf_pdf)
-                            };
-                            *l += beta * f * ls.radiance * (w * split / light_pdf);
-                        }
-                    }
+            if every {
+                let all = scene.light_selection_every(it.light_sampler);
+                for li in all.every_light() {
+                    self.light_sample_with(bsdf, its, wi, (li, 1.0), u_light_point, beta, split, l);
                 }
+            } else if let Some(chosen) = dist.sample(u_light) {
+                self.light_sample_with(bsdf, its, wi, chosen, u_light_point, beta, split, l);
             }
         }
 
@@ -560,6 +624,7 @@ impl Tracer<'_, '_, '_> {
             prev_delta: bs.delta,
             prev_pdf: bs.pdf,
             prev_p: hit.p,
+            prev_every: every,
         };
         let ray = spawn_ray(hit.p, hit.n, wo_world);
 

@@ -290,7 +290,11 @@ mod x86 {
         /// The kernel where the CPU has it and the settings are those it
         /// implements (NEE on, power heuristic, cosine hemisphere).
         pub(crate) fn new(it: &PathIntegrator, n: usize, scene: &Scene) -> Option<Kernel> {
-            let settings = it.nee && it.mis == Mis::Power && it.hemisphere == Hemisphere::Cosine;
+            // One light sample a vertex: not where every light is sampled.
+            let settings = it.nee
+                && it.mis == Mis::Power
+                && it.hemisphere == Hemisphere::Cosine
+                && !it.every_light(scene);
             if !(settings && crate::geometry::simd8::available()) {
                 return None;
             }
@@ -637,6 +641,9 @@ mod x86 {
                             prev_delta: out.delta >> j & 1 != 0,
                             prev_pdf: out.pdf[j],
                             prev_p: get(&block.p),
+                            // The kernel runs only where one light is
+                            // sampled a vertex.
+                            prev_every: false,
                         };
                         next.push(i as u32);
                     }

@@ -16,7 +16,7 @@ use crate::geometry::triangle_packet::LANES;
 use crate::geometry::{Aabb, Bvh, Ray, Shape, ShapeGeometry, SurfaceHit, WideBvh};
 use bsdf::Bsdf;
 use glam::{Vec2, Vec3};
-use light::{DeltaLights, Light, LightContext, LightDistribution, LightSampler};
+use light::{DeltaLights, Light, LightContext, LightDistribution, LightSampler, LightSamples};
 use std::sync::Arc;
 
 /// A ray's closest hit.
@@ -61,9 +61,11 @@ pub struct Scene {
     /// Emitters.
     pub lights: Vec<Box<dyn Light>>,
     /// The light choice of each [`LightSampler`] (in its declaration
-    /// order): over every light, and over the lights other than the delta
-    /// lights (when those are sampled apart, [`DeltaLights`]).
-    light_choice: [[LightDistribution; 2]; 3],
+    /// order): over every light, over the lights other than the delta
+    /// lights (when those are sampled apart, [`DeltaLights`]), and the
+    /// probability-1 distribution of the lights other than the delta lights
+    /// sampled at every vertex ([`LightSamples::All`]).
+    light_choice: [[LightDistribution; 3]; 3],
     /// Indices of the delta lights (point, spot, directional).
     pub delta_lights: Vec<u32>,
     /// Indices of lights at infinity.
@@ -280,6 +282,7 @@ impl Scene {
             scene.light_choice[s as usize] = [
                 s.distribution(&powers, &constant),
                 s.distribution_without(&powers, &constant, &delta),
+                s.every(&powers, &constant, &delta),
             ];
         }
         scene
@@ -296,6 +299,22 @@ impl Scene {
     #[inline]
     pub fn light_selection_without_delta(&self, sampler: LightSampler) -> &LightDistribution {
         &self.light_choice[sampler as usize][1]
+    }
+
+    /// The lights other than the delta lights that `sampler` gives a
+    /// probability, each with probability 1 (for [`LightSamples::All`]).
+    #[inline]
+    pub fn light_selection_every(&self, sampler: LightSampler) -> &LightDistribution {
+        &self.light_choice[sampler as usize][2]
+    }
+
+    /// Whether next-event estimation with `sampler` and `samples` takes a
+    /// sample of every light at each vertex: where at least two lights
+    /// other than the delta lights take part (with one, `one` is the same
+    /// estimator).
+    pub fn samples_every_light(&self, sampler: LightSampler, samples: LightSamples) -> bool {
+        let m = self.light_selection_every(sampler).every_light().count();
+        samples.all(m + self.delta_lights.len()) && m >= 2
     }
 
     /// Whether next-event estimation with `sampler` and `delta` samples

@@ -96,6 +96,25 @@ impl LightSampler {
         LightDistribution::from_weights(&self.weights(powers, constant_environment), self)
     }
 
+    /// Probability 1 for every light but those flagged in `apart` that
+    /// `self` gives a probability, 0 for the others: the distribution
+    /// whose `pmf` the MIS weights read where every light is sampled at
+    /// each vertex ([`LightSamples::All`]; it is not sampled).
+    pub fn every(
+        self,
+        powers: &[f32],
+        constant_environment: &[bool],
+        apart: &[bool],
+    ) -> LightDistribution {
+        let w = self.weights(powers, constant_environment);
+        let pmf: Vec<f32> = w
+            .iter()
+            .zip(apart)
+            .map(|(&w, &a)| if w > 0.0 && !a { 1.0 } else { 0.0 })
+            .collect();
+        LightDistribution::with_pmf(pmf)
+    }
+
     /// [`LightSampler::distribution`] without the lights flagged in
     /// `apart` (sampled apart: [`DeltaLights`]); with none left, no light
     /// is ever chosen.
@@ -204,6 +223,78 @@ impl DeltaLights {
             DeltaLights::Auto => count <= Self::AUTO_MAX,
             DeltaLights::All => true,
             DeltaLights::Choose => false,
+        }
+    }
+}
+
+/// How many lights next-event estimation samples at a vertex: the
+/// integrator property `light_samples`.
+///
+/// | value | |
+/// |---|---|
+/// | `auto` (default) | `all` with at most [`LightSamples::AUTO_MAX`] lights taking part, else `one` |
+/// | `all` | one sample of every light the light sampler gives a probability (each delta light too), at every vertex |
+/// | `one` | one light, chosen by the light sampler (Mitsuba 3), besides the delta lights [`DeltaLights`] takes apart |
+///
+/// With one light chosen among N, each light's contribution is found at a
+/// vertex with probability about 1/N, and the choice itself becomes most of
+/// the variance where one light dominates a pixel. Veach's MIS scene shows
+/// both sides: its backdrop is lit by a sphere light 200× as powerful as
+/// the other four, which a uniform choice picks a fifth of the time, while
+/// each plate reflects one of the four small ones, which a choice by power
+/// starves. Sampling every light serves both: relMSE at 32 spp 1.15e-2 →
+/// 1.19e-3 for 2.9× the time (the eight-lane kernel takes one light a
+/// vertex, so it stands aside); materials (two area lights) 4.19e-3 →
+/// 2.42e-3 for 1.45× (pbrt-v3's `UniformSampleAllLights`;
+/// `docs/performance.md`, "Every light at every vertex"). Where several
+/// lights of like power light diffuse surfaces, the choice costs less
+/// variance and `one` can be the more efficient. A constant environment
+/// left to BSDF sampling (`skip-constant`) takes no part, and where at most
+/// one light that is not a delta light takes part, `all` is `one` (with
+/// the delta lights apart).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum LightSamples {
+    /// `All` with at most [`LightSamples::AUTO_MAX`] lights taking part.
+    #[default]
+    Auto,
+    /// A sample of every light at every vertex.
+    All,
+    /// One light chosen by the light sampler.
+    One,
+}
+
+impl LightSamples {
+    /// The names [`LightSamples::parse`] takes.
+    pub const NAMES: &'static [&'static str] = &["auto", "all", "one"];
+
+    /// Most lights `Auto` samples at every vertex: a shadow ray each.
+    pub const AUTO_MAX: usize = 8;
+
+    /// `auto`, `all` or `one`.
+    pub fn parse(s: &str) -> Option<LightSamples> {
+        match s {
+            "auto" => Some(LightSamples::Auto),
+            "all" => Some(LightSamples::All),
+            "one" => Some(LightSamples::One),
+            _ => None,
+        }
+    }
+
+    /// The name [`LightSamples::parse`] reads.
+    pub fn name(self) -> &'static str {
+        match self {
+            LightSamples::Auto => "auto",
+            LightSamples::All => "all",
+            LightSamples::One => "one",
+        }
+    }
+
+    /// Whether `count` lights taking part are all sampled at every vertex.
+    pub fn all(self, count: usize) -> bool {
+        match self {
+            LightSamples::Auto => count <= Self::AUTO_MAX,
+            LightSamples::All => true,
+            LightSamples::One => false,
         }
     }
 }

@@ -16,7 +16,7 @@ pub use area::AreaLight;
 pub use constant::ConstantEnvironment;
 pub use directional::DirectionalLight;
 pub use envmap::{EnvCell, EnvCoords, EnvironmentMap};
-pub use light_sampler::{DeltaLights, LightSampler};
+pub use light_sampler::{DeltaLights, LightSampler, LightSamples};
 pub use point::PointLight;
 pub use spot::SpotLight;
 
@@ -182,6 +182,26 @@ impl LightDistribution {
             cdf: vec![0.0; weights.len()],
             pmf: vec![0.0; weights.len()],
         }
+    }
+
+    /// A distribution of the probabilities `pmf` as they are (not
+    /// normalized: [`LightSampler::every`]'s ones).
+    pub(crate) fn with_pmf(pmf: Vec<f32>) -> Self {
+        let mut acc = 0.0f64;
+        let cdf = pmf
+            .iter()
+            .map(|&p| {
+                acc += p as f64;
+                acc as f32
+            })
+            .collect();
+        LightDistribution { cdf, pmf }
+    }
+
+    /// The indices of the lights of probability 1 (those sampled at every
+    /// vertex, for [`LightSampler::every`]'s distribution).
+    pub fn every_light(&self) -> impl Iterator<Item = usize> + '_ {
+        (0..self.pmf.len()).filter(|&i| self.pmf[i] == 1.0)
     }
 
     /// True when there is no light.
