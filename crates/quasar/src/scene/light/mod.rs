@@ -159,15 +159,7 @@ impl LightDistribution {
         } else {
             vec![1.0 / n.max(1) as f32; n]
         };
-        let mut acc = 0.0f64;
-        let cdf = pmf
-            .iter()
-            .map(|&p| {
-                acc += p as f64;
-                acc as f32
-            })
-            .collect();
-        LightDistribution { cdf, pmf }
+        Self::with_pmf(pmf)
     }
 
     /// The distribution for weights `w` (non-negative) where a zero weight
@@ -184,8 +176,9 @@ impl LightDistribution {
         }
     }
 
-    /// A distribution of the probabilities `pmf` as they are (not
-    /// normalized: [`LightSampler::every`]'s ones).
+    /// The distribution of the probabilities `pmf` as they are (the
+    /// normalized ones of [`LightDistribution::new`], or
+    /// [`LightSampler::every`]'s ones).
     pub(crate) fn with_pmf(pmf: Vec<f32>) -> Self {
         let mut acc = 0.0f64;
         let cdf = pmf
