@@ -272,11 +272,16 @@ fn check_map(env: &EnvironmentMap, r: &Reference, m: Affine3A, count: usize) {
                 // position error costs more there.
                 let bound = if r.mean.is_some() { 1e-2 } else { 2e-3 };
                 assert!(rel <= bound, "radiance at u = {u}: {a:?} vs {l}");
-                // (Relative to the uniform density where the density is
-                // below it: a compensated density near 0 inside a patch
-                // is steep relative to its value.)
+                // Compensated, relative to the uniform density where the
+                // density is below it: near 0 inside a patch it is steep
+                // relative to its value.
+                let scale = if r.mean.is_some() {
+                    a.2.max(p).max(0.25 / PI)
+                } else {
+                    a.2.max(p)
+                };
                 assert!(
-                    (a.2 - p).abs() <= 2e-3 * a.2.max(p).max(0.25 / PI),
+                    (a.2 - p).abs() <= 2e-3 * scale,
                     "pdf at u = {u}: {a:?} vs {p}"
                 );
             }

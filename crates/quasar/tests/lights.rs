@@ -237,16 +237,17 @@ fn envmap_chi2(env: &EnvironmentMap, to_world: &Affine3A, complete: bool) {
         assert!(s.pdf > 0.0 && s.pdf.is_finite() && !s.delta && s.infinite);
         // The sample's pdf is what pdf_li says, its radiance what the
         // environment says (up to the rounding of the direction, which
-        // acos amplifies near the poles: see tests/envmap_bits.rs), the error
-        // bounded relative to the uniform density where the density is below
-        // it: the compensated density falls to 0 inside patches, so it
-        // varies more across one than the full density does.
+        // acos amplifies near the poles: see tests/envmap_bits.rs). The
+        // compensated density falls to 0 inside patches, so it varies more
+        // across one than the full density: its error is bounded relative
+        // to the uniform density where it is below it.
         let p = env.pdf_li(&c, Vec3::ZERO, s.wi, Vec3::ZERO);
-        assert!(
-            (p - s.pdf).abs() <= 5e-4 * p.max(0.25 / std::f32::consts::PI),
-            "pdf_li {p} vs sample {}",
-            s.pdf
-        );
+        let bound = if complete {
+            1e-4 * p
+        } else {
+            5e-4 * p.max(0.25 / std::f32::consts::PI)
+        };
+        assert!((p - s.pdf).abs() <= bound, "pdf_li {p} vs sample {}", s.pdf);
         let l = env.environment(s.wi);
         assert!(
             (s.radiance - l).abs().max_element() <= 2e-3 * l.max_element(),

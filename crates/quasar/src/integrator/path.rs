@@ -115,9 +115,6 @@ pub(crate) struct PathState {
     pub(crate) prev_delta: bool,
     pub(crate) prev_pdf: f32,
     pub(crate) prev_p: glam::Vec3,
-    /// The previous vertex sampled every light ([`LightSamples`]): an
-    /// emitter's light density there had probability 1, not its choice's.
-    pub(crate) prev_every: bool,
 }
 
 impl PathState {
@@ -133,7 +130,6 @@ impl PathState {
             prev_delta: true,
             prev_pdf: 0.0,
             prev_p: ray.o,
-            prev_every: false,
         }
     }
 }
@@ -172,6 +168,7 @@ impl Tracer<'_, '_, '_> {
         l: &mut Vec3,
         mut coords: Option<&mut dyn Iterator<Item = crate::scene::light::EnvCoords>>,
     ) {
+        let dist = it.light_choice(scene);
         for &li in &scene.infinite_lights {
             let light = &scene.lights[li as usize];
             let env = match coords.as_mut() {
@@ -190,7 +187,7 @@ impl Tracer<'_, '_, '_> {
                     Some((env, c)) => env.eval_pdf_at_coords(c),
                     None => light.environment_pdf(lights, st.prev_p, ray.d),
                 };
-                let pdf = it.emitter_choice(scene, st).pmf(li as usize) * pdf;
+                let pdf = dist.pmf(li as usize) * pdf;
                 (le, it.mis.bsdf_weight(st.prev_pdf, pdf))
             };
             *l += st.beta * le * (w * st.split);
@@ -213,28 +210,16 @@ impl PathIntegrator {
         scene.samples_every_light(self.light_sampler, self.light_samples)
     }
 
-    /// The light choice whose probability an emitter found by the BSDF
-    /// sample leaving the vertex of `st` had: probability 1 where that
-    /// vertex sampled every light, else [`Self::light_choice`]'s.
-    #[inline]
-    pub(crate) fn emitter_choice<'s>(
-        &self,
-        scene: &'s Scene,
-        st: &PathState,
-    ) -> &'s LightDistribution {
-        if st.prev_every {
-            scene.light_selection_every(self.light_sampler)
-        } else {
-            self.light_choice(scene)
-        }
-    }
-
-    /// The distribution next-event estimation picks its light from: over
-    /// every light, or over the others where the delta lights are
-    /// sampled apart.
+    /// The distribution next-event estimation picks its light from, whose
+    /// probabilities the MIS weights of emitters found by BSDF samples
+    /// read: probability 1 for each light where every light is sampled,
+    /// else the choice over every light, or over the others where the
+    /// delta lights are sampled apart.
     #[inline]
     pub fn light_choice<'s>(&self, scene: &'s Scene) -> &'s LightDistribution {
-        if self.delta_lights_apart(scene) {
+        if self.every_light(scene) {
+            scene.light_selection_every(self.light_sampler)
+        } else if self.delta_lights_apart(scene) {
             scene.light_selection_without_delta(self.light_sampler)
         } else {
             scene.light_selection(self.light_sampler)
@@ -304,6 +289,7 @@ impl Tracer<'_, '_, '_> {
         let scene = self.scene;
         let lights = self.lights;
         let it = self.it;
+        let dist = it.light_choice(scene);
         loop {
             self.counters.rays += 1;
             let visible = !(st.depth == 0 && it.hide_emitters);
@@ -315,7 +301,7 @@ impl Tracer<'_, '_, '_> {
                             (light.environment(ray.d), 1.0)
                         } else {
                             let (le, pdf) = light.environment_pdf(lights, st.prev_p, ray.d);
-                            let pdf = it.emitter_choice(scene, &st).pmf(li as usize) * pdf;
+                            let pdf = dist.pmf(li as usize) * pdf;
                             (le, it.mis.bsdf_weight(st.prev_pdf, pdf))
                         };
                         *l += st.beta * le * (w * st.split);
@@ -335,8 +321,8 @@ impl Tracer<'_, '_, '_> {
                     let w = if st.prev_delta || !it.nee {
                         1.0
                     } else {
-                        let pdf = it.emitter_choice(scene, &st).pmf(li as usize)
-                            * light.pdf_li(lights, st.prev_p, hit.p, hit.n);
+                        let pdf =
+                            dist.pmf(li as usize) * light.pdf_li(lights, st.prev_p, hit.p, hit.n);
                         it.mis.bsdf_weight(st.prev_pdf, pdf)
                     };
                     *l += st.beta * le * (w * st.split);
@@ -391,6 +377,7 @@ impl Tracer<'_, '_, '_> {
         let scene = self.scene;
         let lights = self.lights;
         let it = self.it;
+        let dist = it.light_choice(scene);
         self.counters.rays += 1;
         let visible = !(st.depth == 0 && it.hide_emitters);
         if !scene.intersect_shading_into(ray, its) {
@@ -411,8 +398,7 @@ impl Tracer<'_, '_, '_> {
                 let w = if st.prev_delta || !it.nee {
                     1.0
                 } else {
-                    let pdf = it.emitter_choice(scene, st).pmf(li as usize)
-                        * light.pdf_li(lights, st.prev_p, hit.p, hit.n);
+                    let pdf = dist.pmf(li as usize) * light.pdf_li(lights, st.prev_p, hit.p, hit.n);
                     it.mis.bsdf_weight(st.prev_pdf, pdf)
                 };
                 *l += st.beta * le * (w * st.split);
@@ -489,31 +475,11 @@ impl Tracer<'_, '_, '_> {
         split: f32,
         l: &mut Vec3,
     ) {
-        let (scene, it, hit) = (self.scene, self.it, &its.hit);
-        let ctx = BsdfContext {
-            uv: hit.uv,
-            ..Default::default()
-        };
-        for &li in &scene.delta_lights {
-            let light = &scene.lights[li as usize];
-            // A delta light's sample reads no random numbers.
-            let Some(ls) = light.sample_li(self.lights, hit.p, glam::Vec2::ZERO) else {
-                continue;
-            };
-            if ls.radiance == Vec3::ZERO || !(ls.pdf > 0.0) {
-                continue;
-            }
-            let wo = hit.shading.to_local(ls.wi);
-            let (f, _) = it.hemisphere.eval_pdf(bsdf, &ctx, wi, wo);
-            if f == Vec3::ZERO {
-                continue;
-            }
-            let shadow = ls.shadow_ray(hit.p, hit.n);
-            self.counters.rays += 1;
-            if !scene.occluded(&shadow) {
-                // Weight 1: no other strategy samples a delta light.
-                *l += beta * f * ls.radiance * (split / ls.pdf);
-            }
+        // A delta light's sample reads no random numbers, and has weight
+        // 1: no other strategy samples it.
+        for &li in &self.scene.delta_lights {
+            let light = (li as usize, 1.0);
+            self.light_sample_with(bsdf, its, wi, light, glam::Vec2::ZERO, beta, split, l);
         }
     }
 
@@ -603,8 +569,7 @@ impl Tracer<'_, '_, '_> {
         }
         if it.nee && !bsdf.is_delta() {
             if every {
-                let all = scene.light_selection_every(it.light_sampler);
-                for li in all.every_light() {
+                for li in dist.every_light() {
                     self.light_sample_with(bsdf, its, wi, (li, 1.0), u_light_point, beta, split, l);
                 }
             } else if let Some(chosen) = dist.sample(u_light) {
@@ -624,7 +589,6 @@ impl Tracer<'_, '_, '_> {
             prev_delta: bs.delta,
             prev_pdf: bs.pdf,
             prev_p: hit.p,
-            prev_every: every,
         };
         let ray = spawn_ray(hit.p, hit.n, wo_world);
 

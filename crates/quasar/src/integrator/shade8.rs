@@ -641,9 +641,6 @@ mod x86 {
                             prev_delta: out.delta >> j & 1 != 0,
                             prev_pdf: out.pdf[j],
                             prev_p: get(&block.p),
-                            // The kernel runs only where one light is
-                            // sampled a vertex.
-                            prev_every: false,
                         };
                         next.push(i as u32);
                     }

@@ -66,6 +66,10 @@ pub struct Scene {
     /// probability-1 distribution of the lights other than the delta lights
     /// sampled at every vertex ([`LightSamples::All`]).
     light_choice: [[LightDistribution; 3]; 3],
+    /// Per [`LightSampler`], how many lights other than the delta lights it
+    /// gives a probability (what [`Scene::samples_every_light`] and
+    /// [`Scene::samples_delta_lights_apart`] decide on, per vertex).
+    nondelta_chosen: [usize; 3],
     /// Indices of the delta lights (point, spot, directional).
     pub delta_lights: Vec<u32>,
     /// Indices of lights at infinity.
@@ -250,6 +254,7 @@ impl Scene {
             bsdfs,
             lights,
             light_choice: Default::default(),
+            nondelta_chosen: [0; 3],
             delta_lights: Vec::new(),
             infinite_lights,
             prims,
@@ -284,6 +289,8 @@ impl Scene {
                 s.distribution_without(&powers, &constant, &delta),
                 s.every(&powers, &constant, &delta),
             ];
+            scene.nondelta_chosen[s as usize] =
+                scene.light_choice[s as usize][2].every_light().count();
         }
         scene
     }
@@ -312,8 +319,9 @@ impl Scene {
     /// sample of every light at each vertex: where at least two lights
     /// other than the delta lights take part (with one, `one` is the same
     /// estimator).
+    #[inline]
     pub fn samples_every_light(&self, sampler: LightSampler, samples: LightSamples) -> bool {
-        let m = self.light_selection_every(sampler).every_light().count();
+        let m = self.nondelta_chosen[sampler as usize];
         samples.all(m + self.delta_lights.len()) && m >= 2
     }
 
@@ -321,12 +329,10 @@ impl Scene {
     /// every delta light at each vertex apart from the light choice. Not
     /// where it would make no difference: without delta lights, or with
     /// one that the choice over every light gives probability 1 anyway.
+    #[inline]
     pub fn samples_delta_lights_apart(&self, sampler: LightSampler, delta: DeltaLights) -> bool {
         let n = self.delta_lights.len();
-        let others = self
-            .light_selection_without_delta(sampler)
-            .sample(0.5)
-            .is_some();
+        let others = self.nondelta_chosen[sampler as usize] > 0;
         delta.all(n) && n >= 1 && (n >= 2 || others)
     }
 
