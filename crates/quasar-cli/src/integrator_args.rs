@@ -60,6 +60,12 @@ pub struct IntegratorArgs {
     /// or off (by their full luminance, as Mitsuba 3).
     #[arg(long, help_heading = "Integrator")]
     pub mis_compensation: Option<String>,
+    /// Environment maps' light samples on planar reflecting surfaces: on
+    /// (default; by the map times the cosine to the plane's normal, a table
+    /// for each of the four largest planes) or off (by the map alone, as
+    /// Mitsuba 3).
+    #[arg(long, help_heading = "Integrator")]
+    pub envmap_planes: Option<String>,
     /// How a point on a triangle-mesh emitter is sampled (up to 8 triangles: rectangles,
     /// quads): auto (default; by solid angle where the light subtends at
     /// least 0.2 sr, by area elsewhere), solid-angle (wherever it is well
@@ -131,6 +137,7 @@ impl IntegratorArgs {
         push("delta_lights", self.delta_lights.clone());
         push("light_samples", self.light_samples.clone());
         push("mis_compensation", self.mis_compensation.clone());
+        push("envmap_planes", self.envmap_planes.clone());
         push(
             "emitter_samples",
             self.emitter_samples.map(|x| x.to_string()),

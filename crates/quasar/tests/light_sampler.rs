@@ -389,6 +389,61 @@ fn mis_compensation_agrees_with_the_full_density_and_lowers_the_variance() {
     );
 }
 
+/// The floor and sphere under an environment map with a sun above the
+/// horizon and a bright band below it (light that the floor never sees
+/// and the sphere's lower half does), as a PFM next to the scene.
+fn hemisphere_envmap_scene(max_depth: u32) -> LoadedScene {
+    use quasar::film::image_io::{write_pfm, RgbImage};
+    let dir = std::env::temp_dir().join(format!("quasar-env-tables-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (w, h) = (32usize, 16usize);
+    let mut pixels = Vec::with_capacity(w * h);
+    for y in 0..h {
+        for x in 0..w {
+            pixels.push(if (x == 9 || x == 10) && y == 4 {
+                [60.0, 50.0, 40.0]
+            } else if y == 12 && x < 16 {
+                [8.0, 8.0, 6.0]
+            } else {
+                [0.3 + 0.04 * y as f32, 0.4, 0.6 - 0.03 * y as f32]
+            });
+        }
+    }
+    let image = RgbImage {
+        width: w,
+        height: h,
+        pixels,
+    };
+    write_pfm(&dir.join("ground.pfm"), &image).unwrap();
+    let lights = r#"<emitter type="envmap"><string name="filename" value="ground.pfm"/></emitter>"#;
+    floor_and_sphere(max_depth, lights, &dir.join("env_tables.xml"))
+}
+
+#[test]
+fn envmap_tables_agree_with_the_map_alone_and_lower_the_variance() {
+    let s = hemisphere_envmap_scene(3);
+    let env = s.scene.lights[0].as_envmap().expect("the map");
+    assert_eq!(env.plane_count(), 1, "the floor's table");
+    assert!(env.has_normal_tables(), "the sphere's tables");
+    // 1024 samples a pixel: the MIS weights of BSDF samples that find the
+    // map read the table the vertex sampled from; with the map's own
+    // density there the images differ by 6 SE.
+    let render = |s: &mut LoadedScene, tables: &str, mis: &str, seed: u64| {
+        let mut it = quasar::integrator::Integrator::with_name("path", &s.integrator).unwrap();
+        it.set("envmap_planes", tables).unwrap();
+        it.set("mis", mis).unwrap();
+        s.integrator = it;
+        render_independent(s, 1024, seed)
+    };
+    for mis in ["power", "off"] {
+        let mut s = hemisphere_envmap_scene(3);
+        let alone = render(&mut s, "false", mis, 9);
+        let tables = render(&mut s, "true", mis, 10);
+        let what = format!("mis {mis}: plane and normal tables against the map alone");
+        assert_agree_and_lower(&tables, &alone, &what, 3.0);
+    }
+}
+
 /// The floor and sphere under three sphere lights of different sizes.
 fn area_lights_scene() -> LoadedScene {
     let lights = r#"<shape type="sphere">

@@ -9,7 +9,8 @@ use quasar::film::image_io::{write_hdr, write_rgb, RgbImage};
 use quasar::load::{load_scene_str, LoadOptions};
 use quasar::sampling::pcg32::Pcg32;
 use quasar::scene::light::{
-    luminance, DirectionalLight, EnvironmentMap, Light, LightContext, SpotLight,
+    luminance, DirectionalLight, EnvironmentMap, Light, LightContext, SpotLight, NORMAL_TABLES,
+    NO_TABLE,
 };
 use statrs::distribution::{ChiSquared, ContinuousCDF};
 use std::f64::consts::PI;
@@ -216,16 +217,62 @@ fn envmap_sampling_matches_its_pdf_chi2() {
     // The compensated density (MIS compensation, the default) and the
     // full one (for integrators without BSDF samples).
     for complete in [false, true] {
-        envmap_chi2(&env, &to_world, complete);
+        envmap_chi2(&env, &to_world, complete, NO_TABLE);
     }
 }
 
-fn envmap_chi2(env: &EnvironmentMap, to_world: &Affine3A, complete: bool) {
+/// The tables of planes and of cells of normals sample as their densities
+/// say, and those densities integrate to 1 (the map's own density times
+/// a ratio per block, `scene/light/normal_tables.rs`).
+#[test]
+fn envmap_tables_sample_as_their_pdfs_chi2() {
+    use quasar::scene::light::normal_tables::octahedral_cell;
+    let to_world = Affine3A::from_rotation_x(0.4) * Affine3A::from_rotation_y(1.1);
+    let mut env = hdr_envmap(to_world);
+    let tilted = Vec3::new(0.3, 0.8, -0.52).normalize();
+    let plane = env.add_plane(tilted).expect("light above the plane");
+    assert_eq!(env.plane_count(), 1);
+    let grid = env.block_grid();
+    assert!(env.add_normal_tables(grid));
+    envmap_chi2(&env, &to_world, false, plane as u16);
+    for n in [Vec3::Y, tilted, Vec3::new(-0.2, 0.5, 0.84).normalize()] {
+        let k = NORMAL_TABLES + octahedral_cell(n) as u16;
+        envmap_chi2(&env, &to_world, false, k);
+    }
+    let c = ctx();
+    // A cell whose normal sees none of the compensated luminance (the hot
+    // spot and the sky above the map's mean) samples nothing, and its
+    // density is zero everywhere: BSDF sampling takes all.
+    let dark = NORMAL_TABLES + octahedral_cell(Vec3::new(-0.6, -0.7, 0.4).normalize()) as u16;
+    let t = env.for_context(&c).table(dark);
+    let mut rng = Pcg32::new(3, 5);
+    for _ in 0..100 {
+        let u = Vec2::new(rng.next_f32(), rng.next_f32());
+        assert!(t.sample_li(&c, Vec3::ZERO, u).is_none());
+        let d = from_local(
+            &to_world,
+            2.0 * PI * rng.next_f32() as f64,
+            1.0 - 2.0 * rng.next_f32() as f64,
+        );
+        assert_eq!(t.eval_pdf(d).1, 0.0);
+    }
+    // Directions far below a plane's horizon have no density.
+    let t = env.for_context(&c).table(plane as u16);
+    assert_eq!(t.eval_pdf(-tilted).1, 0.0);
+    // Where the map alone (or no table) is asked for, its own density.
+    for d in [Vec3::X, -tilted] {
+        let own = env.pdf_li(&c, Vec3::ZERO, d, Vec3::ZERO);
+        assert_eq!(env.for_context(&c).table(NO_TABLE).eval_pdf(d).1, own);
+    }
+}
+
+fn envmap_chi2(env: &EnvironmentMap, to_world: &Affine3A, complete: bool, table: u16) {
     let to_world = *to_world;
     let c = LightContext {
         complete_light_pdfs: complete,
         ..ctx()
     };
+    let tab = env.for_context(&c).table(table);
     // Bins equal in (φ, cos θ): equal solid angle.
     let (nphi, nz) = (48usize, 24usize);
     let n = 400_000usize;
@@ -233,7 +280,11 @@ fn envmap_chi2(env: &EnvironmentMap, to_world: &Affine3A, complete: bool) {
     let mut rng = Pcg32::new(7, 3);
     for _ in 0..n {
         let u = Vec2::new(rng.next_f32(), rng.next_f32());
-        let s = env.sample_li(&c, Vec3::ZERO, u).expect("a sample");
+        let Some(s) = tab.sample_li(&c, Vec3::ZERO, u) else {
+            // A table samples nothing only where its density is zero
+            // everywhere, which the tested ones are not.
+            panic!("table {table}: no sample for {u}");
+        };
         assert!(s.pdf > 0.0 && s.pdf.is_finite() && !s.delta && s.infinite);
         // The sample's pdf is what pdf_li says, its radiance what the
         // environment says (up to the rounding of the direction, which
@@ -241,7 +292,7 @@ fn envmap_chi2(env: &EnvironmentMap, to_world: &Affine3A, complete: bool) {
         // compensated density falls to 0 inside patches, so it varies more
         // across one than the full density: its error is bounded relative
         // to the uniform density where it is below it.
-        let p = env.pdf_li(&c, Vec3::ZERO, s.wi, Vec3::ZERO);
+        let p = tab.eval_pdf(s.wi).1;
         let bound = if complete {
             1e-4 * p
         } else {
@@ -302,7 +353,7 @@ fn envmap_chi2(env: &EnvironmentMap, to_world: &Affine3A, complete: bool) {
                             continue;
                         }
                         let centre = from_local(&to_world, 0.5 * (pa + pb), 0.5 * (za + zb));
-                        let rho = env.pdf_li(&c, Vec3::ZERO, centre, Vec3::ZERO) as f64;
+                        let rho = tab.eval_pdf(centre).1 as f64;
                         expected[bj * nphi + bi] += rho * (pb - pa) * (zb - za);
                     }
                 }
@@ -313,7 +364,7 @@ fn envmap_chi2(env: &EnvironmentMap, to_world: &Affine3A, complete: bool) {
     expected.iter_mut().for_each(|e| *e *= n as f64);
     assert!(
         (mass - 1.0).abs() < 1e-4,
-        "the density integrates to {mass}"
+        "table {table}: the density integrates to {mass}"
     );
     // Pearson's test with bins below 5 expected pooled.
     let (mut chi2, mut dof, mut pool_o, mut pool_e) = (0.0, 0usize, 0.0, 0.0);
@@ -336,7 +387,7 @@ fn envmap_chi2(env: &EnvironmentMap, to_world: &Affine3A, complete: bool) {
     let p = 1.0 - ChiSquared::new((dof - 1) as f64).unwrap().cdf(chi2);
     assert!(
         p > 1e-3,
-        "complete {complete}: chi2 = {chi2} with {} dof: p = {p}",
+        "complete {complete}, table {table}: chi2 = {chi2} with {} dof: p = {p}",
         dof - 1
     );
 }

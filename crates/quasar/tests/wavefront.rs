@@ -43,6 +43,16 @@ fn scene_file(rel: &str) -> Option<LoadedScene> {
     Some(load_scene_file(path.as_ref(), &LoadOptions::default()).unwrap())
 }
 
+/// True (and a note) where `rel` (from the crate) is not there.
+fn scene_file_absent(rel: &str) -> bool {
+    let path = format!("{}/{rel}", env!("CARGO_MANIFEST_DIR"));
+    let absent = !std::path::Path::new(&path).is_file();
+    if absent {
+        eprintln!("skipped: {path} is absent");
+    }
+    absent
+}
+
 fn set_sampler(s: &mut LoadedScene, name: &str, spp: u32) {
     let config = SamplerConfig {
         spp,
@@ -184,7 +194,14 @@ fn mixed_scenes_are_bit_identical() {
         ("../../../shared/scenes/cbox-spheres/scene.xml", 40),
         ("../../scenes/spot-sky.xml", 32),
         ("../../../shared/scenes/veach-mis/scene.xml", 32),
+        // Environment-map tables by normal (the map sees to it).
+        ("../../scenes/matpreview-diffuse.xml", 32),
+        ("../../../shared/scenes/matpreview/scene.xml", 32),
     ] {
+        let shared_map = "../../../shared/scenes/matpreview/envmap.exr";
+        if rel.contains("matpreview") && scene_file_absent(shared_map) {
+            continue;
+        }
         let Some(s) = scene_file(rel) else {
             continue;
         };

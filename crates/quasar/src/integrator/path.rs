@@ -14,6 +14,7 @@
 //! | `mis` | string | `power`, `balance` or `off` ([`Mis`]) |
 //! | `light_sampler` | string | `skip-constant` (default; as `uniform`, but a constant environment is left to BSDF sampling), `uniform` (Mitsuba 3's) or `power`: how NEE picks a light ([`LightSampler`]) |
 //! | `mis_compensation` | boolean | true: environment maps are light-sampled by their luminance above the mean, leaving the rest to BSDF sampling (Karlík et al. 2019, [`crate::scene::light::EnvironmentMap`]); false: by their full luminance (Mitsuba 3) |
+//! | `envmap_planes` | boolean | true: on planar reflecting surfaces (the largest four planes), an environment map's light samples follow the map times the cosine to the plane's normal ([`crate::scene::light::EnvironmentMap::add_plane`]); false: the map alone (Mitsuba 3) |
 //! | `light_samples` | string | `auto` (default), `all` or `one`: whether NEE takes a sample of every light at each vertex or chooses one ([`LightSamples`]) |
 //! | `delta_lights` | string | `auto` (default), `all` or `choose`: whether NEE takes every point, spot and directional light at each vertex, apart from the light it picks ([`DeltaLights`]) |
 //! | `wavefront` | boolean | true: a tile's paths in lockstep, common shading eight lanes wide ([`super::wavefront`]; the same image bit for bit), where the scene has a diffuse or smooth plastic surface (else path by path); false: path by path |
@@ -36,7 +37,7 @@ use crate::geometry::Ray;
 use crate::sampling::SampleStream;
 use crate::scene::bsdf::{Bsdf, BsdfContext};
 use crate::scene::light::{
-    DeltaLights, Light, LightContext, LightDistribution, LightSampler, LightSamples,
+    DeltaLights, Light, LightContext, LightDistribution, LightSampler, LightSamples, NO_TABLE,
 };
 use crate::scene::Scene;
 use glam::Vec3;
@@ -73,6 +74,12 @@ pub struct PathIntegrator {
     /// compensation, [`crate::scene::light::EnvironmentMap`]); false: by
     /// their full luminance, as Mitsuba 3.
     pub mis_compensation: bool,
+    /// On planar reflecting surfaces, environment maps sample by their
+    /// luminance times the cosine to the plane's normal
+    /// ([`crate::scene::Scene::env_plane`]); false: everywhere by their
+    /// luminance alone, as Mitsuba 3. Off with `mis_compensation` off
+    /// (whose light densities cover every direction).
+    pub envmap_planes: bool,
     /// Render a tile's paths in lockstep ([`super::wavefront`]) where the
     /// render loop can (splatting, not adaptive); the image is the same.
     pub wavefront: bool,
@@ -93,6 +100,7 @@ impl Default for PathIntegrator {
             delta_lights: DeltaLights::Auto,
             light_samples: LightSamples::Auto,
             mis_compensation: true,
+            envmap_planes: true,
             wavefront: true,
         }
     }
@@ -115,6 +123,9 @@ pub(crate) struct PathState {
     pub(crate) prev_delta: bool,
     pub(crate) prev_pdf: f32,
     pub(crate) prev_p: glam::Vec3,
+    /// The plane table the previous vertex sampled environment maps from
+    /// ([`Scene::env_plane`]; `NO_TABLE` where none).
+    pub(crate) prev_table: u16,
 }
 
 impl PathState {
@@ -130,6 +141,7 @@ impl PathState {
             prev_delta: true,
             prev_pdf: 0.0,
             prev_p: ray.o,
+            prev_table: NO_TABLE,
         }
     }
 }
@@ -172,9 +184,10 @@ impl Tracer<'_, '_, '_> {
         for &li in &scene.infinite_lights {
             let light = &scene.lights[li as usize];
             let env = match coords.as_mut() {
-                Some(c) => light
-                    .as_envmap()
-                    .map(|env| (env.for_context(lights), c.next().expect("coordinates"))),
+                Some(c) => light.as_envmap().map(|env| {
+                    let env = env.for_context(lights).table(st.prev_table);
+                    (env, c.next().expect("coordinates"))
+                }),
                 None => None,
             };
             let (le, w) = if st.prev_delta || !it.nee {
@@ -185,7 +198,7 @@ impl Tracer<'_, '_, '_> {
             } else {
                 let (le, pdf) = match env {
                     Some((env, c)) => env.eval_pdf_at_coords(c),
-                    None => light.environment_pdf(lights, st.prev_p, ray.d),
+                    None => environment_pdf(light.as_ref(), lights, st, ray.d),
                 };
                 let pdf = dist.pmf(li as usize) * pdf;
                 (le, it.mis.bsdf_weight(st.prev_pdf, pdf))
@@ -195,7 +208,63 @@ impl Tracer<'_, '_, '_> {
     }
 }
 
+/// The radiance of infinite light `light` along `d` and the density of its
+/// light samples there, as the vertex that `st` left sampled them (from its
+/// plane's table, where it had one).
+#[inline]
+fn environment_pdf(
+    light: &dyn Light,
+    lights: &LightContext,
+    st: &PathState,
+    d: Vec3,
+) -> (Vec3, f32) {
+    match light.as_envmap() {
+        Some(env) if st.prev_table != NO_TABLE => {
+            env.for_context(lights).table(st.prev_table).eval_pdf(d)
+        }
+        _ => light.environment_pdf(lights, st.prev_p, d),
+    }
+}
+
+/// [`Scene::env_plane`] where `enabled` and the light densities need not
+/// cover every direction (the plane tables leave the side below out).
+#[inline]
+pub(crate) fn env_plane_at(
+    enabled: bool,
+    scene: &Scene,
+    lights: &LightContext,
+    its: &crate::scene::Intersection,
+    wi_world: Vec3,
+) -> u16 {
+    if enabled && !lights.complete_light_pdfs {
+        scene.env_table(its, wi_world)
+    } else {
+        NO_TABLE
+    }
+}
+
 impl PathIntegrator {
+    /// The plane table of environment-map light samples at the vertex
+    /// `its` seen from `wi_world` ([`Scene::env_plane`]), where this
+    /// integrator uses them; `NO_TABLE` elsewhere.
+    #[inline]
+    pub(crate) fn env_plane(
+        &self,
+        scene: &Scene,
+        lights: &LightContext,
+        its: &crate::scene::Intersection,
+        wi_world: Vec3,
+    ) -> u16 {
+        env_plane_at(self.uses_env_planes(), scene, lights, its, wi_world)
+    }
+
+    /// Whether environment maps take their light samples from plane
+    /// tables where the vertex has one ([`Self::env_plane`]).
+    #[inline]
+    pub(crate) fn uses_env_planes(&self) -> bool {
+        self.envmap_planes && self.mis_compensation
+    }
+
     /// Whether next-event estimation takes every delta light of `scene`
     /// at each vertex ([`Scene::samples_delta_lights_apart`]).
     #[inline]
@@ -300,7 +369,7 @@ impl Tracer<'_, '_, '_> {
                         let (le, w) = if st.prev_delta || !it.nee {
                             (light.environment(ray.d), 1.0)
                         } else {
-                            let (le, pdf) = light.environment_pdf(lights, st.prev_p, ray.d);
+                            let (le, pdf) = environment_pdf(light.as_ref(), lights, &st, ray.d);
                             let pdf = dist.pmf(li as usize) * pdf;
                             (le, it.mis.bsdf_weight(st.prev_pdf, pdf))
                         };
@@ -479,12 +548,14 @@ impl Tracer<'_, '_, '_> {
         // 1: no other strategy samples it.
         for &li in &self.scene.delta_lights {
             let light = (li as usize, 1.0);
-            self.light_sample_with(bsdf, its, wi, light, glam::Vec2::ZERO, beta, split, l);
+            let u = glam::Vec2::ZERO;
+            self.light_sample_with(bsdf, its, wi, light, NO_TABLE, u, beta, split, l);
         }
     }
 
     /// The next-event estimate of light `li` (chosen with probability
-    /// `pmf`) at `its` (local direction `wi`) from the sample `u`, with
+    /// `pmf`) at `its` (local direction `wi`) from the sample `u` (an
+    /// environment map's from the table of `plane`), with
     /// throughput `beta` and branch weight `split`, added to `l`.
     #[allow(clippy::too_many_arguments)]
     #[inline]
@@ -494,6 +565,7 @@ impl Tracer<'_, '_, '_> {
         its: &crate::scene::Intersection,
         wi: Vec3,
         (li, pmf): (usize, f32),
+        plane: u16,
         u: glam::Vec2,
         beta: Vec3,
         split: f32,
@@ -501,9 +573,13 @@ impl Tracer<'_, '_, '_> {
     ) {
         let (scene, it, hit) = (self.scene, self.it, &its.hit);
         let light = &scene.lights[li];
-        let ls = match light.as_area() {
-            Some(area) => area.sample_li(self.lights, hit.p, u),
-            None => light.sample_li(self.lights, hit.p, u),
+        let ls = match (light.as_area(), light.as_envmap()) {
+            (Some(area), _) => area.sample_li(self.lights, hit.p, u),
+            (None, Some(env)) if plane != NO_TABLE => env
+                .for_context(self.lights)
+                .table(plane)
+                .sample_li(self.lights, hit.p, u),
+            _ => light.sample_li(self.lights, hit.p, u),
         };
         // A light sample facing away (zero radiance) needs no BSDF.
         let Some(ls) = ls.filter(|ls| ls.radiance != Vec3::ZERO && ls.pdf > 0.0) else {
@@ -564,16 +640,28 @@ impl Tracer<'_, '_, '_> {
         // apart (no random numbers: the bounce's dimensions are the same),
         // then the light picked from the others.
         let every = it.nee && !bsdf.is_delta() && it.every_light(scene);
+        let plane = it.env_plane(scene, self.lights, its, wi_world);
         if it.nee && !bsdf.is_delta() && (every || it.delta_lights_apart(scene)) {
             self.delta_lights_with(bsdf, its, wi, beta, split, l);
         }
         if it.nee && !bsdf.is_delta() {
             if every {
                 for li in dist.every_light() {
-                    self.light_sample_with(bsdf, its, wi, (li, 1.0), u_light_point, beta, split, l);
+                    let light = (li, 1.0);
+                    self.light_sample_with(
+                        bsdf,
+                        its,
+                        wi,
+                        light,
+                        plane,
+                        u_light_point,
+                        beta,
+                        split,
+                        l,
+                    );
                 }
             } else if let Some(chosen) = dist.sample(u_light) {
-                self.light_sample_with(bsdf, its, wi, chosen, u_light_point, beta, split, l);
+                self.light_sample_with(bsdf, its, wi, chosen, plane, u_light_point, beta, split, l);
             }
         }
 
@@ -589,6 +677,7 @@ impl Tracer<'_, '_, '_> {
             prev_delta: bs.delta,
             prev_pdf: bs.pdf,
             prev_p: hit.p,
+            prev_table: plane,
         };
         let ray = spawn_ray(hit.p, hit.n, wo_world);
 

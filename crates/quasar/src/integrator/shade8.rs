@@ -84,7 +84,7 @@ mod x86 {
     use crate::geometry::{Ray, ShapeGeometry};
     use crate::integrator::hemisphere::Hemisphere;
     use crate::integrator::mis::Mis;
-    use crate::integrator::path::PathState;
+    use crate::integrator::path::{env_plane_at, PathState};
     use crate::integrator::roulette::RussianRoulette;
     use crate::sampling::dims;
     use crate::scene::bsdf::Diffuse;
@@ -136,6 +136,9 @@ mod x86 {
         /// Per lane: `SAMPLED`, `LIGHT_OK`, `DELTA`, `INFINITE`, `PLASTIC`
         /// (after the rows, which stay 32-byte aligned).
         flags: [u8; 8],
+        /// Per lane: the plane table of its environment-map samples
+        /// (`Scene::env_plane`), for the next vertex's MIS weights.
+        plane: [u16; 8],
     }
 
     /// Lanes admitted before the kernel runs them (`Kernel::is_full`).
@@ -226,6 +229,9 @@ mod x86 {
         rr: RussianRoulette,
         rr_depth: u32,
         light_sampler: LightSampler,
+        /// Environment maps sample from plane tables
+        /// (`PathIntegrator::uses_env_planes`).
+        envmap_planes: bool,
         /// Delta lights are sampled apart (by the scalar code, when the
         /// vertex is admitted: `Tracer::delta_lights_at`); the light
         /// sample is then chosen among the others.
@@ -282,6 +288,8 @@ mod x86 {
         /// The lane's place among the admitted (block k / 8, lane k % 8).
         k: u32,
         light: u32,
+        /// The plane table of an environment map's sample.
+        plane: u16,
         u: glam::Vec2,
         p: Vec3,
     }
@@ -410,6 +418,7 @@ mod x86 {
                 rr: it.rr,
                 rr_depth: it.rr_depth,
                 light_sampler: it.light_sampler,
+                envmap_planes: it.uses_env_planes(),
                 delta_apart: it.delta_lights_apart(scene),
                 radiance_threshold: it.radiance_threshold,
                 blocks,
@@ -521,6 +530,8 @@ mod x86 {
                 scene.light_selection(self.light_sampler)
             };
             let chosen = dist.sample(u.light_choice);
+            let plane = env_plane_at(self.envmap_planes, scene, lights, its, -lane.ray.d);
+            b.plane[j] = plane;
             let mesh = chosen.and_then(|(li, pmf)| {
                 let shape = &lights.shapes[self.area_lights[li]? as usize];
                 let ShapeGeometry::Mesh(m) = &shape.geometry else {
@@ -541,6 +552,7 @@ mod x86 {
                 self.deferred.push(Deferred {
                     k: k as u32,
                     light: li as u32,
+                    plane,
                     u: u.light_point,
                     p: hit.p,
                 });
@@ -641,6 +653,7 @@ mod x86 {
                             prev_delta: out.delta >> j & 1 != 0,
                             prev_pdf: out.pdf[j],
                             prev_p: get(&block.p),
+                            prev_table: block.plane[j],
                         };
                         next.push(i as u32);
                     }
@@ -665,7 +678,7 @@ mod x86 {
                 envmap[li]
                     .then(|| scene.lights[li].as_envmap())
                     .flatten()
-                    .map(|e| e.for_context(lights))
+                    .map(|e| e.for_context(lights).table(d.plane))
             };
             for d in &self.deferred {
                 if let Some(e) = env(d) {

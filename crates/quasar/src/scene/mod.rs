@@ -101,6 +101,11 @@ pub struct Scene {
     /// same parameters), so the integrators reach the commonest material
     /// without a dynamic call ([`Scene::diffuse_bsdf`]).
     diffuse: Vec<Option<bsdf::Diffuse>>,
+    /// Per shape: the index of its plane's environment-map sampling table
+    /// ([`light::EnvironmentMap::add_plane`]), [`BY_NORMAL`] where it
+    /// samples by its normal's cell, [`NO_ENV_TABLE`] where the map alone
+    /// ([`Scene::env_table`]).
+    env_table: Vec<u8>,
     prim_count: usize,
     bounds: Aabb,
 }
@@ -155,9 +160,10 @@ impl Scene {
     pub fn with_bvh_width(
         shapes: Vec<Shape>,
         bsdfs: Vec<Arc<dyn Bsdf>>,
-        lights: Vec<Box<dyn Light>>,
+        mut lights: Vec<Box<dyn Light>>,
         width: BvhWidth,
     ) -> Scene {
+        let env_table = add_env_tables(&shapes, &bsdfs, &mut lights);
         let mut prims = Vec::new();
         let mut boxes = Vec::new();
         for (s, shape) in shapes.iter().enumerate() {
@@ -265,6 +271,7 @@ impl Scene {
             sphere_packets,
             uv_needed,
             diffuse,
+            env_table,
             prim_count,
             bounds,
         };
@@ -334,6 +341,26 @@ impl Scene {
         let n = self.delta_lights.len();
         let others = self.nondelta_chosen[sampler as usize] > 0;
         delta.all(n) && n >= 1 && (n >= 2 || others)
+    }
+
+    /// The environment-map sampling table ([`light::EnvironmentMap::table`])
+    /// that serves the vertex `its` seen from direction `wi_world` (towards
+    /// the viewer), where its shape's BSDF reflects only: its plane's where
+    /// the shape is one of the planes with a table and is seen from the
+    /// side its normal points to, else the cell of its shading normal
+    /// turned towards the viewer ([`light::normal_tables`]);
+    /// [`light::NO_TABLE`] on other surfaces.
+    #[inline]
+    pub fn env_table(&self, its: &Intersection, wi_world: Vec3) -> u16 {
+        match self.env_table[its.shape as usize] {
+            NO_ENV_TABLE => light::NO_TABLE,
+            k if k != BY_NORMAL && wi_world.dot(its.hit.n) > 0.0 => k as u16,
+            _ => {
+                let n = its.hit.shading.n;
+                let n = if wi_world.dot(n) < 0.0 { -n } else { n };
+                light::NORMAL_TABLES + light::normal_tables::octahedral_cell(n) as u16
+            }
+        }
     }
 
     /// The BSDF of shape `s` if it is a [`bsdf::Diffuse`]: what
@@ -536,4 +563,119 @@ impl Scene {
         }
         best
     }
+}
+
+/// Largest angle (radians) between two triangles' normals that
+/// [`plane_normal`] takes for one plane.
+const PLANE_TOLERANCE: f32 = 1e-5;
+
+/// Least [`light::normal_tables::BlockGrid::removable_variance`] (of a
+/// plane's normal, or averaged over the cells of normals) for which an
+/// environment map gets plane or normal tables: below it their lookups
+/// cost more time than the variance they remove saves.
+const MIN_REMOVABLE_VARIANCE: f64 = 0.05;
+
+/// Bytes of plane tables an environment map may add (each is a copy of
+/// the map: 16 bytes a texel and its sampling distribution).
+const PLANE_TABLE_BUDGET: usize = 64 << 20;
+
+/// `Scene::env_table` of a shape that samples environment maps by its
+/// normal's cell, and of one that samples them alone.
+const BY_NORMAL: u8 = 254;
+const NO_ENV_TABLE: u8 = 255;
+
+/// Whether `shape`'s BSDF reflects only (and light samples serve it).
+fn reflects_only(shape: &Shape, bsdfs: &[Arc<dyn Bsdf>]) -> bool {
+    bsdfs
+        .get(shape.bsdf as usize)
+        .is_some_and(|b| !b.is_delta() && b.reflects_only())
+}
+
+/// The unit normal (`flip_normals` applied) and the area of a planar
+/// shape: a flat mesh all of whose triangles face one way, or a disk.
+fn plane_normal(shape: &Shape) -> Option<(Vec3, f32)> {
+    let n = match &shape.geometry {
+        ShapeGeometry::Mesh(m) if m.normals.is_none() => {
+            let mut n0: Option<Vec3> = None;
+            for &[a, b, c] in &m.indices {
+                let p = |i: u32| m.positions[i as usize];
+                let f = (p(b) - p(a)).cross(p(c) - p(a)).normalize_or_zero();
+                if f == Vec3::ZERO {
+                    continue;
+                }
+                match n0 {
+                    None => n0 = Some(f),
+                    Some(n) if f.dot(n) > 0.0 && f.cross(n).length() <= PLANE_TOLERANCE => {}
+                    Some(_) => return None,
+                }
+            }
+            n0?
+        }
+        ShapeGeometry::Disk(d) => d.normal.normalize_or_zero(),
+        _ => return None,
+    };
+    let n = if shape.flip_normals { -n } else { n };
+    n.is_finite().then_some((n, shape.area()))
+}
+
+/// Gives the environment map among `lights` (where there is exactly one)
+/// sampling tables for the planes of the largest planar reflecting shapes
+/// ([`light::EnvironmentMap::add_plane`], at most [`light::MAX_PLANES`]
+/// and [`PLANE_TABLE_BUDGET`] bytes) and, where other reflecting shapes
+/// remain, its tables by normal; returns each shape's `Scene::env_table`.
+fn add_env_tables(
+    shapes: &[Shape],
+    bsdfs: &[Arc<dyn Bsdf>],
+    lights: &mut [Box<dyn Light>],
+) -> Vec<u8> {
+    let mut index = vec![NO_ENV_TABLE; shapes.len()];
+    let mut maps = lights.iter_mut().filter_map(|l| l.as_envmap_mut());
+    let (Some(env), None) = (maps.next(), maps.next()) else {
+        return index;
+    };
+    // Planes: (normal, total area, shapes), shapes of one normal together.
+    let mut planes: Vec<(Vec3, f32, Vec<usize>)> = Vec::new();
+    for (s, shape) in shapes.iter().enumerate() {
+        if !reflects_only(shape, bsdfs) {
+            continue;
+        }
+        index[s] = BY_NORMAL;
+        let Some((n, area)) = plane_normal(shape) else {
+            continue;
+        };
+        match planes
+            .iter_mut()
+            .find(|(m, _, _)| n.dot(*m) > 0.0 && n.cross(*m).length() <= PLANE_TOLERANCE)
+        {
+            Some(plane) => {
+                plane.1 += area;
+                plane.2.push(s);
+            }
+            None => planes.push((n, area, vec![s])),
+        }
+    }
+    planes.sort_by(|a, b| b.1.total_cmp(&a.1));
+    let grid = env.block_grid();
+    let useful = |v: f64| v >= MIN_REMOVABLE_VARIANCE;
+    let (w, h) = env.resolution();
+    let table_bytes = (w + 1) * h * 16 + w * h * 12;
+    let most = light::MAX_PLANES.min(PLANE_TABLE_BUDGET / table_bytes.max(1));
+    for (n, _, members) in planes.into_iter().take(most) {
+        if !useful(grid.removable_variance(n)) {
+            continue;
+        }
+        if let Some(k) = env.add_plane(n) {
+            for s in members {
+                index[s] = k;
+            }
+        }
+    }
+    // The planes' back sides sample by normal too.
+    let by_normal = index.iter().any(|&k| k != NO_ENV_TABLE);
+    if !(by_normal && useful(grid.mean_removable_variance()) && env.add_normal_tables(grid)) {
+        for k in index.iter_mut().filter(|k| **k == BY_NORMAL) {
+            *k = NO_ENV_TABLE;
+        }
+    }
+    index
 }

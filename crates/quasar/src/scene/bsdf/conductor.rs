@@ -56,6 +56,10 @@ impl SmoothConductor {
 }
 
 impl Bsdf for SmoothConductor {
+    fn reflects_only(&self) -> bool {
+        true
+    }
+
     fn reads_uv(&self) -> bool {
         !self.eta.is_constant() || !self.k.is_constant() || !self.specular_reflectance.is_constant()
     }

@@ -27,6 +27,10 @@ impl Diffuse {
 }
 
 impl Bsdf for Diffuse {
+    fn reflects_only(&self) -> bool {
+        true
+    }
+
     fn reads_uv(&self) -> bool {
         !self.reflectance.is_constant()
     }

@@ -122,6 +122,14 @@ pub trait Bsdf: Send + Sync + std::fmt::Debug {
     fn reads_uv(&self) -> bool {
         true
     }
+    /// True when no lobe transmits: every direction it scatters light in
+    /// or out of lies on the side of the surface it is seen from, so a
+    /// light density may leave the other side out (the plane tables of
+    /// environment maps, [`crate::scene::Scene::env_plane`]). The default,
+    /// false, is always safe.
+    fn reflects_only(&self) -> bool {
+        false
+    }
 }
 
 /// Mirror reflection about +z.

@@ -164,6 +164,10 @@ pub(super) fn mean(t: &Texture) -> f32 {
 }
 
 impl Bsdf for Plastic {
+    fn reflects_only(&self) -> bool {
+        true
+    }
+
     fn reads_uv(&self) -> bool {
         !self.diffuse_reflectance.is_constant() || !self.specular_reflectance.is_constant()
     }

@@ -79,6 +79,10 @@ impl RoughConductor {
 }
 
 impl Bsdf for RoughConductor {
+    fn reflects_only(&self) -> bool {
+        true
+    }
+
     fn reads_uv(&self) -> bool {
         !self.alpha_u.is_constant()
             || !self.alpha_v.is_constant()

@@ -161,6 +161,10 @@ impl RoughPlastic {
 }
 
 impl Bsdf for RoughPlastic {
+    fn reflects_only(&self) -> bool {
+        true
+    }
+
     fn reads_uv(&self) -> bool {
         !self.diffuse_reflectance.is_constant() || !self.specular_reflectance.is_constant()
     }

@@ -20,6 +20,10 @@ fn flip(w: Vec3) -> Vec3 {
 }
 
 impl Bsdf for TwoSided {
+    fn reflects_only(&self) -> bool {
+        self.front.reflects_only() && self.back.reflects_only()
+    }
+
     fn reads_uv(&self) -> bool {
         self.front.reads_uv() || self.back.reads_uv()
     }

@@ -51,6 +51,7 @@
 //! assert!((s.pdf - 1.0 / (4.0 * std::f32::consts::PI)).abs() < 1e-5);
 //! ```
 
+use super::normal_tables::{BlockGrid, NormalTable, NormalTables, CELLS};
 use super::{equirect, luminance, Light, LightContext, LightSample};
 use crate::sampling::distribution::{prefetch, Distribution2D};
 use crate::sampling::warp;
@@ -93,7 +94,22 @@ pub struct EnvironmentMap {
     /// need a light density covering every direction the map lights
     /// (built on first use; only where `compensated`).
     complete: OnceLock<Box<EnvironmentMap>>,
+    /// The sampling tables of receiving planes ([`EnvironmentMap::add_plane`]).
+    planes: Vec<EnvironmentMap>,
+    /// The sampling tables of receivers by their normal's cell
+    /// ([`EnvironmentMap::add_normal_tables`]).
+    normals: Option<NormalTables>,
 }
+
+/// The table index of a point that samples the map alone
+/// ([`EnvironmentMap::table`]).
+pub const NO_TABLE: u16 = u16::MAX;
+
+/// Most plane tables a map keeps: each is a copy of the map.
+pub const MAX_PLANES: usize = 4;
+
+/// Table index of the first cell of normals: indices below are planes'.
+pub const NORMAL_TABLES: u16 = MAX_PLANES as u16;
 
 impl EnvironmentMap {
     /// An environment from `width × height` linear RGB texels (top row
@@ -130,7 +146,29 @@ impl EnvironmentMap {
             .flat_map(|j| (0..=width).map(move |i| j * width + i % width))
             .map(|k| texels[k].extend(lum[k]))
             .collect();
-        let (weights, integral) = patch_weights(&lum, width, height);
+        Self::from_parts(
+            width,
+            height,
+            padded,
+            &lum,
+            to_world,
+            full_integral,
+            compensated,
+        )
+    }
+
+    /// The map of the padded texels `padded` whose fourth lanes hold `lum`
+    /// (one per texel, unpadded), the luminance the sampling follows.
+    fn from_parts(
+        width: usize,
+        height: usize,
+        padded: Vec<Vec4>,
+        lum: &[f32],
+        to_world: Mat3,
+        full_integral: f64,
+        compensated: bool,
+    ) -> Self {
+        let (weights, integral) = patch_weights(lum, width, height);
         let rows = height - 1;
         let boundary_cos = (0..=rows)
             .map(|j| (PI * j as f32 / rows as f32).cos())
@@ -154,7 +192,121 @@ impl EnvironmentMap {
             full_integral,
             compensated,
             complete: OnceLock::new(),
+            planes: Vec::new(),
+            normals: None,
         }
+    }
+
+    /// The map's patches in blocks, with their sampling and luminance
+    /// weights ([`super::normal_tables::BlockGrid`]).
+    pub fn block_grid(&self) -> BlockGrid {
+        let (w, h) = (self.width, self.height);
+        let texel = |lane: fn(Vec4) -> f32| -> Vec<f32> {
+            (0..h)
+                .flat_map(|j| (0..w).map(move |i| j * (w + 1) + i))
+                .map(|k| lane(self.texels[k]))
+                .collect()
+        };
+        let (weights, _) = patch_weights(&texel(|t| t.w), w, h);
+        let (full, _) = patch_weights(&texel(|t| luminance(t.truncate()).max(0.0)), w, h);
+        BlockGrid::new(&weights, &full, w, h - 1, self.to_world)
+    }
+
+    /// Builds the sampling tables of receivers by their normal's cell
+    /// ([`super::normal_tables`]) from `grid` ([`EnvironmentMap::block_grid`]);
+    /// false where the map sends no light.
+    pub fn add_normal_tables(&mut self, grid: BlockGrid) -> bool {
+        self.normals = NormalTables::new(grid);
+        self.normals.is_some()
+    }
+
+    /// How many plane tables the map has ([`EnvironmentMap::add_plane`]).
+    pub fn plane_count(&self) -> usize {
+        self.planes.len()
+    }
+
+    /// Whether the map has tables by normal ([`EnvironmentMap::add_normal_tables`]).
+    pub fn has_normal_tables(&self) -> bool {
+        self.normals.is_some()
+    }
+
+    /// The sampling of table `k`: plane `k` ([`EnvironmentMap::add_plane`])
+    /// below [`NORMAL_TABLES`], the cell of normals `k − NORMAL_TABLES`
+    /// ([`super::normal_tables::octahedral_cell`]) from there, this map
+    /// alone for [`NO_TABLE`] and any index it has no table for.
+    #[inline]
+    pub fn table(&self, k: u16) -> EnvTable<'_> {
+        if let Some(p) = self.planes.get(k as usize) {
+            return EnvTable {
+                map: p,
+                normal: None,
+            };
+        }
+        let normal = match &self.normals {
+            Some(n) if k >= NORMAL_TABLES && k != NO_TABLE => {
+                let cell = (k - NORMAL_TABLES) as usize;
+                (cell < CELLS).then(|| (n, n.table(cell)))
+            }
+            _ => None,
+        };
+        EnvTable { map: self, normal }
+    }
+
+    /// Adds the sampling table of receivers on a plane of unit normal `n`
+    /// (world, pointing to the side they are lit from): the sampled
+    /// luminance times the clamped cosine `max(0, n · ω)` at each texel's
+    /// direction, the product of the map and the cosine every reflected
+    /// radiance integral at such a point has (product sampling, Clarberg
+    /// et al. 2005, for the one normal a plane has). Returns its index for
+    /// [`EnvironmentMap::for_plane`], None where the map sends nothing to
+    /// that side of the plane.
+    ///
+    /// Where a table's density is zero (below the plane's horizon, and
+    /// where the compensated luminance is), BSDF sampling alone estimates
+    /// the integral, with MIS weight 1; a BSDF that transmits would need
+    /// light from below, so only reflecting surfaces use the table.
+    pub fn add_plane(&mut self, n: Vec3) -> Option<u8> {
+        if self.planes.len() >= MAX_PLANES {
+            return None;
+        }
+        let (w, h) = (self.width, self.height);
+        let n = n.as_dvec3();
+        let to_world = self.to_world.as_dmat3();
+        let dir = |i: usize, j: usize| {
+            let phi = 2.0 * std::f64::consts::PI * (i as f64 + 0.5) / w as f64;
+            let theta = std::f64::consts::PI * j as f64 / (h - 1) as f64;
+            let (s, c) = phi.sin_cos();
+            to_world * glam::DVec3::new(s * theta.sin(), theta.cos(), -c * theta.sin())
+        };
+        let lum: Vec<f32> = (0..h)
+            .flat_map(|j| (0..w).map(move |i| (i, j)))
+            .map(|(i, j)| {
+                let l = self.texels[j * (w + 1) + i].w;
+                (l as f64 * n.dot(dir(i, j)).max(0.0)) as f32
+            })
+            .collect();
+        if !lum.iter().any(|&l| l > 0.0) {
+            return None;
+        }
+        let padded: Vec<Vec4> = (0..h)
+            .flat_map(|j| (0..=w).map(move |i| (j, i % w)))
+            .map(|(j, i)| {
+                self.texels[j * (w + 1) + i]
+                    .truncate()
+                    .extend(lum[j * w + i])
+            })
+            .collect();
+        let table = Self::from_parts(
+            w,
+            h,
+            padded,
+            &lum,
+            self.to_world,
+            self.full_integral,
+            self.compensated,
+        );
+        self.planes.push(table);
+        Some((self.planes.len() - 1) as u8)
     }
 
     /// Whether the sampling follows the compensated luminance (MIS
@@ -319,17 +471,24 @@ impl EnvironmentMap {
     /// luminances interpolated at (u, cos θ) over ∫L dω.
     #[inline(always)]
     fn lookup(&self, us: f32, t: f32, z: f32) -> (Vec3, f32) {
+        let (radiance, pdf, _) = self.lookup_patch(us, t, z);
+        (radiance, pdf)
+    }
+
+    /// [`EnvironmentMap::lookup`], with the patch (column, row).
+    #[inline(always)]
+    fn lookup_patch(&self, us: f32, t: f32, z: f32) -> (Vec3, f32, (usize, usize)) {
         let (i, j, fx, fy) = self.patch_at(us, t);
         let c = self.corners(i, j);
         let radiance = bilinear_radiance(&c, fx, fy);
         if !(self.integral > 0.0) {
-            return (radiance, 0.0);
+            return (radiance, 0.0, (i, j));
         }
         let (c0, c1) = (self.boundary_cos[j], self.boundary_cos[j + 1]);
         let yc = ((c0 - z) / (c0 - c1)).clamp(0.0, 1.0);
         let lum = c.map(|t| t.w);
         let b = warp::bilinear(Vec2::new(fx.clamp(0.0, 1.0), yc), lum);
-        (radiance, (b as f64 / self.integral) as f32)
+        (radiance, (b as f64 / self.integral) as f32, (i, j))
     }
 
     /// The map coordinates of direction `d` (world), its patch's texels
@@ -523,8 +682,107 @@ impl EnvironmentMap {
     }
 }
 
+/// One sampling table of a map ([`EnvironmentMap::table`]): the map's
+/// own, a plane's, or a cell of normals'.
+#[derive(Clone, Copy, Debug)]
+pub struct EnvTable<'a> {
+    /// The map whose texels and density this table reads (a plane's copy,
+    /// or the map).
+    map: &'a EnvironmentMap,
+    /// The cell of normals' ratios to `map`'s density, if any.
+    normal: Option<(&'a NormalTables, &'a NormalTable)>,
+}
+
+impl EnvTable<'_> {
+    /// Prefetches what [`EnvTable::sample_cell`] will read for `u`.
+    #[inline]
+    pub fn prefetch_sample(&self, u: Vec2) {
+        if self.normal.is_none() {
+            self.map.prefetch_sample(u);
+        }
+    }
+
+    /// The cell that `u` picks, its texels prefetched: for a cell of
+    /// normals, its third field is the ratio of the table's density to the
+    /// map's (0: no sample), else the map's cell probability.
+    #[inline]
+    pub fn sample_cell(&self, u: Vec2) -> EnvCell {
+        match self.normal {
+            Some((tables, t)) => {
+                let cell = tables.sample(t, u);
+                let ((i, j), _, ratio) = cell;
+                if ratio > 0.0 {
+                    self.map.prefetch_corners(i, j);
+                }
+                cell
+            }
+            None => self.map.sample_cell(u),
+        }
+    }
+
+    /// [`Light::sample_li`] from the cell that [`EnvTable::sample_cell`]
+    /// gave.
+    #[inline]
+    pub fn sample_li_cell(
+        &self,
+        ctx: &LightContext,
+        r: Vec3,
+        cell: EnvCell,
+    ) -> Option<LightSample> {
+        let mut ls = self.map.sample_li_cell(ctx, r, cell)?;
+        if self.normal.is_some() {
+            ls.pdf *= cell.2;
+        }
+        Some(ls)
+    }
+
+    /// [`Light::sample_li`] from this table.
+    #[inline]
+    pub fn sample_li(&self, ctx: &LightContext, r: Vec3, u: Vec2) -> Option<LightSample> {
+        match self.normal {
+            Some(_) => self.sample_li_cell(ctx, r, self.sample_cell(u)),
+            None => self
+                .map
+                .sample_li_cell(ctx, r, self.map.distribution.sample(u)),
+        }
+    }
+
+    /// Radiance and this table's density along `d` (world).
+    #[inline]
+    pub fn eval_pdf(&self, d: Vec3) -> (Vec3, f32) {
+        let (us, t, z) = self.map.coords(d);
+        self.lookup(us, t, z)
+    }
+
+    /// [`EnvTable::eval_pdf`] of the direction of coordinates `c`.
+    #[inline]
+    pub fn eval_pdf_at_coords(&self, c: EnvCoords) -> (Vec3, f32) {
+        let (us, t, z) = c.0;
+        self.lookup(us, t, z)
+    }
+
+    /// The radiance along the direction of coordinates `c`.
+    #[inline]
+    pub fn eval_at_coords(&self, c: EnvCoords) -> Vec3 {
+        self.map.eval_at_coords(c)
+    }
+
+    #[inline(always)]
+    fn lookup(&self, us: f32, t: f32, z: f32) -> (Vec3, f32) {
+        let (radiance, pdf, (i, j)) = self.map.lookup_patch(us, t, z);
+        match self.normal {
+            Some((tables, table)) => (radiance, pdf * tables.ratio(table, i, j)),
+            None => (radiance, pdf),
+        }
+    }
+}
+
 impl Light for EnvironmentMap {
     fn as_envmap(&self) -> Option<&EnvironmentMap> {
+        Some(self)
+    }
+
+    fn as_envmap_mut(&mut self) -> Option<&mut EnvironmentMap> {
         Some(self)
     }
 

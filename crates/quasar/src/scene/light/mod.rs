@@ -9,13 +9,16 @@ mod directional;
 mod envmap;
 pub mod equirect;
 mod light_sampler;
+pub mod normal_tables;
 mod point;
 mod spot;
 
 pub use area::AreaLight;
 pub use constant::ConstantEnvironment;
 pub use directional::DirectionalLight;
-pub use envmap::{EnvCell, EnvCoords, EnvironmentMap};
+pub use envmap::{
+    EnvCell, EnvCoords, EnvTable, EnvironmentMap, MAX_PLANES, NORMAL_TABLES, NO_TABLE,
+};
 pub use light_sampler::{DeltaLights, LightSampler, LightSamples};
 pub use point::PointLight;
 pub use spot::SpotLight;
@@ -126,6 +129,11 @@ pub trait Light: Send + Sync + std::fmt::Debug {
     /// The light as an [`EnvironmentMap`], if it is one (the wavefront
     /// batches its samples).
     fn as_envmap(&self) -> Option<&EnvironmentMap> {
+        None
+    }
+    /// [`Light::as_envmap`], mutable (to add plane tables when the scene
+    /// is built, [`EnvironmentMap::add_plane`]).
+    fn as_envmap_mut(&mut self) -> Option<&mut EnvironmentMap> {
         None
     }
 }
