@@ -65,7 +65,7 @@ pub struct IntegratorArgs {
     /// for each of the four largest planes) or off (by the map alone, as
     /// Mitsuba 3).
     #[arg(long, help_heading = "Integrator")]
-    pub envmap_planes: Option<String>,
+    pub envmap_cosine: Option<String>,
     /// How a point on a triangle-mesh emitter is sampled (up to 8 triangles: rectangles,
     /// quads): auto (default; by solid angle where the light subtends at
     /// least 0.2 sr, by area elsewhere), solid-angle (wherever it is well
@@ -137,7 +137,7 @@ impl IntegratorArgs {
         push("delta_lights", self.delta_lights.clone());
         push("light_samples", self.light_samples.clone());
         push("mis_compensation", self.mis_compensation.clone());
-        push("envmap_planes", self.envmap_planes.clone());
+        push("envmap_cosine", self.envmap_cosine.clone());
         push(
             "emitter_samples",
             self.emitter_samples.map(|x| x.to_string()),

@@ -430,7 +430,7 @@ fn envmap_tables_agree_with_the_map_alone_and_lower_the_variance() {
     // density there the images differ by 6 SE.
     let render = |s: &mut LoadedScene, tables: &str, mis: &str, seed: u64| {
         let mut it = quasar::integrator::Integrator::with_name("path", &s.integrator).unwrap();
-        it.set("envmap_planes", tables).unwrap();
+        it.set("envmap_cosine", tables).unwrap();
         it.set("mis", mis).unwrap();
         s.integrator = it;
         render_independent(s, 1024, seed)

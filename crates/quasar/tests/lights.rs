@@ -175,15 +175,22 @@ fn envmap_reads_hdr_files() {
 /// A test environment of high dynamic range: a sky gradient, a hot spot, a
 /// black band, 24 × 12 texels.
 fn hdr_envmap(to_world: Affine3A) -> EnvironmentMap {
-    let (w, h) = (24, 12);
+    hdr_envmap_sized(1, to_world)
+}
+
+/// [`hdr_envmap`] at `k` times the resolution (each texel a `k × k`
+/// square of them).
+fn hdr_envmap_sized(k: usize, to_world: Affine3A) -> EnvironmentMap {
+    let (w, h) = (24 * k, 12 * k);
     let mut t = Vec::new();
     for y in 0..h {
         for x in 0..w {
-            let mut c = [0.2 + 0.05 * y as f32, 0.3, 0.5 - 0.03 * y as f32];
-            if (x, y) == (5, 3) || (x, y) == (6, 3) {
+            let (xs, ys) = (x / k, y / k);
+            let mut c = [0.2 + 0.05 * ys as f32, 0.3, 0.5 - 0.03 * ys as f32];
+            if (xs, ys) == (5, 3) || (xs, ys) == (6, 3) {
                 c = [40.0, 30.0, 20.0];
             }
-            if y == 8 {
+            if ys == 8 {
                 c = [0.0; 3];
             }
             t.push(c);
@@ -255,6 +262,15 @@ fn envmap_tables_sample_as_their_pdfs_chi2() {
             1.0 - 2.0 * rng.next_f32() as f64,
         );
         assert_eq!(t.eval_pdf(d).1, 0.0);
+    }
+    // A map of 96 × 48 texels: blocks of 3 × 3 patches, chosen by the
+    // table and then sampled within by the map's weights.
+    let mut big = hdr_envmap_sized(4, to_world);
+    let grid = big.block_grid();
+    assert!(big.add_normal_tables(grid));
+    for n in [Vec3::Y, tilted] {
+        let k = NORMAL_TABLES + octahedral_cell(n) as u16;
+        envmap_chi2(&big, &to_world, false, k);
     }
     // Directions far below a plane's horizon have no density.
     let t = env.for_context(&c).table(plane as u16);

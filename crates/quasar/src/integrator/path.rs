@@ -14,7 +14,7 @@
 //! | `mis` | string | `power`, `balance` or `off` ([`Mis`]) |
 //! | `light_sampler` | string | `skip-constant` (default; as `uniform`, but a constant environment is left to BSDF sampling), `uniform` (Mitsuba 3's) or `power`: how NEE picks a light ([`LightSampler`]) |
 //! | `mis_compensation` | boolean | true: environment maps are light-sampled by their luminance above the mean, leaving the rest to BSDF sampling (Karlík et al. 2019, [`crate::scene::light::EnvironmentMap`]); false: by their full luminance (Mitsuba 3) |
-//! | `envmap_planes` | boolean | true: on planar reflecting surfaces (the largest four planes), an environment map's light samples follow the map times the cosine to the plane's normal ([`crate::scene::light::EnvironmentMap::add_plane`]); false: the map alone (Mitsuba 3) |
+//! | `envmap_cosine` | boolean | true: at reflecting surfaces, an environment map's light samples follow the map times the cosine to the surface normal (tables for the four largest planes and for cells of normals, [`crate::scene::light::normal_tables`], where the map gains from them); false: the map alone (Mitsuba 3) |
 //! | `light_samples` | string | `auto` (default), `all` or `one`: whether NEE takes a sample of every light at each vertex or chooses one ([`LightSamples`]) |
 //! | `delta_lights` | string | `auto` (default), `all` or `choose`: whether NEE takes every point, spot and directional light at each vertex, apart from the light it picks ([`DeltaLights`]) |
 //! | `wavefront` | boolean | true: a tile's paths in lockstep, common shading eight lanes wide ([`super::wavefront`]; the same image bit for bit), where the scene has a diffuse or smooth plastic surface (else path by path); false: path by path |
@@ -74,12 +74,12 @@ pub struct PathIntegrator {
     /// compensation, [`crate::scene::light::EnvironmentMap`]); false: by
     /// their full luminance, as Mitsuba 3.
     pub mis_compensation: bool,
-    /// On planar reflecting surfaces, environment maps sample by their
-    /// luminance times the cosine to the plane's normal
-    /// ([`crate::scene::Scene::env_plane`]); false: everywhere by their
+    /// At reflecting surfaces, environment maps sample by their luminance
+    /// times the cosine to the surface normal
+    /// ([`crate::scene::Scene::env_table`]); false: everywhere by their
     /// luminance alone, as Mitsuba 3. Off with `mis_compensation` off
     /// (whose light densities cover every direction).
-    pub envmap_planes: bool,
+    pub envmap_cosine: bool,
     /// Render a tile's paths in lockstep ([`super::wavefront`]) where the
     /// render loop can (splatting, not adaptive); the image is the same.
     pub wavefront: bool,
@@ -100,7 +100,7 @@ impl Default for PathIntegrator {
             delta_lights: DeltaLights::Auto,
             light_samples: LightSamples::Auto,
             mis_compensation: true,
-            envmap_planes: true,
+            envmap_cosine: true,
             wavefront: true,
         }
     }
@@ -123,8 +123,8 @@ pub(crate) struct PathState {
     pub(crate) prev_delta: bool,
     pub(crate) prev_pdf: f32,
     pub(crate) prev_p: glam::Vec3,
-    /// The plane table the previous vertex sampled environment maps from
-    /// ([`Scene::env_plane`]; `NO_TABLE` where none).
+    /// The table the previous vertex sampled environment maps from
+    /// ([`Scene::env_table`]; `NO_TABLE` where none).
     pub(crate) prev_table: u16,
 }
 
@@ -210,7 +210,7 @@ impl Tracer<'_, '_, '_> {
 
 /// The radiance of infinite light `light` along `d` and the density of its
 /// light samples there, as the vertex that `st` left sampled them (from its
-/// plane's table, where it had one).
+/// table by plane or normal, where it had one).
 #[inline]
 fn environment_pdf(
     light: &dyn Light,
@@ -226,10 +226,10 @@ fn environment_pdf(
     }
 }
 
-/// [`Scene::env_plane`] where `enabled` and the light densities need not
-/// cover every direction (the plane tables leave the side below out).
+/// [`Scene::env_table`] where `enabled` and the light densities need not
+/// cover every direction (the tables leave the side below out).
 #[inline]
-pub(crate) fn env_plane_at(
+pub(crate) fn env_table_at(
     enabled: bool,
     scene: &Scene,
     lights: &LightContext,
@@ -244,25 +244,25 @@ pub(crate) fn env_plane_at(
 }
 
 impl PathIntegrator {
-    /// The plane table of environment-map light samples at the vertex
-    /// `its` seen from `wi_world` ([`Scene::env_plane`]), where this
+    /// The table of environment-map light samples at the vertex `its`
+    /// seen from `wi_world` ([`Scene::env_table`]), where this
     /// integrator uses them; `NO_TABLE` elsewhere.
     #[inline]
-    pub(crate) fn env_plane(
+    pub(crate) fn env_table(
         &self,
         scene: &Scene,
         lights: &LightContext,
         its: &crate::scene::Intersection,
         wi_world: Vec3,
     ) -> u16 {
-        env_plane_at(self.uses_env_planes(), scene, lights, its, wi_world)
+        env_table_at(self.uses_env_tables(), scene, lights, its, wi_world)
     }
 
-    /// Whether environment maps take their light samples from plane
-    /// tables where the vertex has one ([`Self::env_plane`]).
+    /// Whether environment maps take their light samples from tables by
+    /// plane or normal where the vertex has one ([`Self::env_table`]).
     #[inline]
-    pub(crate) fn uses_env_planes(&self) -> bool {
-        self.envmap_planes && self.mis_compensation
+    pub(crate) fn uses_env_tables(&self) -> bool {
+        self.envmap_cosine && self.mis_compensation
     }
 
     /// Whether next-event estimation takes every delta light of `scene`
@@ -555,7 +555,7 @@ impl Tracer<'_, '_, '_> {
 
     /// The next-event estimate of light `li` (chosen with probability
     /// `pmf`) at `its` (local direction `wi`) from the sample `u` (an
-    /// environment map's from the table of `plane`), with
+    /// environment map's from its table `env_table`), with
     /// throughput `beta` and branch weight `split`, added to `l`.
     #[allow(clippy::too_many_arguments)]
     #[inline]
@@ -565,7 +565,7 @@ impl Tracer<'_, '_, '_> {
         its: &crate::scene::Intersection,
         wi: Vec3,
         (li, pmf): (usize, f32),
-        plane: u16,
+        env_table: u16,
         u: glam::Vec2,
         beta: Vec3,
         split: f32,
@@ -575,9 +575,9 @@ impl Tracer<'_, '_, '_> {
         let light = &scene.lights[li];
         let ls = match (light.as_area(), light.as_envmap()) {
             (Some(area), _) => area.sample_li(self.lights, hit.p, u),
-            (None, Some(env)) if plane != NO_TABLE => env
+            (None, Some(env)) if env_table != NO_TABLE => env
                 .for_context(self.lights)
-                .table(plane)
+                .table(env_table)
                 .sample_li(self.lights, hit.p, u),
             _ => light.sample_li(self.lights, hit.p, u),
         };
@@ -640,7 +640,7 @@ impl Tracer<'_, '_, '_> {
         // apart (no random numbers: the bounce's dimensions are the same),
         // then the light picked from the others.
         let every = it.nee && !bsdf.is_delta() && it.every_light(scene);
-        let plane = it.env_plane(scene, self.lights, its, wi_world);
+        let env_table = it.env_table(scene, self.lights, its, wi_world);
         if it.nee && !bsdf.is_delta() && (every || it.delta_lights_apart(scene)) {
             self.delta_lights_with(bsdf, its, wi, beta, split, l);
         }
@@ -653,7 +653,7 @@ impl Tracer<'_, '_, '_> {
                         its,
                         wi,
                         light,
-                        plane,
+                        env_table,
                         u_light_point,
                         beta,
                         split,
@@ -661,7 +661,17 @@ impl Tracer<'_, '_, '_> {
                     );
                 }
             } else if let Some(chosen) = dist.sample(u_light) {
-                self.light_sample_with(bsdf, its, wi, chosen, plane, u_light_point, beta, split, l);
+                self.light_sample_with(
+                    bsdf,
+                    its,
+                    wi,
+                    chosen,
+                    env_table,
+                    u_light_point,
+                    beta,
+                    split,
+                    l,
+                );
             }
         }
 
@@ -677,7 +687,7 @@ impl Tracer<'_, '_, '_> {
             prev_delta: bs.delta,
             prev_pdf: bs.pdf,
             prev_p: hit.p,
-            prev_table: plane,
+            prev_table: env_table,
         };
         let ray = spawn_ray(hit.p, hit.n, wo_world);
 

@@ -84,7 +84,7 @@ mod x86 {
     use crate::geometry::{Ray, ShapeGeometry};
     use crate::integrator::hemisphere::Hemisphere;
     use crate::integrator::mis::Mis;
-    use crate::integrator::path::{env_plane_at, PathState};
+    use crate::integrator::path::{env_table_at, PathState};
     use crate::integrator::roulette::RussianRoulette;
     use crate::sampling::dims;
     use crate::scene::bsdf::Diffuse;
@@ -136,9 +136,9 @@ mod x86 {
         /// Per lane: `SAMPLED`, `LIGHT_OK`, `DELTA`, `INFINITE`, `PLASTIC`
         /// (after the rows, which stay 32-byte aligned).
         flags: [u8; 8],
-        /// Per lane: the plane table of its environment-map samples
-        /// (`Scene::env_plane`), for the next vertex's MIS weights.
-        plane: [u16; 8],
+        /// Per lane: the table of its environment-map samples
+        /// (`Scene::env_table`), for the next vertex's MIS weights.
+        env_table: [u16; 8],
     }
 
     /// Lanes admitted before the kernel runs them (`Kernel::is_full`).
@@ -229,9 +229,9 @@ mod x86 {
         rr: RussianRoulette,
         rr_depth: u32,
         light_sampler: LightSampler,
-        /// Environment maps sample from plane tables
-        /// (`PathIntegrator::uses_env_planes`).
-        envmap_planes: bool,
+        /// Environment maps sample from their tables by the receiver's
+        /// plane or normal (`PathIntegrator::uses_env_tables`).
+        env_tables: bool,
         /// Delta lights are sampled apart (by the scalar code, when the
         /// vertex is admitted: `Tracer::delta_lights_at`); the light
         /// sample is then chosen among the others.
@@ -288,8 +288,8 @@ mod x86 {
         /// The lane's place among the admitted (block k / 8, lane k % 8).
         k: u32,
         light: u32,
-        /// The plane table of an environment map's sample.
-        plane: u16,
+        /// The table of an environment map's sample.
+        env_table: u16,
         u: glam::Vec2,
         p: Vec3,
     }
@@ -418,7 +418,7 @@ mod x86 {
                 rr: it.rr,
                 rr_depth: it.rr_depth,
                 light_sampler: it.light_sampler,
-                envmap_planes: it.uses_env_planes(),
+                env_tables: it.uses_env_tables(),
                 delta_apart: it.delta_lights_apart(scene),
                 radiance_threshold: it.radiance_threshold,
                 blocks,
@@ -530,8 +530,8 @@ mod x86 {
                 scene.light_selection(self.light_sampler)
             };
             let chosen = dist.sample(u.light_choice);
-            let plane = env_plane_at(self.envmap_planes, scene, lights, its, -lane.ray.d);
-            b.plane[j] = plane;
+            let env_table = env_table_at(self.env_tables, scene, lights, its, -lane.ray.d);
+            b.env_table[j] = env_table;
             let mesh = chosen.and_then(|(li, pmf)| {
                 let shape = &lights.shapes[self.area_lights[li]? as usize];
                 let ShapeGeometry::Mesh(m) = &shape.geometry else {
@@ -552,7 +552,7 @@ mod x86 {
                 self.deferred.push(Deferred {
                     k: k as u32,
                     light: li as u32,
-                    plane,
+                    env_table,
                     u: u.light_point,
                     p: hit.p,
                 });
@@ -653,7 +653,7 @@ mod x86 {
                             prev_delta: out.delta >> j & 1 != 0,
                             prev_pdf: out.pdf[j],
                             prev_p: get(&block.p),
-                            prev_table: block.plane[j],
+                            prev_table: block.env_table[j],
                         };
                         next.push(i as u32);
                     }
@@ -678,11 +678,18 @@ mod x86 {
                 envmap[li]
                     .then(|| scene.lights[li].as_envmap())
                     .flatten()
-                    .map(|e| e.for_context(lights).table(d.plane))
+                    .map(|e| e.for_context(lights).table(d.env_table))
             };
             for d in &self.deferred {
                 if let Some(e) = env(d) {
                     e.prefetch_sample(d.u);
+                }
+            }
+            if self.env_tables {
+                for d in &self.deferred {
+                    if let Some(e) = env(d) {
+                        e.prefetch_block(d.u);
+                    }
                 }
             }
             self.cells.clear();

@@ -242,6 +242,18 @@ impl Distribution1D {
         }
     }
 
+    /// Prefetches the guide entry that [`Distribution1D::sample`] reads
+    /// first for `u`.
+    #[inline]
+    pub fn prefetch(&self, u: f32) {
+        let n = self.len();
+        if n > 0 {
+            // `invert`'s bucket.
+            let k = (((u as f64).clamp(0.0, 1.0) * n as u32 as f64) as u32 as usize).min(n - 1);
+            prefetch(&self.guide[k]);
+        }
+    }
+
     /// Chooses a cell with `u` in [0, 1): its index, the position of `u`
     /// within the cell's share of [0, 1) (a fresh uniform number) and its
     /// probability. Never returns a cell of zero weight when the total is

@@ -125,7 +125,7 @@ pub trait Bsdf: Send + Sync + std::fmt::Debug {
     /// True when no lobe transmits: every direction it scatters light in
     /// or out of lies on the side of the surface it is seen from, so a
     /// light density may leave the other side out (the plane tables of
-    /// environment maps, [`crate::scene::Scene::env_plane`]). The default,
+    /// environment maps, [`crate::scene::Scene::env_table`]). The default,
     /// false, is always safe.
     fn reflects_only(&self) -> bool {
         false

@@ -41,6 +41,13 @@
 //! 21 % on matpreview and 46 % on `scenes/lights-textures.xml`
 //! (`docs/performance.md`, "MIS compensation").
 //!
+//! Receivers of known normal (`envmap_cosine`, [`EnvironmentMap::table`]):
+//! at a reflecting surface, light samples follow the sampled luminance
+//! times the clamped cosine to the normal, exactly for the largest planes
+//! ([`EnvironmentMap::add_plane`]), per block of patches for cells of
+//! normals elsewhere ([`super::normal_tables`]); BSDF sampling takes what
+//! a table leaves out.
+//!
 //! ```
 //! use glam::{Affine3A, Vec2, Vec3};
 //! use quasar::scene::light::{EnvironmentMap, Light, LightContext};
@@ -258,7 +265,7 @@ impl EnvironmentMap {
     /// direction, the product of the map and the cosine every reflected
     /// radiance integral at such a point has (product sampling, Clarberg
     /// et al. 2005, for the one normal a plane has). Returns its index for
-    /// [`EnvironmentMap::for_plane`], None where the map sends nothing to
+    /// [`EnvironmentMap::table`], None where the map sends nothing to
     /// that side of the plane.
     ///
     /// Where a table's density is zero (below the plane's horizon, and
@@ -697,8 +704,20 @@ impl EnvTable<'_> {
     /// Prefetches what [`EnvTable::sample_cell`] will read for `u`.
     #[inline]
     pub fn prefetch_sample(&self, u: Vec2) {
-        if self.normal.is_none() {
-            self.map.prefetch_sample(u);
+        match self.normal {
+            Some((tables, t)) => tables.prefetch(t, u),
+            None => self.map.prefetch_sample(u),
+        }
+    }
+
+    /// The second of a batch's prefetching passes (after
+    /// [`EnvTable::prefetch_sample`], before [`EnvTable::sample_cell`]):
+    /// a cell of normals' table chooses its block and prefetches the
+    /// block's table; nothing for the others.
+    #[inline]
+    pub fn prefetch_block(&self, u: Vec2) {
+        if let Some((tables, t)) = self.normal {
+            tables.prefetch_block(t, u);
         }
     }
 

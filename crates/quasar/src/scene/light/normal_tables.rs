@@ -25,9 +25,17 @@
 //! (blocks wholly below the cell normal's horizon) BSDF sampling alone
 //! estimates the integral with MIS weight 1: the estimator is unbiased for
 //! any table, and a point whose normal lies near its cell's edge only
-//! loses a little of the gain. On matpreview's map the direct light of an
-//! unoccluded diffuse point has 3–5× less variance than with the
-//! (compensated) map alone in a numerical model of the MIS estimator.
+//! loses a little of the gain. Where the map gains little (a smooth sky
+//! whose light above its mean lies high up) the tables cost more time than
+//! they save, so the scene builds them only where the variance they remove
+//! ([`BlockGrid::removable_variance`]) is large enough.
+//!
+//! Trade-offs: 256 tables of 512 blocks are about 5 MB whatever the map's
+//! size; each sample reads one more table entry and the block's own
+//! distribution, about 5 % of matpreview's time, and more samples pass
+//! the horizon and trace their shadow ray (14 % more rays there). At 16
+//! spp matpreview's relMSE falls by 40 %, matpreview-diffuse's by 53 %
+//! (`docs/performance.md`, round 14).
 //!
 //! ```
 //! use glam::Vec3;
@@ -37,7 +45,7 @@
 //! assert_ne!(octahedral_cell(-Vec3::Z), k);
 //! ```
 
-use crate::sampling::distribution::{Distribution1D, Distribution2D};
+use crate::sampling::distribution::Distribution1D;
 use glam::{DVec3, Mat3, Vec2, Vec3};
 
 /// Cells per side of the octahedral grid of normals.
@@ -100,8 +108,11 @@ pub struct NormalTables {
     /// The block of each patch column and row.
     col_block: Vec<u32>,
     row_block: Vec<u32>,
-    /// Each block's patches, distributed as the map's weights.
-    blocks: Vec<Distribution2D>,
+    /// Each block's patches (row-major) distributed as the map's weights,
+    /// with the block's width: one table, so that a sample reads one or
+    /// two cache lines of it (a 2D table, marginal and rows apart, reads
+    /// four or five).
+    blocks: Vec<(Distribution1D, u32)>,
     tables: Vec<NormalTable>,
 }
 
@@ -266,7 +277,7 @@ impl NormalTables {
         let blocks = grid
             .weights
             .iter()
-            .map(|(w, bw, bh)| Distribution2D::new(w, *bw, *bh))
+            .map(|(w, bw, _)| (Distribution1D::new(w), *bw as u32))
             .collect();
         Some(NormalTables {
             bw,
@@ -298,6 +309,22 @@ impl NormalTables {
         t.ratio[self.block(i, j)]
     }
 
+    /// Prefetches the entry of `t`'s block choice that `u` reads first.
+    #[inline]
+    pub fn prefetch(&self, t: &NormalTable, u: Vec2) {
+        t.choice.prefetch(u.x);
+    }
+
+    /// Chooses `t`'s block for `u` and prefetches the entry of the block's
+    /// table that [`NormalTables::sample`] then reads (the second of a
+    /// batch's passes: the choice's entry was prefetched in the first).
+    #[inline]
+    pub fn prefetch_block(&self, t: &NormalTable, u: Vec2) {
+        if let Some((b, _, _)) = t.choice.sample(u.x) {
+            self.blocks[b].0.prefetch(u.y);
+        }
+    }
+
     /// The patch that `t` chooses with `u`: (column, row), the position in
     /// it, and the ratio of `t`'s density to the map's there (0 where `t`
     /// samples nothing).
@@ -306,9 +333,66 @@ impl NormalTables {
         let Some((b, ux, _)) = t.choice.sample(u.x) else {
             return ((0, 0), u, 0.0);
         };
-        let ((i, j), f, p) = self.blocks[b].sample(Vec2::new(ux, u.y));
+        let (block, bw) = &self.blocks[b];
+        let Some((k, uy, _)) = block.sample(u.y) else {
+            return ((0, 0), u, 0.0);
+        };
+        let (i, j) = (k % *bw as usize, k / *bw as usize);
         let (c, r) = (b % self.bw, b / self.bw);
-        let ratio = if p > 0.0 { t.ratio[b] } else { 0.0 };
-        ((self.col0[c] + i, self.row0[r] + j), f, ratio)
+        (
+            (self.col0[c] + i, self.row0[r] + j),
+            Vec2::new(ux, uy),
+            t.ratio[b],
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_cell_normal_lies_in_its_cell() {
+        for k in 0..CELLS {
+            let n = cell_normal(k);
+            assert!((n.length() - 1.0).abs() < 1e-6);
+            assert_eq!(octahedral_cell(n), k, "cell {k}: {n}");
+        }
+        // The poles and the axes fall in cells whose normal is near them.
+        for n in [Vec3::X, -Vec3::X, Vec3::Y, -Vec3::Y, Vec3::Z, -Vec3::Z] {
+            assert!(cell_normal(octahedral_cell(n)).dot(n) > 0.95, "{n}");
+        }
+    }
+
+    #[test]
+    fn removable_variance_is_that_of_uniform_sampling_on_a_constant_map() {
+        // A constant map sampled uniformly over the sphere estimates the
+        // irradiance π L with relative variance 4π · (2π/3) / π² − 1 = 5/3,
+        // all of which the cosine removes.
+        let (w, rows) = (256, 128);
+        let weights: Vec<f32> = (0..rows)
+            .flat_map(|j| {
+                let (t0, t1) = (
+                    std::f64::consts::PI * j as f64 / rows as f64,
+                    std::f64::consts::PI * (j + 1) as f64 / rows as f64,
+                );
+                let omega = (t0.cos() - t1.cos()) * 2.0 * std::f64::consts::PI / w as f64;
+                std::iter::repeat_n(omega as f32, w)
+            })
+            .collect();
+        let grid = BlockGrid::new(&weights, &weights, w, rows, Mat3::IDENTITY);
+        for n in [Vec3::Y, Vec3::new(0.3, -0.5, 0.81).normalize()] {
+            let v = grid.removable_variance(n);
+            assert!((v - 5.0 / 3.0).abs() < 0.05, "{n}: {v}");
+        }
+        let tables = NormalTables::new(grid).expect("light");
+        // Where a block faces the normal head on (c = 1) the density is
+        // 4π / π = 4 times the map's uniform one for the exact cosine
+        // (its mean over the sphere is ¼), a little less with the blocks'
+        // bounds, which exceed the cosine.
+        let t = tables.table(octahedral_cell(Vec3::Y));
+        let top = tables.ratio(t, 0, 0);
+        assert!(top > 3.0 && top < 4.0, "{top}");
+        assert_eq!(tables.ratio(t, 0, rows - 1), 0.0);
     }
 }
