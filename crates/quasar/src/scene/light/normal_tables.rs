@@ -30,11 +30,12 @@
 //! they save, so the scene builds them only where the variance they remove
 //! ([`BlockGrid::removable_variance`]) is large enough.
 //!
-//! Trade-offs: 256 tables of 512 blocks are about 5 MB whatever the map's
-//! size; each sample reads one more table entry and the block's own
-//! distribution, about 5 % of matpreview's time, and more samples pass
-//! the horizon and trace their shadow ray (14 % more rays there). At 16
-//! spp matpreview's relMSE falls by 40 %, matpreview-diffuse's by 53 %
+//! Trade-offs: 256 tables of 2,048 blocks take about 19 MB whatever the
+//! map's size (512 blocks: 5 MB, and 6–7 % more relMSE on the
+//! matpreviews); each sample reads one more table entry and the block's
+//! own table, and more samples pass the horizon and trace their shadow ray
+//! (14 % more rays on matpreview): matpreview takes 7–10 % more time. At 16
+//! spp its relMSE falls by 43 %, matpreview-diffuse's by 53 %
 //! (`docs/performance.md`, round 14).
 //!
 //! ```
@@ -53,8 +54,8 @@ pub const RESOLUTION: usize = 16;
 /// Cells of normals, each with its own table.
 pub const CELLS: usize = RESOLUTION * RESOLUTION;
 /// Most blocks across and down the map's patches.
-const BLOCKS_X: usize = 32;
-const BLOCKS_Y: usize = 16;
+const BLOCKS_X: usize = 64;
+const BLOCKS_Y: usize = 32;
 
 /// The octahedral cell (`0..CELLS`) of unit normal `n` (Praun and Hoppe
 /// 2003's octahedral map: the L1-normalized vector, its lower half folded
