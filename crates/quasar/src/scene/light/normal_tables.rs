@@ -34,8 +34,8 @@
 //! map's size (512 blocks: 5 MB, and 6–7 % more relMSE on the
 //! matpreviews); each sample reads one more table entry and the block's
 //! own table, and more samples pass the horizon and trace their shadow ray
-//! (14 % more rays on matpreview): matpreview takes 7–10 % more time. At 16
-//! spp its relMSE falls by 43 %, matpreview-diffuse's by 53 %
+//! (14 % more rays on matpreview): the matpreviews take 13–16 % more time
+//! on 2 threads, and their relMSE falls by 39 % and 49 % at 32 spp
 //! (`docs/performance.md`, round 14).
 //!
 //! ```
