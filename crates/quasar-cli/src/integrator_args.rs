@@ -60,10 +60,11 @@ pub struct IntegratorArgs {
     /// or off (by their full luminance, as Mitsuba 3).
     #[arg(long, help_heading = "Integrator")]
     pub mis_compensation: Option<String>,
-    /// Environment maps' light samples on planar reflecting surfaces: on
-    /// (default; by the map times the cosine to the plane's normal, a table
-    /// for each of the four largest planes) or off (by the map alone, as
-    /// Mitsuba 3).
+    /// Environment maps' light samples at reflecting surfaces: on (default;
+    /// by the map times the cosine to the surface normal, from tables for
+    /// the four largest planes and for 256 cells of normals, built where
+    /// the map gains from them) or off (by the map alone; with
+    /// --mis-compensation off too, as Mitsuba 3).
     #[arg(long, help_heading = "Integrator")]
     pub envmap_cosine: Option<String>,
     /// How a point on a triangle-mesh emitter is sampled (up to 8 triangles: rectangles,

@@ -265,9 +265,18 @@ impl NormalTables {
                 let weighted: Vec<f64> = bound.iter().zip(&grid.mass).map(|(c, m)| c * m).collect();
                 let z = weighted.iter().sum::<f64>() / total;
                 let w32: Vec<f32> = weighted.iter().map(|&x| x as f32).collect();
+                // A block whose weight rounds to 0 in f32 is never chosen:
+                // its density is 0 too.
                 let ratio = bound
                     .iter()
-                    .map(|&c| if z > 0.0 { (c / z) as f32 } else { 0.0 })
+                    .zip(&w32)
+                    .map(|(&c, &w)| {
+                        if z > 0.0 && w > 0.0 {
+                            (c / z) as f32
+                        } else {
+                            0.0
+                        }
+                    })
                     .collect();
                 NormalTable {
                     choice: Distribution1D::new(&w32),
