@@ -67,6 +67,11 @@ pub struct IntegratorArgs {
     /// --mis-compensation off too, as Mitsuba 3).
     #[arg(long, help_heading = "Integrator")]
     pub envmap_cosine: Option<String>,
+    /// Shadow rays at thin dielectric sheets (window panes): on (default;
+    /// they pass through, carrying the sheet's straight transmittance) or
+    /// off (a sheet blocks them, as in Mitsuba 3).
+    #[arg(long, help_heading = "Integrator")]
+    pub sheet_shadows: Option<String>,
     /// How a point on a triangle-mesh emitter is sampled (up to 8 triangles: rectangles,
     /// quads): auto (default; by solid angle where the light subtends at
     /// least 0.2 sr, by area elsewhere), solid-angle (wherever it is well
@@ -139,6 +144,7 @@ impl IntegratorArgs {
         push("light_samples", self.light_samples.clone());
         push("mis_compensation", self.mis_compensation.clone());
         push("envmap_cosine", self.envmap_cosine.clone());
+        push("sheet_shadows", self.sheet_shadows.clone());
         push(
             "emitter_samples",
             self.emitter_samples.map(|x| x.to_string()),

@@ -444,6 +444,106 @@ fn envmap_tables_agree_with_the_map_alone_and_lower_the_variance() {
     }
 }
 
+/// A floor lit by a sphere light through a horizontal window pane
+/// (`thindielectric`) that covers half of it, and by a point light beside;
+/// `max_depth` segments.
+fn pane_scene(max_depth: u32) -> LoadedScene {
+    let xml = format!(
+        r#"<scene version="3.0.0">
+    <integrator type="path"><integer name="max_depth" value="{max_depth}"/></integrator>
+    <sensor type="perspective">
+        <float name="fov" value="50"/>
+        <transform name="to_world">
+            <lookat origin="0, 3, 3" target="0, 0, 0" up="0, 1, 0"/>
+        </transform>
+        <sampler type="independent"><integer name="sample_count" value="16"/></sampler>
+        <film type="hdrfilm">
+            <integer name="width" value="32"/>
+            <integer name="height" value="32"/>
+            <rfilter type="box"/>
+        </film>
+    </sensor>
+    <shape type="rectangle">
+        <transform name="to_world"><scale value="3"/><rotate x="1" angle="-90"/></transform>
+        <bsdf type="diffuse"><rgb name="reflectance" value="0.6"/></bsdf>
+    </shape>
+    <shape type="rectangle">
+        <transform name="to_world">
+            <scale x="1.5" y="3"/><rotate x="1" angle="-90"/><translate x="-1.5" y="1"/>
+        </transform>
+        <bsdf type="thindielectric"/>
+    </shape>
+    <shape type="sphere">
+        <point name="center" x="-0.5" y="2.5" z="0"/>
+        <float name="radius" value="0.5"/>
+        <emitter type="area"><rgb name="radiance" value="6"/></emitter>
+    </shape>
+    <emitter type="point"><point name="position" x="2" y="2" z="1"/>
+        <rgb name="intensity" value="2"/></emitter>
+</scene>"#
+    );
+    load_scene_str(&xml, "pane.xml".as_ref(), &LoadOptions::default()).unwrap()
+}
+
+#[test]
+fn a_pane_passes_its_straight_transmittance_to_shadow_rays() {
+    use glam::Vec3;
+    use quasar::geometry::Ray;
+    let s = pane_scene(6);
+    // Up through the pane at normal incidence: T = 1 − 2R / (1 + R), R the
+    // Fresnel reflectance of bk7 (1.5046) in air (1.000277).
+    let eta = 1.5046f64 / 1.000277;
+    let r = ((eta - 1.0) / (eta + 1.0)).powi(2);
+    let want = (1.0 - 2.0 * r / (1.0 + r)) as f32;
+    let up = Ray {
+        o: Vec3::new(-1.0, 0.01, 0.3),
+        d: Vec3::new(0.0, 2.0, 0.0),
+        t_max: 1.0,
+    };
+    let t = s.scene.transmittance(&up, 1);
+    assert!(
+        (t - Vec3::splat(want)).abs().max_element() < 1e-5,
+        "{t} vs {want}"
+    );
+    assert_eq!(
+        s.scene.transmittance(&up, 0),
+        Vec3::ZERO,
+        "no sheet allowed"
+    );
+    // Beside the pane nothing is in the way; into the floor, it is opaque.
+    let beside = Ray {
+        o: Vec3::new(1.0, 0.01, 0.3),
+        ..up
+    };
+    assert_eq!(s.scene.transmittance(&beside, 1), Vec3::ONE);
+    let down = Ray {
+        o: Vec3::new(-1.0, 1.5, 0.3),
+        d: Vec3::new(0.0, -2.0, 0.0),
+        t_max: 1.0,
+    };
+    assert_eq!(s.scene.transmittance(&down, 5), Vec3::ZERO);
+}
+
+#[test]
+fn shadow_rays_through_panes_agree_with_stopping_there_and_lower_the_variance() {
+    // max_depth 3: a shadow ray may cross the pane only where a path
+    // through it could still reach the light: from a floor point seen
+    // directly (camera → floor → pane → light), not from one seen through
+    // the pane (camera → pane → floor → pane → light is 4 segments), so
+    // the variance hardly changes there, and a crossing allowed one
+    // segment too deep would add light the other estimator does not have.
+    for (depth, least) in [(3, 0.9), (6, 1.5)] {
+        for mis in ["power", "off"] {
+            let mut s = pane_scene(depth);
+            let set = |v| [("sheet_shadows", v), ("mis", mis)];
+            let blocked = render_with(&mut s, "path", &set("false"), 11);
+            let through = render_with(&mut s, "path", &set("true"), 12);
+            let what = format!("max_depth {depth}, mis {mis}: shadow rays through the pane");
+            assert_agree_and_lower(&through, &blocked, &what, least);
+        }
+    }
+}
+
 /// The floor and sphere under three sphere lights of different sizes.
 fn area_lights_scene() -> LoadedScene {
     let lights = r#"<shape type="sphere">

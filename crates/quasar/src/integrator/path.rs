@@ -15,6 +15,7 @@
 //! | `light_sampler` | string | `skip-constant` (default; as `uniform`, but a constant environment is left to BSDF sampling), `uniform` (Mitsuba 3's) or `power`: how NEE picks a light ([`LightSampler`]) |
 //! | `mis_compensation` | boolean | true: environment maps are light-sampled by their luminance above the mean, leaving the rest to BSDF sampling (Karlík et al. 2019, [`crate::scene::light::EnvironmentMap`]); false: by their full luminance (Mitsuba 3) |
 //! | `envmap_cosine` | boolean | true: at reflecting surfaces, an environment map's light samples follow the map times the cosine to the surface normal (tables for the four largest planes and for cells of normals, [`crate::scene::light::normal_tables`], where the map gains from them); false: the map alone (Mitsuba 3) |
+//! | `sheet_shadows` | boolean | true: shadow rays pass through thin dielectric sheets (`thindielectric`), carrying their straight transmittance, and a BSDF sample through a sheet keeps the MIS state of the vertex before it ([`crate::scene::Scene::transmittance`]); false: a sheet blocks shadow rays, as in Mitsuba 3 |
 //! | `light_samples` | string | `auto` (default), `all` or `one`: whether NEE takes a sample of every light at each vertex or chooses one ([`LightSamples`]) |
 //! | `delta_lights` | string | `auto` (default), `all` or `choose`: whether NEE takes every point, spot and directional light at each vertex, apart from the light it picks ([`DeltaLights`]) |
 //! | `wavefront` | boolean | true: a tile's paths in lockstep, common shading eight lanes wide ([`super::wavefront`]; the same image bit for bit), where the scene has a diffuse or smooth plastic surface (else path by path); false: path by path |
@@ -80,6 +81,10 @@ pub struct PathIntegrator {
     /// luminance alone, as Mitsuba 3. Off with `mis_compensation` off
     /// (whose light densities cover every direction).
     pub envmap_cosine: bool,
+    /// Shadow rays pass through thin dielectric sheets with their straight
+    /// transmittance ([`crate::scene::Scene::transmittance`]); false: sheets
+    /// block them, as in Mitsuba 3.
+    pub sheet_shadows: bool,
     /// Render a tile's paths in lockstep ([`super::wavefront`]) where the
     /// render loop can (splatting, not adaptive); the image is the same.
     pub wavefront: bool,
@@ -101,6 +106,7 @@ impl Default for PathIntegrator {
             light_samples: LightSamples::Auto,
             mis_compensation: true,
             envmap_cosine: true,
+            sheet_shadows: true,
             wavefront: true,
         }
     }
@@ -525,12 +531,27 @@ impl Tracer<'_, '_, '_> {
         l: &mut Vec3,
     ) {
         let wi = its.hit.shading.to_local(wi_world);
+        let sheets = self.max_sheets(st);
         if let Some(diffuse) = self.scene.diffuse_bsdf(its.shape) {
-            return self.delta_lights_with(diffuse, its, wi, st.beta, st.split, l);
+            return self.delta_lights_with(diffuse, its, wi, (st.beta, sheets), st.split, l);
         }
         let shape = &self.scene.shapes[its.shape as usize];
         let bsdf = self.scene.bsdfs[shape.bsdf as usize].as_ref();
-        self.delta_lights_with(bsdf, its, wi, st.beta, st.split, l)
+        self.delta_lights_with(bsdf, its, wi, (st.beta, sheets), st.split, l)
+    }
+
+    /// How many thin dielectric sheets a shadow ray from the vertex that
+    /// `st` reached may cross ([`Scene::transmittance`]): as many as a
+    /// BSDF-sampled path through them could before `max_depth` (the k-th
+    /// sheet scatters where `depth + k + 1 < max_depth`); 0 where shadow
+    /// rays stop at sheets.
+    #[inline]
+    pub(crate) fn max_sheets(&self, st: &PathState) -> u32 {
+        if self.it.sheet_shadows {
+            self.max_depth.saturating_sub(st.depth.saturating_add(2))
+        } else {
+            0
+        }
     }
 
     /// Each delta light's sample at `its` (local direction `wi`), with
@@ -540,7 +561,7 @@ impl Tracer<'_, '_, '_> {
         bsdf: &B,
         its: &crate::scene::Intersection,
         wi: Vec3,
-        beta: Vec3,
+        (beta, sheets): (Vec3, u32),
         split: f32,
         l: &mut Vec3,
     ) {
@@ -549,7 +570,8 @@ impl Tracer<'_, '_, '_> {
         for &li in &self.scene.delta_lights {
             let light = (li as usize, 1.0);
             let u = glam::Vec2::ZERO;
-            self.light_sample_with(bsdf, its, wi, light, NO_TABLE, u, beta, split, l);
+            let at = (NO_TABLE, sheets);
+            self.light_sample_with(bsdf, its, wi, light, at, u, beta, split, l);
         }
     }
 
@@ -565,7 +587,7 @@ impl Tracer<'_, '_, '_> {
         its: &crate::scene::Intersection,
         wi: Vec3,
         (li, pmf): (usize, f32),
-        env_table: u16,
+        (env_table, max_sheets): (u16, u32),
         u: glam::Vec2,
         beta: Vec3,
         split: f32,
@@ -596,14 +618,15 @@ impl Tracer<'_, '_, '_> {
         }
         let shadow = ls.shadow_ray(hit.p, hit.n);
         self.counters.rays += 1;
-        if !scene.occluded(&shadow) {
+        let tr = scene.transmittance(&shadow, max_sheets);
+        if tr != Vec3::ZERO {
             let light_pdf = pmf * ls.pdf;
             let w = if ls.delta {
                 1.0
             } else {
                 it.mis.light_weight(light_pdf, bsdf_pdf)
             };
-            *l += beta * f * ls.radiance * (w * split / light_pdf);
+            *l += beta * f * ls.radiance * (w * split / light_pdf) * tr;
         }
     }
 
@@ -641,8 +664,9 @@ impl Tracer<'_, '_, '_> {
         // then the light picked from the others.
         let every = it.nee && !bsdf.is_delta() && it.every_light(scene);
         let env_table = it.env_table(scene, self.lights, its, wi_world);
+        let sheets = self.max_sheets(st);
         if it.nee && !bsdf.is_delta() && (every || it.delta_lights_apart(scene)) {
-            self.delta_lights_with(bsdf, its, wi, beta, split, l);
+            self.delta_lights_with(bsdf, its, wi, (beta, sheets), split, l);
         }
         if it.nee && !bsdf.is_delta() {
             if every {
@@ -653,7 +677,7 @@ impl Tracer<'_, '_, '_> {
                         its,
                         wi,
                         light,
-                        env_table,
+                        (env_table, sheets),
                         u_light_point,
                         beta,
                         split,
@@ -666,7 +690,7 @@ impl Tracer<'_, '_, '_> {
                     its,
                     wi,
                     chosen,
-                    env_table,
+                    (env_table, sheets),
                     u_light_point,
                     beta,
                     split,
@@ -689,6 +713,15 @@ impl Tracer<'_, '_, '_> {
             prev_p: hit.p,
             prev_table: env_table,
         };
+        // Straight through a sheet whose shadow rays carry light: the path
+        // goes on as the vertex before it left (its MIS state), since that
+        // vertex's light samples reached what lies beyond the sheet too.
+        if it.sheet_shadows && bs.delta && bs.wo == -wi && scene.is_sheet(its.shape) {
+            next.prev_delta = st.prev_delta;
+            next.prev_pdf = st.prev_pdf;
+            next.prev_p = st.prev_p;
+            next.prev_table = st.prev_table;
+        }
         let ray = spawn_ray(hit.p, hit.n, wo_world);
 
         // Russian roulette (unbiased: survivors are reweighted by 1/q).

@@ -232,6 +232,11 @@ mod x86 {
         /// Environment maps sample from their tables by the receiver's
         /// plane or normal (`PathIntegrator::uses_env_tables`).
         env_tables: bool,
+        /// Shadow rays cross thin dielectric sheets
+        /// (`PathIntegrator::sheet_shadows`), as many as a path could
+        /// before `max_depth` (`u32::MAX`: unlimited).
+        sheet_shadows: bool,
+        max_depth: u32,
         /// Delta lights are sampled apart (by the scalar code, when the
         /// vertex is admitted: `Tracer::delta_lights_at`); the light
         /// sample is then chosen among the others.
@@ -419,6 +424,8 @@ mod x86 {
                 rr_depth: it.rr_depth,
                 light_sampler: it.light_sampler,
                 env_tables: it.uses_env_tables(),
+                sheet_shadows: it.sheet_shadows,
+                max_depth: u32::try_from(it.max_depth).unwrap_or(u32::MAX),
                 delta_apart: it.delta_lights_apart(scene),
                 radiance_threshold: it.radiance_threshold,
                 blocks,
@@ -636,8 +643,16 @@ mod x86 {
                             },
                         };
                         counters.rays += 1;
-                        if !scene.occluded(&shadow) {
-                            lane.l += get(&out.contrib);
+                        // `Tracer::max_sheets` of the lane's vertex.
+                        let sheets = if self.sheet_shadows {
+                            self.max_depth
+                                .saturating_sub(lane.st.depth.saturating_add(2))
+                        } else {
+                            0
+                        };
+                        let tr = scene.transmittance(&shadow, sheets);
+                        if tr != Vec3::ZERO {
+                            lane.l += get(&out.contrib) * tr;
                         }
                     }
                     if out.alive >> j & 1 != 0 {

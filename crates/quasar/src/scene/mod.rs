@@ -106,6 +106,14 @@ pub struct Scene {
     /// samples by its normal's cell, [`NO_ENV_TABLE`] where the map alone
     /// ([`Scene::env_table`]).
     env_table: Vec<u8>,
+    /// Per shape: its BSDF lets light through undeviated
+    /// ([`Bsdf::straight_transmittance`]); and whether any shape's does.
+    sheet: Vec<bool>,
+    has_sheets: bool,
+    /// The sheets' bounding boxes, padded: a shadow ray that meets none of
+    /// them was stopped by an opaque surface, with no closest-hit query to
+    /// tell.
+    sheet_boxes: Vec<Aabb>,
     prim_count: usize,
     bounds: Aabb,
 }
@@ -255,6 +263,30 @@ impl Scene {
                 b.as_diffuse().cloned()
             })
             .collect();
+        let sheet: Vec<bool> = shapes
+            .iter()
+            .map(|sh| {
+                bsdfs.get(sh.bsdf as usize).is_some_and(|b| {
+                    b.straight_transmittance(&bsdf::BsdfContext::default(), 1.0)
+                        .is_some()
+                })
+            })
+            .collect();
+        let has_sheets = sheet.contains(&true);
+        let sheet_boxes = shapes
+            .iter()
+            .zip(&sheet)
+            .filter(|(_, &is)| is)
+            .map(|(sh, _)| {
+                let b = (0..sh.primitive_count())
+                    .fold(Aabb::EMPTY, |b, i| b.union(sh.primitive_bounds(i)));
+                let pad = Vec3::splat(1e-4) + b.extent() * 1e-3;
+                Aabb {
+                    min: b.min - pad,
+                    max: b.max + pad,
+                }
+            })
+            .collect();
         let mut scene = Scene {
             shapes,
             bsdfs,
@@ -272,6 +304,9 @@ impl Scene {
             uv_needed,
             diffuse,
             env_table,
+            sheet,
+            has_sheets,
+            sheet_boxes,
             prim_count,
             bounds,
         };
@@ -472,6 +507,74 @@ impl Scene {
         self.bvh.occluded(ray, &shear, |leaf, t_max| {
             self.analytic_closest(leaf, ray, &shear, t_max).is_some()
         })
+    }
+
+    /// Whether shape `s` lets light through undeviated (a thin dielectric
+    /// sheet, [`Bsdf::straight_transmittance`]).
+    #[inline]
+    pub fn is_sheet(&self, s: u32) -> bool {
+        self.sheet[s as usize]
+    }
+
+    /// The fraction of light that reaches the end of the shadow ray `ray`
+    /// from its origin: 1 where nothing is in the way, 0 where an opaque
+    /// surface is; through thin dielectric sheets (at most
+    /// `max_sheets` of them), the product of their straight transmittances,
+    /// the light that the path tracer's BSDF samples would carry through
+    /// them undeviated (next-event estimation through window panes). In a
+    /// scene without sheets, [`Scene::occluded`] alone.
+    pub fn transmittance(&self, ray: &Ray, max_sheets: u32) -> Vec3 {
+        if !self.occluded(ray) {
+            return Vec3::ONE;
+        }
+        if !self.has_sheets || max_sheets == 0 {
+            return Vec3::ZERO;
+        }
+        let inv_d = ray.d.recip();
+        if !self
+            .sheet_boxes
+            .iter()
+            .any(|b| b.hit(ray.o, inv_d, ray.t_max).is_some())
+        {
+            return Vec3::ZERO;
+        }
+        let end = ray.t_max.is_finite().then(|| ray.o + ray.d * ray.t_max);
+        let (mut ray, mut t, mut crossed) = (*ray, Vec3::ONE, 0u32);
+        loop {
+            let Some(its) = self.intersect_shading(&ray) else {
+                return t;
+            };
+            if !self.sheet[its.shape as usize] || crossed >= max_sheets {
+                return Vec3::ZERO;
+            }
+            let shape = &self.shapes[its.shape as usize];
+            let ctx = bsdf::BsdfContext {
+                uv: its.hit.uv,
+                ..Default::default()
+            };
+            let cos = ray.d.normalize().dot(its.hit.shading.n);
+            let Some(tr) = self.bsdfs[shape.bsdf as usize].straight_transmittance(&ctx, cos) else {
+                return Vec3::ZERO;
+            };
+            t *= tr;
+            crossed += 1;
+            if t == Vec3::ZERO {
+                return t;
+            }
+            let o = crate::geometry::ray::offset_origin(its.hit.p, its.hit.n, ray.d);
+            ray = match end {
+                Some(end) => Ray {
+                    o,
+                    d: end - o,
+                    t_max: 1.0,
+                },
+                None => Ray {
+                    o,
+                    d: ray.d,
+                    t_max: f32::INFINITY,
+                },
+            };
+        }
     }
 
     /// The wide BVH (for statistics: node count, fill, memory).

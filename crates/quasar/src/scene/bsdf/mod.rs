@@ -130,6 +130,15 @@ pub trait Bsdf: Send + Sync + std::fmt::Debug {
     fn reflects_only(&self) -> bool {
         false
     }
+    /// For a sheet that lets light through undeviated (`thindielectric`):
+    /// the fraction of the radiance crossing it along a direction at
+    /// `cos_i` to its normal, its straight transmission lobe's weight
+    /// times that lobe's probability, which a shadow ray may carry through
+    /// it ([`crate::scene::Scene::transmittance`]). None for every other
+    /// BSDF: a shadow ray stops there.
+    fn straight_transmittance(&self, _ctx: &BsdfContext, _cos_i: f32) -> Option<Vec3> {
+        None
+    }
 }
 
 /// Mirror reflection about +z.

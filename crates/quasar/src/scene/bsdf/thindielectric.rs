@@ -89,6 +89,11 @@ impl Bsdf for ThinDielectric {
         true
     }
 
+    fn straight_transmittance(&self, ctx: &BsdfContext, cos_i: f32) -> Option<Vec3> {
+        // `sample`'s transmission: weight T over probability 1 − R'.
+        Some(self.specular_transmittance.eval(ctx.uv) * (1.0 - self.reflectance(cos_i)))
+    }
+
     fn albedo(&self, _: &BsdfContext) -> Vec3 {
         Vec3::ONE
     }
