@@ -27,13 +27,14 @@ better for Quasar). Mitsuba splats samples into neighbouring pixels, which lower
 its per-pixel variance (by about the ref_inflation factor, ~3 for the gaussian
 filter) without lowering that of block means; Quasar splats too by default
 (--filter-mode importance keeps its pixels independent). Hence the two relMSEs.
-Quasar's next-event estimation differs from Mitsuba's by default in five unbiased
+Quasar's next-event estimation differs from Mitsuba's by default in six unbiased
 ways (a constant environment left to BSDF sampling, delta lights taken at every
 vertex, every light sampled at each vertex in scenes of few lights, environment
 maps MIS-compensated and, at reflecting surfaces, sampled times the cosine to the
-normal); --quasar-args "--light-sampler uniform --delta-lights choose
---light-samples one --mis-compensation off" times Mitsuba's estimator instead
-(without MIS compensation the cosine tables are off too). JIT s is ~0 when Dr.Jit's
+normal, shadow rays through thin dielectric sheets); --quasar-args "--light-sampler
+uniform --delta-lights choose --light-samples one --mis-compensation off
+--sheet-shadows off" times Mitsuba's estimator instead (without MIS compensation
+the cosine tables are off too). JIT s is ~0 when Dr.Jit's
 on-disk kernel cache (~/.drjit) already holds the kernels ("disk cache").
 
 References. For each scene a high-spp Mitsuba render is made once and cached in
