@@ -134,16 +134,15 @@ fn the_default_is_uniform_without_a_constant_environment_and_bad_names_are_error
     assert!(err.contains("skip-constant, uniform or power"), "{err}");
 }
 
-/// A diffuse floor with a rough plastic sphere on it, `max_depth`
-/// segments, lit by `lights` (XML).
-fn floor_and_sphere(max_depth: u32, lights: &str, path: &std::path::Path) -> LoadedScene {
-    let xml = format!(
-        r#"<scene version="3.0.0">
-    <integrator type="path"><integer name="max_depth" value="{max_depth}"/></integrator>
+/// The path integrator of `max_depth` segments and a 32 × 32 camera of
+/// field of view `fov` at `origin` looking at `target` (XML).
+fn path_and_camera(max_depth: u32, fov: u32, origin: &str, target: &str) -> String {
+    format!(
+        r#"<integrator type="path"><integer name="max_depth" value="{max_depth}"/></integrator>
     <sensor type="perspective">
-        <float name="fov" value="45"/>
+        <float name="fov" value="{fov}"/>
         <transform name="to_world">
-            <lookat origin="0, 2.5, 4" target="0, 0.3, 0" up="0, 1, 0"/>
+            <lookat origin="{origin}" target="{target}" up="0, 1, 0"/>
         </transform>
         <sampler type="independent"><integer name="sample_count" value="16"/></sampler>
         <film type="hdrfilm">
@@ -151,7 +150,17 @@ fn floor_and_sphere(max_depth: u32, lights: &str, path: &std::path::Path) -> Loa
             <integer name="height" value="32"/>
             <rfilter type="box"/>
         </film>
-    </sensor>
+    </sensor>"#
+    )
+}
+
+/// A diffuse floor with a rough plastic sphere on it, `max_depth`
+/// segments, lit by `lights` (XML).
+fn floor_and_sphere(max_depth: u32, lights: &str, path: &std::path::Path) -> LoadedScene {
+    let head = path_and_camera(max_depth, 45, "0, 2.5, 4", "0, 0.3, 0");
+    let xml = format!(
+        r#"<scene version="3.0.0">
+    {head}
     <shape type="rectangle">
         <transform name="to_world"><scale value="4"/><rotate x="1" angle="-90"/></transform>
         <bsdf type="diffuse"><rgb name="reflectance" value="0.6"/></bsdf>
@@ -448,21 +457,10 @@ fn envmap_tables_agree_with_the_map_alone_and_lower_the_variance() {
 /// (`thindielectric`) that covers half of it, and by a point light beside;
 /// `max_depth` segments.
 fn pane_scene(max_depth: u32) -> LoadedScene {
+    let head = path_and_camera(max_depth, 50, "0, 3, 3", "0, 0, 0");
     let xml = format!(
         r#"<scene version="3.0.0">
-    <integrator type="path"><integer name="max_depth" value="{max_depth}"/></integrator>
-    <sensor type="perspective">
-        <float name="fov" value="50"/>
-        <transform name="to_world">
-            <lookat origin="0, 3, 3" target="0, 0, 0" up="0, 1, 0"/>
-        </transform>
-        <sampler type="independent"><integer name="sample_count" value="16"/></sampler>
-        <film type="hdrfilm">
-            <integer name="width" value="32"/>
-            <integer name="height" value="32"/>
-            <rfilter type="box"/>
-        </film>
-    </sensor>
+    {head}
     <shape type="rectangle">
         <transform name="to_world"><scale value="3"/><rotate x="1" angle="-90"/></transform>
         <bsdf type="diffuse"><rgb name="reflectance" value="0.6"/></bsdf>
