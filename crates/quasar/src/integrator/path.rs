@@ -249,6 +249,29 @@ pub(crate) fn env_table_at(
     }
 }
 
+/// What a vertex's light samples need besides the light: the table its
+/// environment-map samples come from ([`Scene::env_table`]) and how many
+/// thin dielectric sheets its shadow rays may cross ([`max_sheets`]).
+#[derive(Clone, Copy)]
+pub(crate) struct VertexLights {
+    pub(crate) env_table: u16,
+    pub(crate) max_sheets: u32,
+}
+
+/// How many thin dielectric sheets a shadow ray from a vertex reached at
+/// `depth` may cross ([`Scene::transmittance`]): as many as a BSDF-sampled
+/// path through them could before `max_depth` (`u32::MAX`: unlimited; the
+/// k-th sheet scatters where `depth + k + 1 < max_depth`); 0 where shadow
+/// rays stop at sheets (`enabled` false).
+#[inline]
+pub(crate) fn max_sheets(enabled: bool, max_depth: u32, depth: u32) -> u32 {
+    if enabled {
+        max_depth.saturating_sub(depth.saturating_add(2))
+    } else {
+        0
+    }
+}
+
 impl PathIntegrator {
     /// The table of environment-map light samples at the vertex `its`
     /// seen from `wi_world` ([`Scene::env_table`]), where this
@@ -531,37 +554,30 @@ impl Tracer<'_, '_, '_> {
         l: &mut Vec3,
     ) {
         let wi = its.hit.shading.to_local(wi_world);
-        let sheets = self.max_sheets(st);
+        // Delta lights read no environment-map table.
+        let at = VertexLights {
+            env_table: NO_TABLE,
+            max_sheets: max_sheets(self.it.sheet_shadows, self.max_depth, st.depth),
+        };
         if let Some(diffuse) = self.scene.diffuse_bsdf(its.shape) {
-            return self.delta_lights_with(diffuse, its, wi, (st.beta, sheets), st.split, l);
+            return self.delta_lights_with(diffuse, its, wi, at, st.beta, st.split, l);
         }
         let shape = &self.scene.shapes[its.shape as usize];
         let bsdf = self.scene.bsdfs[shape.bsdf as usize].as_ref();
-        self.delta_lights_with(bsdf, its, wi, (st.beta, sheets), st.split, l)
+        self.delta_lights_with(bsdf, its, wi, at, st.beta, st.split, l)
     }
 
-    /// How many thin dielectric sheets a shadow ray from the vertex that
-    /// `st` reached may cross ([`Scene::transmittance`]): as many as a
-    /// BSDF-sampled path through them could before `max_depth` (the k-th
-    /// sheet scatters where `depth + k + 1 < max_depth`); 0 where shadow
-    /// rays stop at sheets.
-    #[inline]
-    pub(crate) fn max_sheets(&self, st: &PathState) -> u32 {
-        if self.it.sheet_shadows {
-            self.max_depth.saturating_sub(st.depth.saturating_add(2))
-        } else {
-            0
-        }
-    }
-
-    /// Each delta light's sample at `its` (local direction `wi`), with
-    /// throughput `beta` and branch weight `split`, added to `l`.
+    /// Each delta light's sample at `its` (local direction `wi`, the
+    /// vertex's `at`), with throughput `beta` and branch weight `split`,
+    /// added to `l`.
+    #[allow(clippy::too_many_arguments)]
     fn delta_lights_with<B: Bsdf + ?Sized>(
         &mut self,
         bsdf: &B,
         its: &crate::scene::Intersection,
         wi: Vec3,
-        (beta, sheets): (Vec3, u32),
+        at: VertexLights,
+        beta: Vec3,
         split: f32,
         l: &mut Vec3,
     ) {
@@ -570,14 +586,13 @@ impl Tracer<'_, '_, '_> {
         for &li in &self.scene.delta_lights {
             let light = (li as usize, 1.0);
             let u = glam::Vec2::ZERO;
-            let at = (NO_TABLE, sheets);
             self.light_sample_with(bsdf, its, wi, light, at, u, beta, split, l);
         }
     }
 
     /// The next-event estimate of light `li` (chosen with probability
-    /// `pmf`) at `its` (local direction `wi`) from the sample `u` (an
-    /// environment map's from its table `env_table`), with
+    /// `pmf`) at `its` (local direction `wi`, the vertex's `at`) from the
+    /// sample `u`, with
     /// throughput `beta` and branch weight `split`, added to `l`.
     #[allow(clippy::too_many_arguments)]
     #[inline]
@@ -587,7 +602,7 @@ impl Tracer<'_, '_, '_> {
         its: &crate::scene::Intersection,
         wi: Vec3,
         (li, pmf): (usize, f32),
-        (env_table, max_sheets): (u16, u32),
+        at: VertexLights,
         u: glam::Vec2,
         beta: Vec3,
         split: f32,
@@ -597,9 +612,9 @@ impl Tracer<'_, '_, '_> {
         let light = &scene.lights[li];
         let ls = match (light.as_area(), light.as_envmap()) {
             (Some(area), _) => area.sample_li(self.lights, hit.p, u),
-            (None, Some(env)) if env_table != NO_TABLE => env
+            (None, Some(env)) if at.env_table != NO_TABLE => env
                 .for_context(self.lights)
-                .table(env_table)
+                .table(at.env_table)
                 .sample_li(self.lights, hit.p, u),
             _ => light.sample_li(self.lights, hit.p, u),
         };
@@ -618,7 +633,7 @@ impl Tracer<'_, '_, '_> {
         }
         let shadow = ls.shadow_ray(hit.p, hit.n);
         self.counters.rays += 1;
-        let tr = scene.transmittance(&shadow, max_sheets);
+        let tr = scene.transmittance(&shadow, at.max_sheets);
         if tr != Vec3::ZERO {
             let light_pdf = pmf * ls.pdf;
             let w = if ls.delta {
@@ -663,39 +678,21 @@ impl Tracer<'_, '_, '_> {
         // apart (no random numbers: the bounce's dimensions are the same),
         // then the light picked from the others.
         let every = it.nee && !bsdf.is_delta() && it.every_light(scene);
-        let env_table = it.env_table(scene, self.lights, its, wi_world);
-        let sheets = self.max_sheets(st);
+        let at = VertexLights {
+            env_table: it.env_table(scene, self.lights, its, wi_world),
+            max_sheets: max_sheets(it.sheet_shadows, self.max_depth, st.depth),
+        };
         if it.nee && !bsdf.is_delta() && (every || it.delta_lights_apart(scene)) {
-            self.delta_lights_with(bsdf, its, wi, (beta, sheets), split, l);
+            self.delta_lights_with(bsdf, its, wi, at, beta, split, l);
         }
         if it.nee && !bsdf.is_delta() {
             if every {
                 for li in dist.every_light() {
                     let light = (li, 1.0);
-                    self.light_sample_with(
-                        bsdf,
-                        its,
-                        wi,
-                        light,
-                        (env_table, sheets),
-                        u_light_point,
-                        beta,
-                        split,
-                        l,
-                    );
+                    self.light_sample_with(bsdf, its, wi, light, at, u_light_point, beta, split, l);
                 }
             } else if let Some(chosen) = dist.sample(u_light) {
-                self.light_sample_with(
-                    bsdf,
-                    its,
-                    wi,
-                    chosen,
-                    (env_table, sheets),
-                    u_light_point,
-                    beta,
-                    split,
-                    l,
-                );
+                self.light_sample_with(bsdf, its, wi, chosen, at, u_light_point, beta, split, l);
             }
         }
 
@@ -711,7 +708,7 @@ impl Tracer<'_, '_, '_> {
             prev_delta: bs.delta,
             prev_pdf: bs.pdf,
             prev_p: hit.p,
-            prev_table: env_table,
+            prev_table: at.env_table,
         };
         // Straight through a sheet whose shadow rays carry light: the path
         // goes on as the vertex before it left (its MIS state), since that

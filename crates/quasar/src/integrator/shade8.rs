@@ -84,7 +84,7 @@ mod x86 {
     use crate::geometry::{Ray, ShapeGeometry};
     use crate::integrator::hemisphere::Hemisphere;
     use crate::integrator::mis::Mis;
-    use crate::integrator::path::{env_table_at, PathState};
+    use crate::integrator::path::{env_table_at, max_sheets, PathState};
     use crate::integrator::roulette::RussianRoulette;
     use crate::sampling::dims;
     use crate::scene::bsdf::Diffuse;
@@ -643,13 +643,7 @@ mod x86 {
                             },
                         };
                         counters.rays += 1;
-                        // `Tracer::max_sheets` of the lane's vertex.
-                        let sheets = if self.sheet_shadows {
-                            self.max_depth
-                                .saturating_sub(lane.st.depth.saturating_add(2))
-                        } else {
-                            0
-                        };
+                        let sheets = max_sheets(self.sheet_shadows, self.max_depth, lane.st.depth);
                         let tr = scene.transmittance(&shadow, sheets);
                         if tr != Vec3::ZERO {
                             lane.l += get(&out.contrib) * tr;

@@ -107,12 +107,11 @@ pub struct Scene {
     /// ([`Scene::env_table`]).
     env_table: Vec<u8>,
     /// Per shape: its BSDF lets light through undeviated
-    /// ([`Bsdf::straight_transmittance`]); and whether any shape's does.
+    /// ([`Bsdf::straight_transmittance`]).
     sheet: Vec<bool>,
-    has_sheets: bool,
-    /// The sheets' bounding boxes, padded: a shadow ray that meets none of
-    /// them was stopped by an opaque surface, with no closest-hit query to
-    /// tell.
+    /// The sheets' bounding boxes, padded (none: the scene has no sheet):
+    /// a stopped shadow ray that meets none of them was stopped by an
+    /// opaque surface, with no closest-hit query to tell.
     sheet_boxes: Vec<Aabb>,
     prim_count: usize,
     bounds: Aabb,
@@ -272,7 +271,6 @@ impl Scene {
                 })
             })
             .collect();
-        let has_sheets = sheet.contains(&true);
         let sheet_boxes = shapes
             .iter()
             .zip(&sheet)
@@ -305,7 +303,6 @@ impl Scene {
             diffuse,
             env_table,
             sheet,
-            has_sheets,
             sheet_boxes,
             prim_count,
             bounds,
@@ -527,7 +524,7 @@ impl Scene {
         if !self.occluded(ray) {
             return Vec3::ONE;
         }
-        if !self.has_sheets || max_sheets == 0 {
+        if self.sheet_boxes.is_empty() || max_sheets == 0 {
             return Vec3::ZERO;
         }
         let inv_d = ray.d.recip();

@@ -806,8 +806,7 @@ impl Light for EnvironmentMap {
     }
 
     fn sample_li(&self, ctx: &LightContext, r: Vec3, u: Vec2) -> Option<LightSample> {
-        let env = self.for_context(ctx);
-        env.sample_li_cell(ctx, r, env.distribution.sample(u))
+        self.for_context(ctx).table(NO_TABLE).sample_li(ctx, r, u)
     }
 
     fn pdf_li(&self, ctx: &LightContext, _: Vec3, p: Vec3, _: Vec3) -> f32 {

@@ -122,8 +122,8 @@ pub struct BlockGrid {
     bw: usize,
     col0: Vec<usize>,
     row0: Vec<usize>,
-    /// Per block: its patches' sampling weights (row-major) and size.
-    weights: Vec<(Vec<f32>, usize, usize)>,
+    /// Per block: its patches' sampling weights (row-major) and width.
+    weights: Vec<(Vec<f32>, usize)>,
     /// Per block: the sum of its sampling weights, of its full luminance
     /// weights, its centre direction (world) and angular radius.
     mass: Vec<f64>,
@@ -168,7 +168,7 @@ impl BlockGrid {
                 let w = cells(weights);
                 grid.mass.push(w.iter().map(|&x| x as f64).sum());
                 grid.full.push(cells(full).iter().map(|&x| x as f64).sum());
-                grid.weights.push((w, i1 - i0, j1 - j0));
+                grid.weights.push((w, i1 - i0));
                 let phi = |i: usize| 2.0 * pi * (i as f64 + 0.5) / wf;
                 let (phi0, phi1) = (phi(i0), phi(i1));
                 let (th0, th1) = (pi * j0 as f64 / rf, pi * j1 as f64 / rf);
@@ -287,7 +287,7 @@ impl NormalTables {
         let blocks = grid
             .weights
             .iter()
-            .map(|(w, bw, _)| (Distribution1D::new(w), *bw as u32))
+            .map(|(w, bw)| (Distribution1D::new(w), *bw as u32))
             .collect();
         Some(NormalTables {
             bw,
