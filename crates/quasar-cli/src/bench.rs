@@ -98,6 +98,11 @@ struct RaysArgs {
     /// (the fastest this CPU runs, as scenes use).
     #[arg(long, default_value = "auto", value_parser = ["auto", "4", "8"])]
     bvh_width: String,
+    /// Pairs of triangles that form a parallelogram (a scene's rectangles
+    /// and cube faces): on (default, as scenes use: one planar primitive)
+    /// or off (two triangles, as the Embree harness traces them).
+    #[arg(long, default_value = "on", value_parser = ["on", "off"])]
+    parallelograms: String,
     /// Print JSON.
     #[arg(long)]
     json: bool,
@@ -200,7 +205,7 @@ fn subdivide(positions: &[Vec3], indices: &[[u32; 3]]) -> (Vec<Vec3>, Vec<[u32; 
     (p, ix)
 }
 
-fn mesh_scene(mesh: TriangleMesh, width: BvhWidth) -> Scene {
+fn mesh_scene(mesh: TriangleMesh, width: BvhWidth, parallelograms: bool) -> Scene {
     let shape = Shape {
         geometry: ShapeGeometry::Mesh(mesh),
         flip_normals: false,
@@ -208,7 +213,7 @@ fn mesh_scene(mesh: TriangleMesh, width: BvhWidth) -> Scene {
         light: None,
         name: "mesh".into(),
     };
-    Scene::with_bvh_width(vec![shape], vec![], vec![], width)
+    Scene::with_accel(vec![shape], vec![], vec![], width, parallelograms)
 }
 
 /// Coherent rays from a pinhole looking at the bounds' centre, in 8×8
@@ -430,12 +435,17 @@ fn bench_rays(args: RaysArgs) -> Result<(), Failure> {
     for _ in 0..3 {
         let m = mesh.clone();
         let start = Instant::now();
-        let s = mesh_scene(m, width);
+        let s = mesh_scene(m, width, args.parallelograms == "on");
         build_ms = build_ms.min(start.elapsed().as_secs_f64() * 1e3);
         scene = Some(s);
     }
     let scene = scene.expect("built");
-    let triangles = scene.primitive_count();
+    // Triangles, not BVH primitives (a parallelogram is two).
+    let triangles = if scene.primitive_count() == 0 {
+        0
+    } else {
+        mesh.indices.len()
+    };
     if triangles == 0 {
         return Err(Failure::usage(format!(
             "{}: no triangles",

@@ -76,6 +76,11 @@ pub struct RenderArgs {
     /// Scene parameter NAME=VALUE (overrides <default>); repeatable.
     #[arg(short = 'D', value_parser = parse_define)]
     define: Vec<(String, String)>,
+    /// Pairs of mesh triangles that form a parallelogram (rectangles, cube
+    /// faces, quads): on (default; intersected as one planar primitive) or
+    /// off (two triangles, each with the watertight test).
+    #[arg(long, value_name = "on|off", value_parser = parse_on_off)]
+    parallelograms: Option<bool>,
     /// Print `spp,seconds,mse,relmse` against this reference image as the
     /// render progresses (samples are rendered in doubling chunks and merged
     /// exactly, so the final image equals a plain run).
@@ -315,6 +320,7 @@ pub fn render(args: RenderArgs) -> Result<(), Failure> {
     }
     let options = LoadOptions {
         defines: args.define.clone(),
+        triangles_only: args.parallelograms == Some(false),
     };
     let mut loaded = match &args.scene {
         Some(path) => load_scene_file(path, &options)?,
@@ -616,4 +622,13 @@ pub fn merge(args: MergeArgs) -> Result<(), Failure> {
         }
     );
     Ok(())
+}
+
+/// `on` or `off`.
+fn parse_on_off(s: &str) -> Result<bool, String> {
+    match s {
+        "on" => Ok(true),
+        "off" => Ok(false),
+        _ => Err(format!("expected on or off, not {s:?}")),
+    }
 }

@@ -523,6 +523,7 @@ fn study_scene(args: SceneArgs) -> Result<(), Failure> {
 
     let options = LoadOptions {
         defines: args.define.clone(),
+        ..Default::default()
     };
     let mut loaded = match &args.scene {
         Some(path) => load_scene_file(path, &options)?,

@@ -67,7 +67,12 @@ fn bunny_scene_subdivided(width: BvhWidth, times: u32) -> Option<Scene> {
         light: None,
         name: "sphere".into(),
     });
-    Some(Scene::with_bvh_width(shapes, vec![], vec![], width))
+    // Triangles only: midpoint subdivision makes a quarter of the
+    // triangles pairs that form parallelograms, which would leave the
+    // subdivided mesh below the prefetching threshold and test the
+    // parallelograms (`tests/parallelogram.rs` does) instead of the
+    // triangles.
+    Some(Scene::with_accel(shapes, vec![], vec![], width, false))
 }
 
 /// Rays from around the mesh's box: half aimed at a point of the box (so

@@ -32,7 +32,10 @@
 
 use super::aabb::Aabb;
 use super::bvh::{Bvh, SAH_DEPTH};
-use super::bvh_wide::{make_leaf_of, Leaf, EMPTY, LEAF, MAX_LEAF_PACKETS, SLAB_SCALE};
+use super::bvh_wide::{
+    make_leaf_of, Leaf, PrimKind, Quads, EMPTY, LEAF, MAX_LEAF_PACKETS, QUAD_HIT, SLAB_SCALE,
+};
+use super::parallelogram::{self, ParallelogramPacket};
 use super::ray::Ray;
 use super::simd::Lanes;
 use super::simd8::F8;
@@ -208,6 +211,21 @@ unsafe fn packet_pair(packets: &[TrianglePacket], p: usize, end: usize) -> [&Tri
     [packets.get_unchecked(p), second]
 }
 
+/// The parallelogram packets of packets `p` and `p + 1` of a leaf ending
+/// at `end` (empty packets where they hold none, or past the end).
+///
+/// # Safety
+/// `p < end`, both packets of the hierarchy `quads` belongs to.
+#[inline(always)]
+unsafe fn quad_pair(quads: &Quads, p: usize, end: usize) -> [&ParallelogramPacket; 2] {
+    let second = if p + 1 < end {
+        quads.packet(p + 1)
+    } else {
+        &ParallelogramPacket::EMPTY
+    };
+    [quads.packet(p), second]
+}
+
 /// # Safety
 /// `stack` must have room for `WIDTH - 1` more entries above `sp`.
 #[inline(always)]
@@ -335,7 +353,11 @@ impl Bvh8 {
     }
 
     /// Collapses a binary BVH, appending the leaves' slots to `slots`.
-    pub(crate) fn build(bvh: &Bvh, slots: &mut Vec<u32>, analytic: &impl Fn(u32) -> bool) -> Bvh8 {
+    pub(crate) fn build(
+        bvh: &Bvh,
+        slots: &mut Vec<u32>,
+        analytic: &impl Fn(u32) -> PrimKind,
+    ) -> Bvh8 {
         let mut w = Bvh8 {
             nodes: Vec::with_capacity(bvh.nodes.len() / 10 + 1),
             root: EMPTY,
@@ -354,7 +376,7 @@ impl Bvh8 {
         plan: &Collapse<WIDTH>,
         index: usize,
         slots: &mut Vec<u32>,
-        analytic: &impl Fn(u32) -> bool,
+        analytic: &impl Fn(u32) -> PrimKind,
     ) -> u32 {
         if plan.is_leaf(index) {
             return make_leaf_of(bvh, plan.prims(index), slots, analytic);
@@ -419,20 +441,22 @@ impl Bvh8 {
     /// leaves this hierarchy was built with (the slots of
     /// [`Bvh8::build`], in packets of four).
     #[target_feature(enable = "avx2,fma")]
-    pub(crate) unsafe fn closest_hit<F>(
+    pub(crate) unsafe fn closest_hit<S, F>(
         &self,
         ray: &Ray,
-        shear: &RayShear,
+        shear: S,
         packets: &[TrianglePacket],
+        quads: &Quads,
         analytic: F,
     ) -> Option<(usize, f32, Vec2)>
     where
+        S: Fn() -> RayShear,
         F: FnMut(Leaf, f32) -> Option<(usize, f32, Vec2)>,
     {
         if self.prefetch {
-            self.closest_hit_with::<true, F>(ray, shear, packets, analytic)
+            self.closest_hit_with::<true, S, F>(ray, shear, packets, quads, analytic)
         } else {
-            self.closest_hit_with::<false, F>(ray, shear, packets, analytic)
+            self.closest_hit_with::<false, S, F>(ray, shear, packets, quads, analytic)
         }
     }
 
@@ -442,21 +466,27 @@ impl Bvh8 {
     /// As for [`Bvh8::closest_hit`].
     #[target_feature(enable = "avx2,fma")]
     #[inline]
-    unsafe fn closest_hit_with<const PREFETCH: bool, F>(
+    unsafe fn closest_hit_with<const PREFETCH: bool, S, F>(
         &self,
         ray: &Ray,
-        shear: &RayShear,
+        shear: S,
         packets: &[TrianglePacket],
+        quads: &Quads,
         mut analytic: F,
     ) -> Option<(usize, f32, Vec2)>
     where
+        S: Fn() -> RayShear,
         F: FnMut(Leaf, f32) -> Option<(usize, f32, Vec2)>,
     {
         if self.root == EMPTY {
             return None;
         }
         let r = RayBoxes::new(ray);
-        let pray = PacketRay::<F8>::broadcast(shear);
+        // The shear, made at the first leaf with triangles (none where
+        // the ray meets only parallelograms and analytic shapes); an
+        // `Option` of it costs its initialization on every ray.
+        let mut tri = MaybeUninit::<(RayShear, PacketRay<F8>)>::uninit();
+        let mut tri_made = false;
         let mut t_max = ray.t_max;
         // The best hit's slot (`NONE`: none yet), its t being `t_max`:
         // plain locals, which stay in registers, where an `Option` would
@@ -480,18 +510,39 @@ impl Bvh8 {
                 }
             } else {
                 let leaf = Leaf(cur);
-                let range = leaf.packets();
+                let range = leaf.triangle_packets();
                 let mut p = range.start;
+                if p < range.end && !tri_made {
+                    let s = shear();
+                    tri.write((s, PacketRay::<F8>::broadcast(&s)));
+                    tri_made = true;
+                }
                 while p < range.end {
-                    // SAFETY: leaf ranges lie in `packets` (the contract).
+                    // SAFETY: leaf ranges lie in `packets` (the contract);
+                    // the shear was made above.
                     let pair = packet_pair(packets, p, range.end);
+                    let (shear, pray) = tri.assume_init_ref();
                     if let Some((lane, t, c)) =
-                        TrianglePacket::closest_hit_pair(pair, &pray, shear, t_max)
+                        TrianglePacket::closest_hit_pair(pair, pray, shear, t_max)
                     {
                         t_max = t;
                         (best, best_c) = (p * LANES + lane, c);
                     }
                     p += 2;
+                }
+                if leaf.has_quads() {
+                    let range = leaf.packets();
+                    let mut p = range.start;
+                    while p < range.end {
+                        let pair = quad_pair(quads, p, range.end);
+                        if let Some((lane, t, u, v)) =
+                            parallelogram::closest_lanes::<F8>(&pair, ray, t_max)
+                        {
+                            t_max = t;
+                            (best, best_c) = ((p * LANES + lane) | QUAD_HIT, Vec2::new(u, v));
+                        }
+                        p += 2;
+                    }
                 }
                 if leaf.has_analytic() {
                     if let Some((slot, t, c)) = analytic(leaf, t_max) {
@@ -524,20 +575,22 @@ impl Bvh8 {
     /// leaves this hierarchy was built with (the slots of
     /// [`Bvh8::build`], in packets of four).
     #[target_feature(enable = "avx2,fma")]
-    pub(crate) unsafe fn occluded<F>(
+    pub(crate) unsafe fn occluded<S, F>(
         &self,
         ray: &Ray,
-        shear: &RayShear,
+        shear: S,
         packets: &[TrianglePacket],
+        quads: &Quads,
         analytic: F,
     ) -> bool
     where
+        S: Fn() -> RayShear,
         F: FnMut(Leaf, f32) -> bool,
     {
         if self.prefetch {
-            self.occluded_with::<true, F>(ray, shear, packets, analytic)
+            self.occluded_with::<true, S, F>(ray, shear, packets, quads, analytic)
         } else {
-            self.occluded_with::<false, F>(ray, shear, packets, analytic)
+            self.occluded_with::<false, S, F>(ray, shear, packets, quads, analytic)
         }
     }
 
@@ -547,21 +600,25 @@ impl Bvh8 {
     /// As for [`Bvh8::occluded`].
     #[target_feature(enable = "avx2,fma")]
     #[inline]
-    unsafe fn occluded_with<const PREFETCH: bool, F>(
+    unsafe fn occluded_with<const PREFETCH: bool, S, F>(
         &self,
         ray: &Ray,
-        shear: &RayShear,
+        shear: S,
         packets: &[TrianglePacket],
+        quads: &Quads,
         mut analytic: F,
     ) -> bool
     where
+        S: Fn() -> RayShear,
         F: FnMut(Leaf, f32) -> bool,
     {
         if self.root == EMPTY {
             return false;
         }
         let r = RayBoxes::new(ray);
-        let pray = PacketRay::<F8>::broadcast(shear);
+        // As in `closest_hit_with`.
+        let mut tri = MaybeUninit::<(RayShear, PacketRay<F8>)>::uninit();
+        let mut tri_made = false;
         let t_max = ray.t_max;
         let mut stack = [const { MaybeUninit::<u64>::uninit() }; STACK];
         let mut sp = 0usize;
@@ -580,15 +637,36 @@ impl Bvh8 {
                 }
             } else {
                 let leaf = Leaf(cur);
-                let range = leaf.packets();
+                let range = leaf.triangle_packets();
                 let mut p = range.start;
+                if p < range.end && !tri_made {
+                    let s = shear();
+                    tri.write((s, PacketRay::<F8>::broadcast(&s)));
+                    tri_made = true;
+                }
                 while p < range.end {
-                    // SAFETY: leaf ranges lie in `packets` (the contract).
+                    // SAFETY: leaf ranges lie in `packets` (the contract);
+                    // the shear was made above.
                     let pair = packet_pair(packets, p, range.end);
-                    if TrianglePacket::any_hit_pair(pair, &pray, shear, t_max) {
+                    let (shear, pray) = tri.assume_init_ref();
+                    if TrianglePacket::any_hit_pair(pair, pray, shear, t_max) {
                         return true;
                     }
                     p += 2;
+                }
+                if leaf.has_quads() {
+                    let range = leaf.packets();
+                    let mut p = range.start;
+                    while p < range.end {
+                        if parallelogram::any_lane::<F8>(
+                            &quad_pair(quads, p, range.end),
+                            ray,
+                            t_max,
+                        ) {
+                            return true;
+                        }
+                        p += 2;
+                    }
                 }
                 if leaf.has_analytic() && analytic(leaf, t_max) {
                     return true;

@@ -47,6 +47,8 @@ use super::aabb::Aabb;
 use super::bvh::{Bvh, BLOCK, MAX_LEAF, SAH_DEPTH};
 #[cfg(target_arch = "x86_64")]
 use super::bvh8::Bvh8;
+pub use super::parallelogram::Parallelogram;
+use super::parallelogram::ParallelogramPacket;
 use super::ray::Ray;
 use super::simd::F4;
 use super::triangle::RayShear;
@@ -60,7 +62,11 @@ use std::ops::Range;
 pub const WIDTH: usize = 4;
 pub(crate) const LEAF: u32 = 1 << 31;
 const ANALYTIC: u32 = 1 << 30;
-const COUNT_SHIFT: u32 = 26;
+/// The leaf holds no triangle: its packets' triangle tests are skipped.
+const NO_TRIANGLES: u32 = 1 << 29;
+/// The leaf holds parallelograms ([`Quads`]).
+const QUADS: u32 = 1 << 28;
+const COUNT_SHIFT: u32 = 24;
 const START_MASK: u32 = (1 << COUNT_SHIFT) - 1;
 /// A leaf without packets (unused child lanes).
 pub(crate) const EMPTY: u32 = LEAF;
@@ -72,10 +78,38 @@ pub(crate) const SLAB_SCALE: f32 = 1.0 + 2.0 * 3.0 * f32::EPSILON;
 /// at most `SAH_DEPTH + 32` levels deep (see [`super::bvh`]).
 const STACK: usize = 256;
 const _: () = assert!((WIDTH - 1) * (SAH_DEPTH + 33) < STACK);
-const _: () = assert!(MAX_LEAF.div_ceil(BLOCK) < 1 << (30 - COUNT_SHIFT));
+const _: () = assert!(MAX_LEAF.div_ceil(BLOCK) < 1 << (28 - COUNT_SHIFT));
 /// Most packets a leaf reference holds.
 #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
-pub(crate) const MAX_LEAF_PACKETS: usize = (1 << (30 - COUNT_SHIFT)) - 1;
+pub(crate) const MAX_LEAF_PACKETS: usize = (1 << (28 - COUNT_SHIFT)) - 1;
+/// Set in the slot a closest-hit query returns when the hit is a
+/// parallelogram's; its coordinates are then the parallelogram's `(u, v)`
+/// ([`super::parallelogram::Parallelogram::triangle_coords`] turns them into
+/// a triangle's barycentrics).
+pub const QUAD_HIT: usize = 1 << (usize::BITS - 2);
+
+/// The parallelograms of the leaves that hold some: per triangle packet,
+/// the index of its parallelogram packet (the same slots; `u32::MAX` where
+/// none of its lanes is a parallelogram).
+#[derive(Clone, Debug, Default)]
+pub(crate) struct Quads {
+    pub(crate) index: Vec<u32>,
+    pub(crate) packets: Vec<ParallelogramPacket>,
+}
+
+impl Quads {
+    /// Packet `p`'s parallelograms, or the empty packet.
+    ///
+    /// # Safety
+    /// `p` must be a packet of the hierarchy.
+    #[inline(always)]
+    pub(crate) unsafe fn packet(&self, p: usize) -> &ParallelogramPacket {
+        match self.packets.get(*self.index.get_unchecked(p) as usize) {
+            Some(q) => q,
+            None => &ParallelogramPacket::EMPTY,
+        }
+    }
+}
 const _: () = assert!(BLOCK == LANES);
 
 #[derive(Clone, Copy, Debug)]
@@ -95,14 +129,33 @@ impl Leaf {
     #[inline(always)]
     pub fn packets(self) -> Range<usize> {
         let start = (self.0 & START_MASK) as usize;
-        let count = ((self.0 & !(LEAF | ANALYTIC)) >> COUNT_SHIFT) as usize;
+        let count = ((self.0 & !(LEAF | ANALYTIC | NO_TRIANGLES | QUADS)) >> COUNT_SHIFT) as usize;
         start..start + count
     }
 
-    /// True when some of the leaf's primitives are not triangles.
+    /// The packets whose triangles the traversal tests: none where the
+    /// leaf holds only analytic primitives.
+    #[inline(always)]
+    pub fn triangle_packets(self) -> Range<usize> {
+        let r = self.packets();
+        if self.0 & NO_TRIANGLES != 0 {
+            r.start..r.start
+        } else {
+            r
+        }
+    }
+
+    /// True when some of the leaf's primitives are neither triangles nor
+    /// parallelograms (the caller's test).
     #[inline(always)]
     pub fn has_analytic(self) -> bool {
         self.0 & ANALYTIC != 0
+    }
+
+    /// True when some of the leaf's primitives are parallelograms.
+    #[inline(always)]
+    pub fn has_quads(self) -> bool {
+        self.0 & QUADS != 0
     }
 }
 
@@ -155,6 +208,7 @@ pub struct WideBvh {
     nodes: Nodes,
     slots: Vec<u32>,
     packets: Vec<TrianglePacket>,
+    quads: Quads,
     bounds: Aabb,
 }
 
@@ -167,6 +221,7 @@ impl Default for WideBvh {
             },
             slots: Vec::new(),
             packets: Vec::new(),
+            quads: Quads::default(),
             bounds: Aabb::EMPTY,
         }
     }
@@ -218,13 +273,22 @@ impl RayBoxes {
     }
 }
 
+/// What a build primitive is, for the leaf that holds it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum PrimKind {
+    Triangle,
+    Quad,
+    /// Tested by the caller (spheres, disks).
+    Analytic,
+}
+
 /// Appends the slots of binary leaf `index` (padded to whole packets) and
 /// returns its leaf reference.
 pub(crate) fn make_leaf(
     bvh: &Bvh,
     index: usize,
     slots: &mut Vec<u32>,
-    analytic: &impl Fn(u32) -> bool,
+    analytic: &impl Fn(u32) -> PrimKind,
 ) -> u32 {
     let node = &bvh.nodes[index];
     let first = node.offset as usize;
@@ -237,15 +301,21 @@ pub(crate) fn make_leaf_of(
     bvh: &Bvh,
     range: Range<usize>,
     slots: &mut Vec<u32>,
-    analytic: &impl Fn(u32) -> bool,
+    kind: &impl Fn(u32) -> PrimKind,
 ) -> u32 {
     let start = slots.len();
     let prims = &bvh.order[range];
-    let has_analytic = prims.iter().any(|&p| analytic(p));
+    let count = |k: PrimKind| prims.iter().filter(|&&p| kind(p) == k).count();
+    let (triangles, quads) = (count(PrimKind::Triangle), count(PrimKind::Quad));
     slots.extend_from_slice(prims);
     let packets = prims.len().div_ceil(BLOCK);
     slots.resize(start + packets * BLOCK, u32::MAX);
-    LEAF | if has_analytic { ANALYTIC } else { 0 }
+    LEAF | if triangles + quads < prims.len() {
+        ANALYTIC
+    } else {
+        0
+    } | if triangles == 0 { NO_TRIANGLES } else { 0 }
+        | if quads > 0 { QUADS } else { 0 }
         | (packets as u32) << COUNT_SHIFT
         | (start / BLOCK) as u32
 }
@@ -290,7 +360,7 @@ fn collapse4(
     bvh: &Bvh,
     index: usize,
     slots: &mut Vec<u32>,
-    analytic: &impl Fn(u32) -> bool,
+    analytic: &impl Fn(u32) -> PrimKind,
 ) -> u32 {
     if bvh.nodes[index].count > 0 {
         return make_leaf(bvh, index, slots, analytic);
@@ -328,17 +398,41 @@ impl WideBvh {
     /// (its leaf is flagged for the caller's test).
     ///
     /// # Panics
-    /// With more than 2^28 primitives (the leaf references' range).
+    /// With more than 2^26 primitives (the leaf references' range).
     pub fn build(
         bvh: &Bvh,
         width: BvhWidth,
         triangle: impl Fn(u32) -> Option<[Vec3; 3]> + Sync,
     ) -> WideBvh {
+        Self::build_with_quads(bvh, width, triangle, |_| None)
+    }
+
+    /// [`WideBvh::build`] where `quad(i)` gives the parallelogram of build
+    /// primitive `i` (for which `triangle(i)` is `None`): parallelograms are
+    /// tested by the hierarchy, in packets of four like the triangles, and
+    /// a hit on one is returned with [`QUAD_HIT`] set in its slot.
+    ///
+    /// # Panics
+    /// With more than 2^26 primitives (the leaf references' range).
+    pub fn build_with_quads(
+        bvh: &Bvh,
+        width: BvhWidth,
+        triangle: impl Fn(u32) -> Option<[Vec3; 3]> + Sync,
+        quad: impl Fn(u32) -> Option<Parallelogram>,
+    ) -> WideBvh {
         assert!(
-            bvh.order.len() < (1 << 28),
-            "WideBvh: at most 2^28 primitives"
+            bvh.order.len() < (1 << 26),
+            "WideBvh: at most 2^26 primitives"
         );
-        let analytic = |p: u32| triangle(p).is_none();
+        let analytic = |p: u32| {
+            if triangle(p).is_some() {
+                PrimKind::Triangle
+            } else if quad(p).is_some() {
+                PrimKind::Quad
+            } else {
+                PrimKind::Analytic
+            }
+        };
         let mut slots = Vec::with_capacity(bvh.order.len() + bvh.order.len() / 4);
         let nodes = match width {
             #[cfg(target_arch = "x86_64")]
@@ -364,10 +458,31 @@ impl WideBvh {
                 }))
             })
             .collect();
+        let mut quads = Quads::default();
+        for c in slots.chunks(LANES) {
+            let mut packet = ParallelogramPacket::EMPTY;
+            let mut any = false;
+            for (lane, &p) in c.iter().enumerate() {
+                if let Some(q) = (p != u32::MAX).then(|| quad(p)).flatten() {
+                    packet.set(lane, &q);
+                    any = true;
+                }
+            }
+            quads.index.push(if any {
+                quads.packets.push(packet);
+                quads.packets.len() as u32 - 1
+            } else {
+                u32::MAX
+            });
+        }
+        if quads.packets.is_empty() {
+            quads.index = Vec::new();
+        }
         WideBvh {
             nodes,
             slots,
             packets,
+            quads,
             bounds: bvh.bounds(),
         }
     }
@@ -437,9 +552,11 @@ impl WideBvh {
         }
     }
 
-    /// Bytes held by the triangle packets.
+    /// Bytes held by the triangle and parallelogram packets.
     pub fn packet_bytes(&self) -> usize {
         self.packets.len() * std::mem::size_of::<TrianglePacket>()
+            + self.quads.index.len() * 4
+            + self.quads.packets.len() * std::mem::size_of::<ParallelogramPacket>()
     }
 
     /// The bounds of everything in the hierarchy.
@@ -461,12 +578,31 @@ impl WideBvh {
     where
         F: FnMut(Leaf, f32) -> Option<(usize, f32, Vec2)>,
     {
+        self.closest_hit_by(ray, || *shear, analytic)
+    }
+
+    /// [`WideBvh::closest_hit`] with the ray's shear made by `shear()` when
+    /// the first leaf with triangles is reached (never where the ray meets
+    /// only parallelograms and analytic shapes).
+    #[inline]
+    pub fn closest_hit_by<S, F>(
+        &self,
+        ray: &Ray,
+        shear: S,
+        analytic: F,
+    ) -> Option<(usize, f32, Vec2)>
+    where
+        S: Fn() -> RayShear,
+        F: FnMut(Leaf, f32) -> Option<(usize, f32, Vec2)>,
+    {
         match &self.nodes {
-            Nodes::Four { nodes, root } => self.closest4(nodes, *root, ray, shear, analytic),
+            Nodes::Four { nodes, root } => self.closest4(nodes, *root, ray, &shear(), analytic),
             // SAFETY: `Nodes::Eight` is only built where AVX2 and FMA were
             // detected, and `self.packets` are its leaves' packets.
             #[cfg(target_arch = "x86_64")]
-            Nodes::Eight(b) => unsafe { b.closest_hit(ray, shear, &self.packets, analytic) },
+            Nodes::Eight(b) => unsafe {
+                b.closest_hit(ray, shear, &self.packets, &self.quads, analytic)
+            },
         }
     }
 
@@ -477,11 +613,24 @@ impl WideBvh {
     where
         F: FnMut(Leaf, f32) -> bool,
     {
+        self.occluded_by(ray, || *shear, analytic)
+    }
+
+    /// [`WideBvh::occluded`] with the shear made as in
+    /// [`WideBvh::closest_hit_by`].
+    #[inline]
+    pub fn occluded_by<S, F>(&self, ray: &Ray, shear: S, analytic: F) -> bool
+    where
+        S: Fn() -> RayShear,
+        F: FnMut(Leaf, f32) -> bool,
+    {
         match &self.nodes {
-            Nodes::Four { nodes, root } => self.occluded4(nodes, *root, ray, shear, analytic),
+            Nodes::Four { nodes, root } => self.occluded4(nodes, *root, ray, &shear(), analytic),
             // SAFETY: as in `closest_hit`.
             #[cfg(target_arch = "x86_64")]
-            Nodes::Eight(b) => unsafe { b.occluded(ray, shear, &self.packets, analytic) },
+            Nodes::Eight(b) => unsafe {
+                b.occluded(ray, shear, &self.packets, &self.quads, analytic)
+            },
         }
     }
 
@@ -502,11 +651,22 @@ impl WideBvh {
         self.traverse_closest(nodes, root, ray, |leaf, t_max| {
             let mut t_max = t_max;
             let mut found = false;
-            for p in leaf.packets() {
+            for p in leaf.triangle_packets() {
                 if let Some((lane, t, c)) = self.packets[p].closest_hit(&pray, shear, t_max) {
                     t_max = t;
                     best = Some((p * LANES + lane, t, c));
                     found = true;
+                }
+            }
+            if leaf.has_quads() {
+                for p in leaf.packets() {
+                    // SAFETY: `p` is a packet of the hierarchy.
+                    let q = unsafe { self.quads.packet(p) };
+                    if let Some((lane, t, u, v)) = q.closest(ray, t_max) {
+                        t_max = t;
+                        best = Some(((p * LANES + lane) | QUAD_HIT, t, Vec2::new(u, v)));
+                        found = true;
+                    }
                 }
             }
             if leaf.has_analytic() {
@@ -535,8 +695,11 @@ impl WideBvh {
     {
         let pray = PacketRay::new(shear);
         self.traverse_any(nodes, root, ray, |leaf, t_max| {
-            leaf.packets()
+            leaf.triangle_packets()
                 .any(|p| self.packets[p].any_hit(&pray, shear, t_max))
+                // SAFETY: `p` is a packet of the hierarchy.
+                || (leaf.has_quads()
+                    && leaf.packets().any(|p| unsafe { self.quads.packet(p) }.any(ray, t_max)))
                 || (leaf.has_analytic() && analytic(leaf, t_max))
         })
     }

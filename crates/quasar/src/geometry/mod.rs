@@ -7,6 +7,7 @@ pub mod bvh8;
 pub mod bvh_wide;
 pub mod frame;
 pub mod mesh_solid_angle;
+pub mod parallelogram;
 pub mod ray;
 pub mod shape;
 pub mod simd;

@@ -41,6 +41,10 @@ use std::sync::Arc;
 pub struct LoadOptions {
     /// `-D name=value` definitions overriding the scene's `<default>`s.
     pub defines: Vec<(String, String)>,
+    /// Intersect every triangle as a triangle: no pairs of triangles
+    /// tested as one parallelogram ([`Scene::with_accel`]; the default,
+    /// false, pairs them).
+    pub triangles_only: bool,
 }
 
 /// The sampler a scene asks for.
@@ -129,7 +133,7 @@ fn build_sampler(
 /// Loads a Mitsuba 3 scene file.
 pub fn load_scene_file(path: &Path, options: &LoadOptions) -> Result<LoadedScene> {
     let parsed = xml::parse_file(path, &options.defines)?;
-    build(parsed)
+    build(parsed, options)
 }
 
 /// Loads a Mitsuba 3 scene held in memory as if it were the file
@@ -140,7 +144,7 @@ pub fn load_scene_str(
     options: &LoadOptions,
 ) -> Result<LoadedScene> {
     let parsed = xml::parse_str(text, virtual_path, &options.defines)?;
-    build(parsed)
+    build(parsed, options)
 }
 
 struct Builder {
@@ -168,7 +172,7 @@ impl Builder {
     }
 }
 
-fn build(parsed: xml::ParsedScene) -> Result<LoadedScene> {
+fn build(parsed: xml::ParsedScene, options: &LoadOptions) -> Result<LoadedScene> {
     let root = parsed.root;
     let mut b = Builder {
         warnings: parsed.warnings,
@@ -221,7 +225,13 @@ fn build(parsed: xml::ParsedScene) -> Result<LoadedScene> {
             default_sensor()
         }
     };
-    let scene = Scene::new(b.shapes, b.bsdfs, b.lights);
+    let scene = Scene::with_accel(
+        b.shapes,
+        b.bsdfs,
+        b.lights,
+        crate::geometry::bvh_wide::BvhWidth::fastest(),
+        !options.triangles_only,
+    );
     let mut warnings = b.warnings;
     let sampler = build_sampler(&sampler_spec, &film, &mut warnings).map_err(|e| root.error(e))?;
     Ok(LoadedScene {

@@ -9,7 +9,8 @@ pub mod spectrum;
 pub mod texture;
 
 use crate::geometry::bvh_wide::BvhWidth;
-use crate::geometry::bvh_wide::Leaf;
+use crate::geometry::bvh_wide::{Leaf, QUAD_HIT};
+use crate::geometry::parallelogram::Parallelogram;
 use crate::geometry::sphere_packet::SpherePacket;
 use crate::geometry::triangle::RayShear;
 use crate::geometry::triangle_packet::LANES;
@@ -95,6 +96,12 @@ pub struct Scene {
     /// discriminant).
     sphere_packet: Vec<u32>,
     sphere_packets: Vec<SpherePacket>,
+    /// Pairs of mesh triangles intersected as one parallelogram
+    /// ([`Parallelogram`], tested by the BVH): the slot of such a pair
+    /// names its first triangle, and `slot_quad` the index of the pair here.
+    quads: Vec<Quad>,
+    /// Per slot, its index in `quads` (`u32::MAX` where none).
+    slot_quad: Vec<u32>,
     /// Per shape: its BSDF reads uv ([`Bsdf::reads_uv`]), so a hit needs it.
     uv_needed: Vec<bool>,
     /// Per shape: its BSDF when that is a [`bsdf::Diffuse`] (a copy, the
@@ -119,6 +126,31 @@ pub struct Scene {
 
 /// Pads `Scene::prims` where a leaf has no primitive.
 const NO_PRIM: (u32, u32) = (u32::MAX, u32::MAX);
+
+/// Two triangles of a mesh intersected as one parallelogram.
+#[derive(Clone, Copy, Debug)]
+struct Quad {
+    shape: u32,
+    /// The first triangle (the one its slot names) and the second.
+    tris: [u32; 2],
+    geometry: Parallelogram,
+}
+
+/// The pairs of consecutive triangles `(2 k, 2 k + 1)` of `shape` that form
+/// parallelograms, as `(first triangle, parallelogram)`: what a
+/// `rectangle`, a `cube` and an OBJ file's quads are made of.
+fn parallelogram_pairs(shape: &Shape) -> Vec<(u32, Parallelogram)> {
+    let ShapeGeometry::Mesh(m) = &shape.geometry else {
+        return Vec::new();
+    };
+    (0..m.indices.len() / 2)
+        .filter_map(|k| {
+            let q =
+                Parallelogram::of_triangles(&m.positions, m.indices[2 * k], m.indices[2 * k + 1])?;
+            Some((2 * k as u32, q))
+        })
+        .collect()
+}
 
 /// Bytes the ray-casting structures take.
 #[derive(Clone, Copy, Debug, Default)]
@@ -167,23 +199,68 @@ impl Scene {
     pub fn with_bvh_width(
         shapes: Vec<Shape>,
         bsdfs: Vec<Arc<dyn Bsdf>>,
+        lights: Vec<Box<dyn Light>>,
+        width: BvhWidth,
+    ) -> Scene {
+        Self::with_accel(shapes, bsdfs, lights, width, true)
+    }
+
+    /// [`Scene::with_bvh_width`], with the pairs of triangles that form
+    /// parallelograms intersected as one primitive where `parallelograms`
+    /// (the default; off, every triangle is tested as a triangle, with the
+    /// watertight test).
+    pub fn with_accel(
+        shapes: Vec<Shape>,
+        bsdfs: Vec<Arc<dyn Bsdf>>,
         mut lights: Vec<Box<dyn Light>>,
         width: BvhWidth,
+        parallelograms: bool,
     ) -> Scene {
         let env_table = add_env_tables(&shapes, &bsdfs, &mut lights);
         let mut prims = Vec::new();
         let mut boxes = Vec::new();
+        let mut quads = Vec::new();
+        // Per build primitive, its index in `quads` (u32::MAX: none).
+        let mut prim_quad = Vec::new();
         for (s, shape) in shapes.iter().enumerate() {
-            for i in 0..shape.primitive_count() {
-                let b = shape.primitive_bounds(i);
+            let pairs = if parallelograms {
+                parallelogram_pairs(shape)
+            } else {
+                Vec::new()
+            };
+            let mut pairs = pairs.into_iter().peekable();
+            let mut i = 0;
+            while i < shape.primitive_count() {
+                let quad = pairs.next_if(|&(first, _)| first == i);
+                let b = match quad {
+                    Some(_) => shape
+                        .primitive_bounds(i)
+                        .union(shape.primitive_bounds(i + 1)),
+                    None => shape.primitive_bounds(i),
+                };
                 if b.min.is_finite() && b.max.is_finite() {
                     prims.push((s as u32, i));
                     boxes.push(b);
+                    prim_quad.push(match quad {
+                        Some((_, geometry)) => {
+                            quads.push(Quad {
+                                shape: s as u32,
+                                tris: [i, i + 1],
+                                geometry,
+                            });
+                            quads.len() as u32 - 1
+                        }
+                        None => u32::MAX,
+                    });
                 }
+                i += if quad.is_some() { 2 } else { 1 };
             }
         }
         let binary = Bvh::build(&boxes);
         let triangle_of = |p: u32| -> Option<[Vec3; 3]> {
+            if prim_quad[p as usize] != u32::MAX {
+                return None;
+            }
             let (s, i) = prims[p as usize];
             match &shapes[s as usize].geometry {
                 ShapeGeometry::Mesh(m) => {
@@ -197,13 +274,22 @@ impl Scene {
                 _ => None,
             }
         };
-        let bvh = WideBvh::build(&binary, width, triangle_of);
+        let quad_of = |p: u32| {
+            quads
+                .get(prim_quad[p as usize] as usize)
+                .map(|q| q.geometry)
+        };
+        let bvh = WideBvh::build_with_quads(&binary, width, triangle_of, quad_of);
         drop(binary);
         let slots = bvh.slots();
         let prim_count = prims.len();
         let prims: Vec<(u32, u32)> = slots
             .iter()
             .map(|&p| prims.get(p as usize).copied().unwrap_or(NO_PRIM))
+            .collect();
+        let slot_quad: Vec<u32> = slots
+            .iter()
+            .map(|&p| prim_quad.get(p as usize).copied().unwrap_or(u32::MAX))
             .collect();
         let analytic_lanes: Vec<u8> = bvh
             .packets()
@@ -212,7 +298,10 @@ impl Scene {
             .map(|(p, packet)| {
                 (0..LANES)
                     .filter(|&lane| {
-                        prims[p * LANES + lane] != NO_PRIM && packet.vertices(lane).is_none()
+                        let slot = p * LANES + lane;
+                        prims[slot] != NO_PRIM
+                            && slot_quad[slot] == u32::MAX
+                            && packet.vertices(lane).is_none()
                     })
                     .fold(0u8, |m, lane| m | 1 << lane)
             })
@@ -299,6 +388,8 @@ impl Scene {
             next_analytic,
             sphere_packet,
             sphere_packets,
+            quads,
+            slot_quad,
             uv_needed,
             diffuse,
             env_table,
@@ -484,10 +575,21 @@ impl Scene {
     /// ray-casting benchmark measures).
     #[inline(always)]
     pub fn closest_hit(&self, ray: &Ray) -> Option<RawHit> {
-        let shear = RayShear::new(ray.o, ray.d);
-        let (slot, t, coords) = self.bvh.closest_hit(ray, &shear, |leaf, t_max| {
-            self.analytic_closest(leaf, ray, &shear, t_max)
-        })?;
+        let (slot, t, coords) = self.bvh.closest_hit_by(
+            ray,
+            || RayShear::new(ray.o, ray.d),
+            |leaf, t_max| self.analytic_closest(leaf, ray, t_max),
+        )?;
+        if slot & QUAD_HIT != 0 {
+            let q = &self.quads[self.slot_quad[slot & !QUAD_HIT] as usize];
+            let (second, coords) = q.geometry.triangle_coords(coords.x, coords.y);
+            return Some(RawHit {
+                t,
+                shape: q.shape,
+                prim: q.tris[second as usize],
+                coords,
+            });
+        }
         let (shape, prim) = self.prims[slot];
         Some(RawHit {
             t,
@@ -500,10 +602,11 @@ impl Scene {
     /// True when something blocks the ray on (0, t_max).
     #[inline(always)]
     pub fn occluded(&self, ray: &Ray) -> bool {
-        let shear = RayShear::for_occlusion(ray.o, ray.d);
-        self.bvh.occluded(ray, &shear, |leaf, t_max| {
-            self.analytic_closest(leaf, ray, &shear, t_max).is_some()
-        })
+        self.bvh.occluded_by(
+            ray,
+            || RayShear::for_occlusion(ray.o, ray.d),
+            |leaf, t_max| self.analytic_closest(leaf, ray, t_max).is_some(),
+        )
     }
 
     /// Whether shape `s` lets light through undeviated (a thin dielectric
@@ -591,7 +694,6 @@ impl Scene {
         &self,
         leaf: Leaf,
         ray: &Ray,
-        shear: &RayShear,
         mut t_max: f32,
     ) -> Option<(usize, f32, Vec2)> {
         let mut best = None;
@@ -615,7 +717,7 @@ impl Scene {
                 }
                 continue;
             }
-            if let Some(hit) = self.analytic_lanes_closest(p, ray, shear, t_max) {
+            if let Some(hit) = self.analytic_lanes_closest(p, ray, t_max) {
                 t_max = hit.1;
                 best = Some(hit);
             }
@@ -631,9 +733,10 @@ impl Scene {
         &self,
         p: usize,
         ray: &Ray,
-        shear: &RayShear,
         mut t_max: f32,
     ) -> Option<(usize, f32, Vec2)> {
+        // Analytic lanes are never triangles, which alone read the shear.
+        let shear = &RayShear::new(ray.o, ray.d);
         let mut best = None;
         let mut lanes = self.analytic_lanes[p];
         while lanes != 0 {
@@ -655,9 +758,17 @@ impl Scene {
     pub fn intersect_brute_force(&self, ray: &Ray) -> Option<(u32, u32, f32)> {
         let shear = RayShear::new(ray.o, ray.d);
         let mut best: Option<(u32, u32, f32)> = None;
-        for &(s, i) in self.prims.iter().filter(|&&p| p != NO_PRIM) {
+        for (slot, &(s, i)) in self.prims.iter().enumerate() {
+            if (s, i) == NO_PRIM {
+                continue;
+            }
             let t_max = best.map_or(ray.t_max, |b| b.2);
-            if let Some((t, _)) = self.shapes[s as usize].intersect(i, ray, &shear, t_max) {
+            if let Some(q) = self.quads.get(self.slot_quad[slot] as usize) {
+                if let Some((t, u, v)) = q.geometry.intersect(ray, t_max) {
+                    let (second, _) = q.geometry.triangle_coords(u, v);
+                    best = Some((s, q.tris[second as usize], t));
+                }
+            } else if let Some((t, _)) = self.shapes[s as usize].intersect(i, ray, &shear, t_max) {
                 best = Some((s, i, t));
             }
         }
