@@ -441,22 +441,23 @@ impl Bvh8 {
     /// leaves this hierarchy was built with (the slots of
     /// [`Bvh8::build`], in packets of four).
     #[target_feature(enable = "avx2,fma")]
-    pub(crate) unsafe fn closest_hit<S, F>(
+    pub(crate) unsafe fn closest_hit<const TRIANGLES: bool, const QUADS: bool, F>(
         &self,
         ray: &Ray,
-        shear: S,
+        shear: &RayShear,
         packets: &[TrianglePacket],
         quads: &Quads,
         analytic: F,
     ) -> Option<(usize, f32, Vec2)>
     where
-        S: Fn() -> RayShear,
         F: FnMut(Leaf, f32) -> Option<(usize, f32, Vec2)>,
     {
         if self.prefetch {
-            self.closest_hit_with::<true, S, F>(ray, shear, packets, quads, analytic)
+            self.closest_hit_with::<true, TRIANGLES, QUADS, F>(ray, shear, packets, quads, analytic)
         } else {
-            self.closest_hit_with::<false, S, F>(ray, shear, packets, quads, analytic)
+            self.closest_hit_with::<false, TRIANGLES, QUADS, F>(
+                ray, shear, packets, quads, analytic,
+            )
         }
     }
 
@@ -466,27 +467,23 @@ impl Bvh8 {
     /// As for [`Bvh8::closest_hit`].
     #[target_feature(enable = "avx2,fma")]
     #[inline]
-    unsafe fn closest_hit_with<const PREFETCH: bool, S, F>(
+    unsafe fn closest_hit_with<const PREFETCH: bool, const TRIANGLES: bool, const QUADS: bool, F>(
         &self,
         ray: &Ray,
-        shear: S,
+        shear: &RayShear,
         packets: &[TrianglePacket],
         quads: &Quads,
         mut analytic: F,
     ) -> Option<(usize, f32, Vec2)>
     where
-        S: Fn() -> RayShear,
         F: FnMut(Leaf, f32) -> Option<(usize, f32, Vec2)>,
     {
         if self.root == EMPTY {
             return None;
         }
         let r = RayBoxes::new(ray);
-        // The shear, made at the first leaf with triangles (none where
-        // the ray meets only parallelograms and analytic shapes); an
-        // `Option` of it costs its initialization on every ray.
-        let mut tri = MaybeUninit::<(RayShear, PacketRay<F8>)>::uninit();
-        let mut tri_made = false;
+        // Without triangles the broadcast is unused, and optimized away.
+        let pray = PacketRay::<F8>::broadcast(shear);
         let mut t_max = ray.t_max;
         // The best hit's slot (`NONE`: none yet), its t being `t_max`:
         // plain locals, which stay in registers, where an `Option` would
@@ -510,27 +507,26 @@ impl Bvh8 {
                 }
             } else {
                 let leaf = Leaf(cur);
-                let range = leaf.triangle_packets();
+                // Without parallelograms every leaf holding analytic shapes
+                // alone is rare: its NaN packets are tested as before.
+                let range = if QUADS {
+                    leaf.triangle_packets()
+                } else {
+                    leaf.packets()
+                };
                 let mut p = range.start;
-                if p < range.end && !tri_made {
-                    let s = shear();
-                    tri.write((s, PacketRay::<F8>::broadcast(&s)));
-                    tri_made = true;
-                }
-                while p < range.end {
-                    // SAFETY: leaf ranges lie in `packets` (the contract);
-                    // the shear was made above.
+                while TRIANGLES && p < range.end {
+                    // SAFETY: leaf ranges lie in `packets` (the contract).
                     let pair = packet_pair(packets, p, range.end);
-                    let (shear, pray) = tri.assume_init_ref();
                     if let Some((lane, t, c)) =
-                        TrianglePacket::closest_hit_pair(pair, pray, shear, t_max)
+                        TrianglePacket::closest_hit_pair(pair, &pray, shear, t_max)
                     {
                         t_max = t;
                         (best, best_c) = (p * LANES + lane, c);
                     }
                     p += 2;
                 }
-                if leaf.has_quads() {
+                if QUADS && leaf.has_quads() {
                     let range = leaf.packets();
                     let mut p = range.start;
                     while p < range.end {
@@ -575,22 +571,21 @@ impl Bvh8 {
     /// leaves this hierarchy was built with (the slots of
     /// [`Bvh8::build`], in packets of four).
     #[target_feature(enable = "avx2,fma")]
-    pub(crate) unsafe fn occluded<S, F>(
+    pub(crate) unsafe fn occluded<const TRIANGLES: bool, const QUADS: bool, F>(
         &self,
         ray: &Ray,
-        shear: S,
+        shear: &RayShear,
         packets: &[TrianglePacket],
         quads: &Quads,
         analytic: F,
     ) -> bool
     where
-        S: Fn() -> RayShear,
         F: FnMut(Leaf, f32) -> bool,
     {
         if self.prefetch {
-            self.occluded_with::<true, S, F>(ray, shear, packets, quads, analytic)
+            self.occluded_with::<true, TRIANGLES, QUADS, F>(ray, shear, packets, quads, analytic)
         } else {
-            self.occluded_with::<false, S, F>(ray, shear, packets, quads, analytic)
+            self.occluded_with::<false, TRIANGLES, QUADS, F>(ray, shear, packets, quads, analytic)
         }
     }
 
@@ -600,16 +595,15 @@ impl Bvh8 {
     /// As for [`Bvh8::occluded`].
     #[target_feature(enable = "avx2,fma")]
     #[inline]
-    unsafe fn occluded_with<const PREFETCH: bool, S, F>(
+    unsafe fn occluded_with<const PREFETCH: bool, const TRIANGLES: bool, const QUADS: bool, F>(
         &self,
         ray: &Ray,
-        shear: S,
+        shear: &RayShear,
         packets: &[TrianglePacket],
         quads: &Quads,
         mut analytic: F,
     ) -> bool
     where
-        S: Fn() -> RayShear,
         F: FnMut(Leaf, f32) -> bool,
     {
         if self.root == EMPTY {
@@ -617,8 +611,7 @@ impl Bvh8 {
         }
         let r = RayBoxes::new(ray);
         // As in `closest_hit_with`.
-        let mut tri = MaybeUninit::<(RayShear, PacketRay<F8>)>::uninit();
-        let mut tri_made = false;
+        let pray = PacketRay::<F8>::broadcast(shear);
         let t_max = ray.t_max;
         let mut stack = [const { MaybeUninit::<u64>::uninit() }; STACK];
         let mut sp = 0usize;
@@ -637,24 +630,23 @@ impl Bvh8 {
                 }
             } else {
                 let leaf = Leaf(cur);
-                let range = leaf.triangle_packets();
+                // Without parallelograms every leaf holding analytic shapes
+                // alone is rare: its NaN packets are tested as before.
+                let range = if QUADS {
+                    leaf.triangle_packets()
+                } else {
+                    leaf.packets()
+                };
                 let mut p = range.start;
-                if p < range.end && !tri_made {
-                    let s = shear();
-                    tri.write((s, PacketRay::<F8>::broadcast(&s)));
-                    tri_made = true;
-                }
-                while p < range.end {
-                    // SAFETY: leaf ranges lie in `packets` (the contract);
-                    // the shear was made above.
+                while TRIANGLES && p < range.end {
+                    // SAFETY: leaf ranges lie in `packets` (the contract).
                     let pair = packet_pair(packets, p, range.end);
-                    let (shear, pray) = tri.assume_init_ref();
-                    if TrianglePacket::any_hit_pair(pair, pray, shear, t_max) {
+                    if TrianglePacket::any_hit_pair(pair, &pray, shear, t_max) {
                         return true;
                     }
                     p += 2;
                 }
-                if leaf.has_quads() {
+                if QUADS && leaf.has_quads() {
                     let range = leaf.packets();
                     let mut p = range.start;
                     while p < range.end {

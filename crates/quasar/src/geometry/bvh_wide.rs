@@ -209,6 +209,9 @@ pub struct WideBvh {
     slots: Vec<u32>,
     packets: Vec<TrianglePacket>,
     quads: Quads,
+    /// Some leaf holds a triangle (else the traversal skips their tests and
+    /// the ray's shear).
+    has_triangles: bool,
     bounds: Aabb,
 }
 
@@ -222,6 +225,7 @@ impl Default for WideBvh {
             slots: Vec::new(),
             packets: Vec::new(),
             quads: Quads::default(),
+            has_triangles: false,
             bounds: Aabb::EMPTY,
         }
     }
@@ -305,8 +309,14 @@ pub(crate) fn make_leaf_of(
 ) -> u32 {
     let start = slots.len();
     let prims = &bvh.order[range];
-    let count = |k: PrimKind| prims.iter().filter(|&&p| kind(p) == k).count();
-    let (triangles, quads) = (count(PrimKind::Triangle), count(PrimKind::Quad));
+    let (mut triangles, mut quads) = (0, 0);
+    for &p in prims {
+        match kind(p) {
+            PrimKind::Triangle => triangles += 1,
+            PrimKind::Quad => quads += 1,
+            PrimKind::Analytic => {}
+        }
+    }
     slots.extend_from_slice(prims);
     let packets = prims.len().div_ceil(BLOCK);
     slots.resize(start + packets * BLOCK, u32::MAX);
@@ -404,7 +414,7 @@ impl WideBvh {
         width: BvhWidth,
         triangle: impl Fn(u32) -> Option<[Vec3; 3]> + Sync,
     ) -> WideBvh {
-        Self::build_with_quads(bvh, width, triangle, |_| None)
+        Self::build_impl(bvh, width, triangle, |_| None, false)
     }
 
     /// [`WideBvh::build`] where `quad(i)` gives the parallelogram of build
@@ -420,6 +430,19 @@ impl WideBvh {
         triangle: impl Fn(u32) -> Option<[Vec3; 3]> + Sync,
         quad: impl Fn(u32) -> Option<Parallelogram>,
     ) -> WideBvh {
+        Self::build_impl(bvh, width, triangle, quad, true)
+    }
+
+    /// The builds above; without `quads` no primitive is a parallelogram
+    /// and their packets are not gathered.
+    fn build_impl(
+        bvh: &Bvh,
+        width: BvhWidth,
+        triangle: impl Fn(u32) -> Option<[Vec3; 3]> + Sync,
+        quad: impl Fn(u32) -> Option<Parallelogram>,
+        quads: bool,
+    ) -> WideBvh {
+        let with_quads = quads;
         assert!(
             bvh.order.len() < (1 << 26),
             "WideBvh: at most 2^26 primitives"
@@ -459,7 +482,7 @@ impl WideBvh {
             })
             .collect();
         let mut quads = Quads::default();
-        for c in slots.chunks(LANES) {
+        for c in slots.chunks(LANES).filter(|_| with_quads) {
             let mut packet = ParallelogramPacket::EMPTY;
             let mut any = false;
             for (lane, &p) in c.iter().enumerate() {
@@ -478,11 +501,13 @@ impl WideBvh {
         if quads.packets.is_empty() {
             quads.index = Vec::new();
         }
+        let has_triangles = bvh.order.iter().any(|&p| analytic(p) == PrimKind::Triangle);
         WideBvh {
             nodes,
             slots,
             packets,
             quads,
+            has_triangles,
             bounds: bvh.bounds(),
         }
     }
@@ -581,9 +606,9 @@ impl WideBvh {
         self.closest_hit_by(ray, || *shear, analytic)
     }
 
-    /// [`WideBvh::closest_hit`] with the ray's shear made by `shear()` when
-    /// the first leaf with triangles is reached (never where the ray meets
-    /// only parallelograms and analytic shapes).
+    /// [`WideBvh::closest_hit`] with the ray's shear made by `shear()`, where
+    /// the hierarchy holds triangles (a scene of parallelograms and
+    /// analytic shapes needs none).
     #[inline]
     pub fn closest_hit_by<S, F>(
         &self,
@@ -595,13 +620,24 @@ impl WideBvh {
         S: Fn() -> RayShear,
         F: FnMut(Leaf, f32) -> Option<(usize, f32, Vec2)>,
     {
+        let shear = if self.has_triangles {
+            shear()
+        } else {
+            RayShear::UNUSED
+        };
         match &self.nodes {
-            Nodes::Four { nodes, root } => self.closest4(nodes, *root, ray, &shear(), analytic),
+            Nodes::Four { nodes, root } => self.closest4(nodes, *root, ray, &shear, analytic),
             // SAFETY: `Nodes::Eight` is only built where AVX2 and FMA were
-            // detected, and `self.packets` are its leaves' packets.
+            // detected, and `self.packets` are its leaves' packets; without
+            // triangles the shear is not read.
             #[cfg(target_arch = "x86_64")]
             Nodes::Eight(b) => unsafe {
-                b.closest_hit(ray, shear, &self.packets, &self.quads, analytic)
+                let (p, q) = (&self.packets, &self.quads);
+                match (self.has_triangles, !q.packets.is_empty()) {
+                    (true, false) => b.closest_hit::<true, false, F>(ray, &shear, p, q, analytic),
+                    (true, true) => b.closest_hit::<true, true, F>(ray, &shear, p, q, analytic),
+                    (false, _) => b.closest_hit::<false, true, F>(ray, &shear, p, q, analytic),
+                }
             },
         }
     }
@@ -624,12 +660,22 @@ impl WideBvh {
         S: Fn() -> RayShear,
         F: FnMut(Leaf, f32) -> bool,
     {
+        let shear = if self.has_triangles {
+            shear()
+        } else {
+            RayShear::UNUSED
+        };
         match &self.nodes {
-            Nodes::Four { nodes, root } => self.occluded4(nodes, *root, ray, &shear(), analytic),
-            // SAFETY: as in `closest_hit`.
+            Nodes::Four { nodes, root } => self.occluded4(nodes, *root, ray, &shear, analytic),
+            // SAFETY: as in `closest_hit_by`.
             #[cfg(target_arch = "x86_64")]
             Nodes::Eight(b) => unsafe {
-                b.occluded(ray, shear, &self.packets, &self.quads, analytic)
+                let (p, q) = (&self.packets, &self.quads);
+                match (self.has_triangles, !q.packets.is_empty()) {
+                    (true, false) => b.occluded::<true, false, F>(ray, &shear, p, q, analytic),
+                    (true, true) => b.occluded::<true, true, F>(ray, &shear, p, q, analytic),
+                    (false, _) => b.occluded::<false, true, F>(ray, &shear, p, q, analytic),
+                }
             },
         }
     }

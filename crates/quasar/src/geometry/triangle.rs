@@ -17,6 +17,14 @@ pub struct RayShear {
 }
 
 impl RayShear {
+    /// A placeholder for traversals that test no triangle (it is never
+    /// read).
+    pub(crate) const UNUSED: RayShear = RayShear {
+        o: Vec3::ZERO,
+        k: [0, 1, 2],
+        shear: Vec3::ZERO,
+    };
+
     /// Precomputes the shear of a ray with origin `o` and direction `d`.
     #[inline]
     pub fn new(o: Vec3, d: Vec3) -> Self {

@@ -100,7 +100,8 @@ pub struct Scene {
     /// ([`Parallelogram`], tested by the BVH): the slot of such a pair
     /// names its first triangle, and `slot_quad` the index of the pair here.
     quads: Vec<Quad>,
-    /// Per slot, its index in `quads` (`u32::MAX` where none).
+    /// Per slot, its index in `quads` (`u32::MAX` where none; empty where
+    /// `quads` is).
     slot_quad: Vec<u32>,
     /// Per shape: its BSDF reads uv ([`Bsdf::reads_uv`]), so a hit needs it.
     uv_needed: Vec<bool>,
@@ -138,19 +139,33 @@ struct Quad {
 
 /// The pairs of consecutive triangles `(2 k, 2 k + 1)` of `shape` that form
 /// parallelograms, as `(first triangle, parallelogram)`: what a
-/// `rectangle`, a `cube` and an OBJ file's quads are made of.
+/// `rectangle`, a `cube` and an OBJ file's quads are made of. None unless
+/// at least [`MIN_PAIRED`] of the mesh's triangles pair up: a leaf that
+/// mixes parallelograms with triangles runs both tests and stores both
+/// packets (a midpoint-subdivided mesh pairs a quarter of its triangles:
+/// the 1.1M-triangle bunny then took 72.5 instead of 52.7 bytes a
+/// triangle, and its incoherent rays a third more time).
 fn parallelogram_pairs(shape: &Shape) -> Vec<(u32, Parallelogram)> {
     let ShapeGeometry::Mesh(m) = &shape.geometry else {
         return Vec::new();
     };
-    (0..m.indices.len() / 2)
+    let pairs: Vec<(u32, Parallelogram)> = (0..m.indices.len() / 2)
         .filter_map(|k| {
             let q =
                 Parallelogram::of_triangles(&m.positions, m.indices[2 * k], m.indices[2 * k + 1])?;
             Some((2 * k as u32, q))
         })
-        .collect()
+        .collect();
+    if (2 * pairs.len()) as f64 >= MIN_PAIRED * m.indices.len() as f64 {
+        pairs
+    } else {
+        Vec::new()
+    }
 }
+
+/// Least share of a mesh's triangles in parallelogram pairs for the mesh
+/// to be intersected as parallelograms ([`parallelogram_pairs`]).
+const MIN_PAIRED: f64 = 0.9;
 
 /// Bytes the ray-casting structures take.
 #[derive(Clone, Copy, Debug, Default)]
@@ -228,6 +243,17 @@ impl Scene {
             } else {
                 Vec::new()
             };
+            if pairs.is_empty() {
+                for i in 0..shape.primitive_count() {
+                    let b = shape.primitive_bounds(i);
+                    if b.min.is_finite() && b.max.is_finite() {
+                        prims.push((s as u32, i));
+                        boxes.push(b);
+                        prim_quad.push(u32::MAX);
+                    }
+                }
+                continue;
+            }
             let mut pairs = pairs.into_iter().peekable();
             let mut i = 0;
             while i < shape.primitive_count() {
@@ -279,7 +305,11 @@ impl Scene {
                 .get(prim_quad[p as usize] as usize)
                 .map(|q| q.geometry)
         };
-        let bvh = WideBvh::build_with_quads(&binary, width, triangle_of, quad_of);
+        let bvh = if quads.is_empty() {
+            WideBvh::build(&binary, width, triangle_of)
+        } else {
+            WideBvh::build_with_quads(&binary, width, triangle_of, quad_of)
+        };
         drop(binary);
         let slots = bvh.slots();
         let prim_count = prims.len();
@@ -287,10 +317,14 @@ impl Scene {
             .iter()
             .map(|&p| prims.get(p as usize).copied().unwrap_or(NO_PRIM))
             .collect();
-        let slot_quad: Vec<u32> = slots
-            .iter()
-            .map(|&p| prim_quad.get(p as usize).copied().unwrap_or(u32::MAX))
-            .collect();
+        let slot_quad: Vec<u32> = if quads.is_empty() {
+            Vec::new()
+        } else {
+            slots
+                .iter()
+                .map(|&p| prim_quad.get(p as usize).copied().unwrap_or(u32::MAX))
+                .collect()
+        };
         let analytic_lanes: Vec<u8> = bvh
             .packets()
             .iter()
@@ -300,7 +334,7 @@ impl Scene {
                     .filter(|&lane| {
                         let slot = p * LANES + lane;
                         prims[slot] != NO_PRIM
-                            && slot_quad[slot] == u32::MAX
+                            && slot_quad.get(slot).is_none_or(|&q| q == u32::MAX)
                             && packet.vertices(lane).is_none()
                     })
                     .fold(0u8, |m, lane| m | 1 << lane)
@@ -763,7 +797,11 @@ impl Scene {
                 continue;
             }
             let t_max = best.map_or(ray.t_max, |b| b.2);
-            if let Some(q) = self.quads.get(self.slot_quad[slot] as usize) {
+            let quad = self
+                .slot_quad
+                .get(slot)
+                .and_then(|&q| self.quads.get(q as usize));
+            if let Some(q) = quad {
                 if let Some((t, u, v)) = q.geometry.intersect(ray, t_max) {
                     let (second, _) = q.geometry.triangle_coords(u, v);
                     best = Some((s, q.tris[second as usize], t));
