@@ -620,11 +620,7 @@ impl WideBvh {
         S: Fn() -> RayShear,
         F: FnMut(Leaf, f32) -> Option<(usize, f32, Vec2)>,
     {
-        let shear = if self.has_triangles {
-            shear()
-        } else {
-            RayShear::UNUSED
-        };
+        let shear = self.shear_if_needed(shear);
         match &self.nodes {
             Nodes::Four { nodes, root } => self.closest4(nodes, *root, ray, &shear, analytic),
             // SAFETY: `Nodes::Eight` is only built where AVX2 and FMA were
@@ -660,11 +656,7 @@ impl WideBvh {
         S: Fn() -> RayShear,
         F: FnMut(Leaf, f32) -> bool,
     {
-        let shear = if self.has_triangles {
-            shear()
-        } else {
-            RayShear::UNUSED
-        };
+        let shear = self.shear_if_needed(shear);
         match &self.nodes {
             Nodes::Four { nodes, root } => self.occluded4(nodes, *root, ray, &shear, analytic),
             // SAFETY: as in `closest_hit_by`.
@@ -677,6 +669,17 @@ impl WideBvh {
                     (false, _) => b.occluded::<false, true, F>(ray, &shear, p, q, analytic),
                 }
             },
+        }
+    }
+
+    /// `shear()` where the hierarchy holds triangles, a placeholder the
+    /// traversal never reads elsewhere.
+    #[inline(always)]
+    fn shear_if_needed(&self, shear: impl Fn() -> RayShear) -> RayShear {
+        if self.has_triangles {
+            shear()
+        } else {
+            RayShear::UNUSED
         }
     }
 
