@@ -509,10 +509,10 @@ impl Bvh8 {
                 let leaf = Leaf(cur);
                 // Without parallelograms every leaf holding analytic shapes
                 // alone is rare: its NaN packets are tested as before.
-                let range = if QUADS {
-                    leaf.triangle_packets()
+                let (range, quad_range) = if QUADS {
+                    leaf.split(&quads.index)
                 } else {
-                    leaf.packets()
+                    (leaf.packets(), 0..0)
                 };
                 let mut p = range.start;
                 while TRIANGLES && p < range.end {
@@ -526,8 +526,8 @@ impl Bvh8 {
                     }
                     p += 2;
                 }
-                if QUADS && leaf.has_quads() {
-                    let range = leaf.packets();
+                if QUADS {
+                    let range = quad_range;
                     let mut p = range.start;
                     while p < range.end {
                         let pair = quad_pair(quads, p, range.end);
@@ -632,10 +632,10 @@ impl Bvh8 {
                 let leaf = Leaf(cur);
                 // Without parallelograms every leaf holding analytic shapes
                 // alone is rare: its NaN packets are tested as before.
-                let range = if QUADS {
-                    leaf.triangle_packets()
+                let (range, quad_range) = if QUADS {
+                    leaf.split(&quads.index)
                 } else {
-                    leaf.packets()
+                    (leaf.packets(), 0..0)
                 };
                 let mut p = range.start;
                 while TRIANGLES && p < range.end {
@@ -646,8 +646,8 @@ impl Bvh8 {
                     }
                     p += 2;
                 }
-                if QUADS && leaf.has_quads() {
-                    let range = leaf.packets();
+                if QUADS {
+                    let range = quad_range;
                     let mut p = range.start;
                     while p < range.end {
                         if parallelogram::any_lane::<F8>(

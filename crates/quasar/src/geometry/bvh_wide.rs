@@ -78,7 +78,9 @@ pub(crate) const SLAB_SCALE: f32 = 1.0 + 2.0 * 3.0 * f32::EPSILON;
 /// at most `SAH_DEPTH + 32` levels deep (see [`super::bvh`]).
 const STACK: usize = 256;
 const _: () = assert!((WIDTH - 1) * (SAH_DEPTH + 33) < STACK);
-const _: () = assert!(MAX_LEAF.div_ceil(BLOCK) < 1 << (28 - COUNT_SHIFT));
+// A leaf that mixes parallelograms with other primitives takes a packet
+// more (see `make_leaf_of`).
+const _: () = assert!(MAX_LEAF.div_ceil(BLOCK) + 1 < 1 << (28 - COUNT_SHIFT));
 /// Most packets a leaf reference holds.
 #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
 pub(crate) const MAX_LEAF_PACKETS: usize = (1 << (28 - COUNT_SHIFT)) - 1;
@@ -143,6 +145,31 @@ impl Leaf {
         } else {
             r
         }
+    }
+
+    /// The leaf's packets split where its parallelograms start: the
+    /// packets to test for triangles, then those to test for
+    /// parallelograms (the leaf's primitives are ordered so, see
+    /// `make_leaf_of`; `index` is [`Quads::index`]).
+    ///
+    /// # Safety
+    /// The leaf must be one of the hierarchy `index` belongs to.
+    #[inline(always)]
+    pub(crate) unsafe fn split(self, index: &[u32]) -> (Range<usize>, Range<usize>) {
+        let r = self.packets();
+        if self.0 & QUADS == 0 {
+            return (self.triangle_packets(), r.end..r.end);
+        }
+        let mut q = r.start;
+        while q < r.end && *index.get_unchecked(q) == u32::MAX {
+            q += 1;
+        }
+        let t = if self.0 & NO_TRIANGLES != 0 {
+            r.start
+        } else {
+            q
+        };
+        (r.start..t, q..r.end)
     }
 
     /// True when some of the leaf's primitives are neither triangles nor
@@ -317,8 +344,21 @@ pub(crate) fn make_leaf_of(
             PrimKind::Analytic => {}
         }
     }
-    slots.extend_from_slice(prims);
-    let packets = prims.len().div_ceil(BLOCK);
+    if quads > 0 && quads < prims.len() {
+        // The other primitives first, then the parallelograms from a packet
+        // of their own on: the triangle tests stop at the first
+        // parallelogram packet, and those tests start there
+        // ([`Leaf::split`]).
+        slots.extend(prims.iter().filter(|&&p| kind(p) != PrimKind::Quad));
+        slots.resize(
+            start + (slots.len() - start).div_ceil(BLOCK) * BLOCK,
+            u32::MAX,
+        );
+        slots.extend(prims.iter().filter(|&&p| kind(p) == PrimKind::Quad));
+    } else {
+        slots.extend_from_slice(prims);
+    }
+    let packets = (slots.len() - start).div_ceil(BLOCK);
     slots.resize(start + packets * BLOCK, u32::MAX);
     LEAF | if triangles + quads < prims.len() {
         ANALYTIC
@@ -700,15 +740,17 @@ impl WideBvh {
         self.traverse_closest(nodes, root, ray, |leaf, t_max| {
             let mut t_max = t_max;
             let mut found = false;
-            for p in leaf.triangle_packets() {
+            // SAFETY: the leaf is this hierarchy's.
+            let (tris, quads) = unsafe { leaf.split(&self.quads.index) };
+            for p in tris {
                 if let Some((lane, t, c)) = self.packets[p].closest_hit(&pray, shear, t_max) {
                     t_max = t;
                     best = Some((p * LANES + lane, t, c));
                     found = true;
                 }
             }
-            if leaf.has_quads() {
-                for p in leaf.packets() {
+            {
+                for p in quads {
                     // SAFETY: `p` is a packet of the hierarchy.
                     let q = unsafe { self.quads.packet(p) };
                     if let Some((lane, t, u, v)) = q.closest(ray, t_max) {
@@ -744,11 +786,11 @@ impl WideBvh {
     {
         let pray = PacketRay::new(shear);
         self.traverse_any(nodes, root, ray, |leaf, t_max| {
-            leaf.triangle_packets()
+            // SAFETY: the leaf is this hierarchy's, `p` one of its packets.
+            let (tris, mut quads) = unsafe { leaf.split(&self.quads.index) };
+            tris.into_iter()
                 .any(|p| self.packets[p].any_hit(&pray, shear, t_max))
-                // SAFETY: `p` is a packet of the hierarchy.
-                || (leaf.has_quads()
-                    && leaf.packets().any(|p| unsafe { self.quads.packet(p) }.any(ray, t_max)))
+                || quads.any(|p| unsafe { self.quads.packet(p) }.any(ray, t_max))
                 || (leaf.has_analytic() && analytic(leaf, t_max))
         })
     }

@@ -167,6 +167,13 @@ fn parallelogram_pairs(shape: &Shape) -> Vec<(u32, Parallelogram)> {
 /// to be intersected as parallelograms ([`parallelogram_pairs`]).
 const MIN_PAIRED: f64 = 0.9;
 
+/// Least share of a scene's BVH primitives that parallelograms must be for
+/// the scene to use them: a leaf's check for them costs a few instructions
+/// on every leaf a ray visits, which a floor among a mesh's thousands of
+/// triangles does not repay (`scenes/spot-sky.xml`: 5.7 M instructions
+/// more at 1 spp with its floor as one parallelogram).
+const MIN_QUAD_SHARE: f64 = 0.25;
+
 /// Bytes the ray-casting structures take.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct AccelMemory {
@@ -237,12 +244,28 @@ impl Scene {
         let mut quads = Vec::new();
         // Per build primitive, its index in `quads` (u32::MAX: none).
         let mut prim_quad = Vec::new();
-        for (s, shape) in shapes.iter().enumerate() {
-            let pairs = if parallelograms {
-                parallelogram_pairs(shape)
-            } else {
-                Vec::new()
-            };
+        let mut shape_pairs: Vec<Vec<(u32, Parallelogram)>> = shapes
+            .iter()
+            .map(|shape| {
+                if parallelograms {
+                    parallelogram_pairs(shape)
+                } else {
+                    Vec::new()
+                }
+            })
+            .collect();
+        // Where parallelograms are a small part of the primitives, the
+        // traversal's check for them in every leaf costs more than they save.
+        let paired: usize = shape_pairs.iter().map(Vec::len).sum();
+        let all: usize = shapes
+            .iter()
+            .map(|sh| sh.primitive_count() as usize)
+            .sum::<usize>()
+            - paired;
+        if (paired as f64) < MIN_QUAD_SHARE * all as f64 {
+            shape_pairs.iter_mut().for_each(Vec::clear);
+        }
+        for ((s, shape), pairs) in shapes.iter().enumerate().zip(shape_pairs) {
             if pairs.is_empty() {
                 for i in 0..shape.primitive_count() {
                     let b = shape.primitive_bounds(i);
