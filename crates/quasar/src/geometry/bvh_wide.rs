@@ -47,8 +47,7 @@ use super::aabb::Aabb;
 use super::bvh::{Bvh, BLOCK, MAX_LEAF, SAH_DEPTH};
 #[cfg(target_arch = "x86_64")]
 use super::bvh8::Bvh8;
-pub use super::parallelogram::Parallelogram;
-use super::parallelogram::ParallelogramPacket;
+use super::parallelogram::{Parallelogram, ParallelogramPacket};
 use super::ray::Ray;
 use super::simd::F4;
 use super::triangle::RayShear;
@@ -177,12 +176,6 @@ impl Leaf {
     #[inline(always)]
     pub fn has_analytic(self) -> bool {
         self.0 & ANALYTIC != 0
-    }
-
-    /// True when some of the leaf's primitives are parallelograms.
-    #[inline(always)]
-    pub fn has_quads(self) -> bool {
-        self.0 & QUADS != 0
     }
 }
 
@@ -473,16 +466,15 @@ impl WideBvh {
         Self::build_impl(bvh, width, triangle, quad, true)
     }
 
-    /// The builds above; without `quads` no primitive is a parallelogram
-    /// and their packets are not gathered.
+    /// The builds above; without `with_quads` no primitive is a
+    /// parallelogram and their packets are not gathered.
     fn build_impl(
         bvh: &Bvh,
         width: BvhWidth,
         triangle: impl Fn(u32) -> Option<[Vec3; 3]> + Sync,
         quad: impl Fn(u32) -> Option<Parallelogram>,
-        quads: bool,
+        with_quads: bool,
     ) -> WideBvh {
-        let with_quads = quads;
         assert!(
             bvh.order.len() < (1 << 26),
             "WideBvh: at most 2^26 primitives"
@@ -522,21 +514,23 @@ impl WideBvh {
             })
             .collect();
         let mut quads = Quads::default();
-        for c in slots.chunks(LANES).filter(|_| with_quads) {
-            let mut packet = ParallelogramPacket::EMPTY;
-            let mut any = false;
-            for (lane, &p) in c.iter().enumerate() {
-                if let Some(q) = (p != u32::MAX).then(|| quad(p)).flatten() {
-                    packet.set(lane, &q);
-                    any = true;
+        if with_quads {
+            for c in slots.chunks(LANES) {
+                let mut packet = ParallelogramPacket::EMPTY;
+                let mut any = false;
+                for (lane, &p) in c.iter().enumerate() {
+                    if let Some(q) = (p != u32::MAX).then(|| quad(p)).flatten() {
+                        packet.set(lane, &q);
+                        any = true;
+                    }
                 }
+                quads.index.push(if any {
+                    quads.packets.push(packet);
+                    quads.packets.len() as u32 - 1
+                } else {
+                    u32::MAX
+                });
             }
-            quads.index.push(if any {
-                quads.packets.push(packet);
-                quads.packets.len() as u32 - 1
-            } else {
-                u32::MAX
-            });
         }
         if quads.packets.is_empty() {
             quads.index = Vec::new();
@@ -749,15 +743,13 @@ impl WideBvh {
                     found = true;
                 }
             }
-            {
-                for p in quads {
-                    // SAFETY: `p` is a packet of the hierarchy.
-                    let q = unsafe { self.quads.packet(p) };
-                    if let Some((lane, t, u, v)) = q.closest(ray, t_max) {
-                        t_max = t;
-                        best = Some(((p * LANES + lane) | QUAD_HIT, t, Vec2::new(u, v)));
-                        found = true;
-                    }
+            for p in quads {
+                // SAFETY: `p` is a packet of the hierarchy.
+                let q = unsafe { self.quads.packet(p) };
+                if let Some((lane, t, u, v)) = q.closest(ray, t_max) {
+                    t_max = t;
+                    best = Some(((p * LANES + lane) | QUAD_HIT, t, Vec2::new(u, v)));
+                    found = true;
                 }
             }
             if leaf.has_analytic() {
