@@ -46,6 +46,9 @@ const TRAVERSAL_COST: f32 = 0.25;
 /// Nodes of at most this many primitives are split by trying every
 /// partition into two sets (`2^(n-1) - 1` of them).
 const EXHAUSTIVE_MAX: usize = BLOCK;
+/// Nodes of at most this many primitives also try splitting their largest
+/// primitives from the rest (see [`size_split`]).
+const SIZE_SPLIT_MAX: usize = 32;
 /// Subtrees at least this large are built in parallel.
 const PARALLEL_MIN: usize = 4096;
 /// Depth below which splits are object medians.
@@ -379,7 +382,19 @@ fn build_node(nodes: &mut Vec<Node>, prims: &mut [BuildPrim], first: usize, dept
         exhaustive_split(prims, &bounds, leaf_cost)
     } else {
         let binning = Binning::new(&cb, n);
-        match best_split(prims, &binning, bounds.half_area()) {
+        let split = best_split(prims, &binning, bounds.half_area());
+        let to_beat = match split {
+            Some(ref s) if n > MAX_LEAF || s.cost < leaf_cost => s.cost,
+            _ if n > MAX_LEAF => f32::INFINITY,
+            _ => leaf_cost,
+        };
+        let by_size = if n <= SIZE_SPLIT_MAX && has_spanning_primitive(prims, &bounds) {
+            size_split(prims, bounds.half_area(), to_beat)
+        } else {
+            None
+        };
+        match split {
+            _ if by_size.is_some() => by_size,
             Some(s) if n > MAX_LEAF || s.cost < leaf_cost => {
                 let below = binning.below(s.axis, s.bin);
                 let m = partition(prims, |p| below(p.centroid()));
@@ -639,6 +654,82 @@ fn partition<T>(v: &mut [T], pred: impl Fn(&T) -> bool) -> usize {
 /// the first set first and returns its size and the axis along which the
 /// sets' centers lie farthest apart (the first set lower), or `None` when
 /// no partition costs less than `leaf_cost`.
+/// The split of `prims` into its `k` largest primitives (by the half area
+/// of their boxes) and the rest, for the `k` of least SAH cost, when that
+/// cost is below `to_beat` (in the units of [`Split::cost`]); `prims` is
+/// then reordered, largest first. Centroid bins cannot part a room's walls
+/// from what stands in it, whose centroids lie between the walls': in the
+/// Cornell box, the walls and a box's faces shared one leaf whose box is
+/// the room.
+/// True when a primitive's box spans at least 90 % of the node's box (`b`)
+/// along two axes, as a wall does a room: then splitting by size may pay.
+/// Among primitives of like size, as a mesh's, it rarely does (on the
+/// bunny 2 % of the nodes pass), and the test is cheaper than the sort.
+fn has_spanning_primitive(prims: &[BuildPrim], b: &Box3A) -> bool {
+    let e = (b.max - b.min) * 0.9;
+    prims
+        .iter()
+        .any(|p| ((p.bounds.max - p.bounds.min).cmpge(e).bitmask() & 7).count_ones() >= 2)
+}
+
+fn size_split(prims: &mut [BuildPrim], parent_area: f32, to_beat: f32) -> Option<(usize, usize)> {
+    let n = prims.len();
+    debug_assert!((2..=SIZE_SPLIT_MAX).contains(&n));
+    if parent_area <= 0.0 {
+        return None;
+    }
+    let mut order = [0u8; SIZE_SPLIT_MAX];
+    let mut area = [0.0f32; SIZE_SPLIT_MAX];
+    for (i, p) in prims.iter().enumerate() {
+        order[i] = i as u8;
+        area[i] = p.bounds.half_area();
+    }
+    let order = &mut order[..n];
+    order.sort_unstable_by(|&a, &b| {
+        area[b as usize]
+            .total_cmp(&area[a as usize])
+            .then(a.cmp(&b))
+    });
+    let bounds = |i: usize| prims[order[i] as usize].bounds;
+    let mut right = [Box3A::EMPTY; SIZE_SPLIT_MAX];
+    let mut acc = Box3A::EMPTY;
+    for i in (1..n).rev() {
+        acc = acc.union(bounds(i));
+        right[i] = acc;
+    }
+    let (mut best, mut best_k) = ((to_beat - TRAVERSAL_COST) * parent_area, 0);
+    let mut left = Box3A::EMPTY;
+    for (k, r) in right.iter().enumerate().take(n).skip(1) {
+        left = left.union(bounds(k - 1));
+        let cost = left.half_area() * blocks(k as u32) + r.half_area() * blocks((n - k) as u32);
+        if cost < best {
+            (best, best_k) = (cost, k);
+        }
+    }
+    if best_k == 0 {
+        return None;
+    }
+    let (mut a, b) = (Box3A::EMPTY, right[best_k]);
+    for i in 0..best_k {
+        a = a.union(bounds(i));
+    }
+    let d = (b.min + b.max) - (a.min + a.max);
+    let e = d.abs();
+    let axis = if e.x >= e.y && e.x >= e.z {
+        0
+    } else if e.y >= e.z {
+        1
+    } else {
+        2
+    };
+    let mut tmp = [prims[0]; SIZE_SPLIT_MAX];
+    for (t, &i) in tmp.iter_mut().zip(order.iter()) {
+        *t = prims[i as usize];
+    }
+    prims.copy_from_slice(&tmp[..n]);
+    Some((best_k, axis))
+}
+
 fn exhaustive_split(
     prims: &mut [BuildPrim],
     bounds: &Box3A,
@@ -836,6 +927,76 @@ mod tests {
                 // The first set lies lower along the node's axis.
                 assert!(l.min[axis] + l.max[axis] <= r.min[axis] + r.max[axis]);
             }
+        }
+    }
+
+    /// The five walls of a room and the six faces of a box standing in it
+    /// (lifted off the floor a little): their centroids interleave along
+    /// every axis, so no centroid bin parts them, and the size split beats
+    /// the best bin.
+    #[test]
+    fn the_size_split_parts_a_room_from_what_stands_in_it() {
+        let b = |min: [f32; 3], max: [f32; 3]| Box3A {
+            min: Vec3A::from(min),
+            max: Vec3A::from(max),
+        };
+        let mut boxes = vec![
+            b([-1.0, -1.0, -1.0], [1.0, -1.0, 1.0]),
+            b([-1.0, 1.0, -1.0], [1.0, 1.0, 1.0]),
+            b([-1.0, -1.0, -1.0], [1.0, 1.0, -1.0]),
+            b([-1.0, -1.0, -1.0], [-1.0, 1.0, 1.0]),
+            b([1.0, -1.0, -1.0], [1.0, 1.0, 1.0]),
+        ];
+        let (lo, hi) = ([-0.3, -0.9, -0.2], [0.4, -0.3, 0.5]);
+        for a in 0..3 {
+            for side in [lo, hi] {
+                let (mut min, mut max) = (lo, hi);
+                (min[a], max[a]) = (side[a], side[a]);
+                boxes.push(b(min, max));
+            }
+        }
+        // Faces and walls interleaved, as a mesh may list them.
+        let order = [5, 0, 6, 7, 1, 8, 2, 9, 3, 10, 4];
+        let mut prims: Vec<BuildPrim> = order
+            .iter()
+            .map(|&i| BuildPrim {
+                bounds: boxes[i],
+                index: i as u32,
+            })
+            .collect();
+        let (bounds, cb) = node_bounds(&prims);
+        assert!(has_spanning_primitive(&prims, &bounds));
+        let n = prims.len();
+        let binned = best_split(&prims, &Binning::new(&cb, n), bounds.half_area()).unwrap();
+        let (k, _) = size_split(&mut prims, bounds.half_area(), binned.cost).unwrap();
+        let walls = |p: &[BuildPrim]| p.iter().filter(|p| p.index < 5).count();
+        // All five walls on the first side (which fills its two blocks
+        // with the box's largest faces), only faces on the other.
+        assert!(k < n && walls(&prims[..k]) == 5, "k = {k}");
+        // The primitives are all still there, and it finds no split below
+        // its own cost (less a rounding margin).
+        let mut ids: Vec<u32> = prims.iter().map(|p| p.index).collect();
+        ids.sort();
+        assert_eq!(ids, (0..11).collect::<Vec<u32>>());
+        let area = |p: &[BuildPrim]| {
+            p.iter()
+                .fold(Box3A::EMPTY, |a, p| a.union(p.bounds))
+                .half_area()
+        };
+        let cost = TRAVERSAL_COST
+            + (area(&prims[..k]) * blocks(k as u32) + area(&prims[k..]) * blocks((n - k) as u32))
+                / bounds.half_area();
+        assert!(cost < binned.cost, "{cost} against {}", binned.cost);
+        assert!(size_split(&mut prims, bounds.half_area(), cost - 1e-4).is_none());
+    }
+
+    /// Primitives of one size, as a mesh's, span no node.
+    #[test]
+    fn like_sized_primitives_do_not_ask_for_the_size_split() {
+        for seed in 0..20u64 {
+            let prims = random_prims(24, seed, false);
+            let (bounds, _) = node_bounds(&prims);
+            assert!(!has_spanning_primitive(&prims, &bounds), "seed {seed}");
         }
     }
 

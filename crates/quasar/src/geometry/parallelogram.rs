@@ -73,8 +73,9 @@ pub struct Parallelogram {
     a0: f32,
     b: Vec3,
     b0: f32,
-    /// Per triangle, the roles of its corners 1 and 2 (see
-    /// [`Parallelogram::triangle_coords`]).
+    /// Per triangle, the roles of its corners 1 and 2: their positions in
+    /// the table of weights of [`Parallelogram::triangle_coords`] (the
+    /// first triangle's four, then the second's).
     roles: [[u8; 2]; 2],
 }
 
@@ -145,7 +146,10 @@ impl Parallelogram {
             a0: dot(a, p0),
             b,
             b0: dot(b, p0),
-            roles: [[role(t0[1]), role(t0[2])], [role(t1[1]), role(t1[2])]],
+            roles: [
+                [role(t0[1]), role(t0[2])],
+                [4 + role(t1[1]), 4 + role(t1[2])],
+            ],
         })
     }
 
@@ -168,16 +172,16 @@ impl Parallelogram {
     #[inline]
     pub fn triangle_coords(&self, u: f32, v: f32) -> (bool, Vec2) {
         let second = u + v > 1.0;
-        // The weights of p0, p1, p2 and q at the point, in the triangle it
-        // lies in (q = p1 + p2 − p0 carries none in the first, p0 none in
-        // the second).
-        let w = if second {
-            [0.0, 1.0 - v, 1.0 - u, u + v - 1.0]
-        } else {
-            [1.0 - u - v, u, v, 0.0]
-        };
+        // The weights of p0, p1, p2 and q at the point, in the first
+        // triangle (q carries none) and in the second (p0 none). Both are
+        // computed and the triangle's roles pick two: half of all hits
+        // take each triangle, so a branch would mispredict half the time.
+        let w = [1.0 - u - v, u, v, 0.0, 0.0, 1.0 - v, 1.0 - u, u + v - 1.0];
         let r = self.roles[second as usize];
-        (second, Vec2::new(w[r[0] as usize], w[r[1] as usize]))
+        (
+            second,
+            Vec2::new(w[(r[0] & 7) as usize], w[(r[1] & 7) as usize]),
+        )
     }
 }
 
