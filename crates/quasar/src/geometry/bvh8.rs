@@ -35,7 +35,6 @@ use super::bvh::{Bvh, SAH_DEPTH};
 use super::bvh_wide::{
     make_leaf_of, Leaf, PrimKind, Quads, EMPTY, LEAF, MAX_LEAF_PACKETS, QUAD_HIT, SLAB_SCALE,
 };
-use super::parallelogram::{self, ParallelogramPacket};
 use super::ray::Ray;
 use super::simd::Lanes;
 use super::simd8::F8;
@@ -211,21 +210,6 @@ unsafe fn packet_pair(packets: &[TrianglePacket], p: usize, end: usize) -> [&Tri
     [packets.get_unchecked(p), second]
 }
 
-/// The parallelogram packets of packets `p` and `p + 1` of a leaf ending
-/// at `end` (empty packets where they hold none, or past the end).
-///
-/// # Safety
-/// `p < end`, both packets of the hierarchy `quads` belongs to.
-#[inline(always)]
-unsafe fn quad_pair(quads: &Quads, p: usize, end: usize) -> [&ParallelogramPacket; 2] {
-    let second = if p + 1 < end {
-        quads.packet(p + 1)
-    } else {
-        &ParallelogramPacket::EMPTY
-    };
-    [quads.packet(p), second]
-}
-
 /// # Safety
 /// `stack` must have room for `WIDTH - 1` more entries above `sp`.
 #[inline(always)]
@@ -379,7 +363,7 @@ impl Bvh8 {
         analytic: &impl Fn(u32) -> PrimKind,
     ) -> u32 {
         if plan.is_leaf(index) {
-            return make_leaf_of(bvh, plan.prims(index), slots, analytic);
+            return make_leaf_of(bvh, plan.prims(index), slots, analytic, true);
         }
         let (kids, k) = plan.children(bvh, index);
         let me = self.nodes.len();
@@ -530,10 +514,9 @@ impl Bvh8 {
                     let range = quad_range;
                     let mut p = range.start;
                     while p < range.end {
-                        let pair = quad_pair(quads, p, range.end);
-                        if let Some((lane, t, u, v)) =
-                            parallelogram::closest_lanes::<F8>(&pair, ray, t_max)
-                        {
+                        // SAFETY: `p` is an even offset into the leaf's
+                        // parallelogram packets (`Quads::pairs`).
+                        if let Some((lane, t, u, v)) = quads.pair(p).closest(ray, t_max) {
                             t_max = t;
                             (best, best_c) = ((p * LANES + lane) | QUAD_HIT, Vec2::new(u, v));
                         }
@@ -650,11 +633,8 @@ impl Bvh8 {
                     let range = quad_range;
                     let mut p = range.start;
                     while p < range.end {
-                        if parallelogram::any_lane::<F8>(
-                            &quad_pair(quads, p, range.end),
-                            ray,
-                            t_max,
-                        ) {
+                        // SAFETY: as in `closest_hit_with`.
+                        if quads.pair(p).any(ray, t_max) {
                             return true;
                         }
                         p += 2;

@@ -47,6 +47,8 @@ use super::aabb::Aabb;
 use super::bvh::{Bvh, BLOCK, MAX_LEAF, SAH_DEPTH};
 #[cfg(target_arch = "x86_64")]
 use super::bvh8::Bvh8;
+#[cfg(target_arch = "x86_64")]
+use super::parallelogram::ParallelogramPair;
 use super::parallelogram::{Parallelogram, ParallelogramPacket};
 use super::ray::Ray;
 use super::simd::F4;
@@ -92,10 +94,16 @@ pub const QUAD_HIT: usize = 1 << (usize::BITS - 2);
 /// The parallelograms of the leaves that hold some: per triangle packet,
 /// the index of its parallelogram packet (the same slots; `u32::MAX` where
 /// none of its lanes is a parallelogram).
+///
+/// In an 8-wide BVH every leaf's parallelogram packets come in pairs (an
+/// odd run is padded with an empty packet), and `pairs[k]` holds packets
+/// `2 k` and `2 k + 1` as eight lanes (the traversal's loads).
 #[derive(Clone, Debug, Default)]
 pub(crate) struct Quads {
     pub(crate) index: Vec<u32>,
     pub(crate) packets: Vec<ParallelogramPacket>,
+    #[cfg(target_arch = "x86_64")]
+    pub(crate) pairs: Vec<ParallelogramPair>,
 }
 
 impl Quads {
@@ -109,6 +117,18 @@ impl Quads {
             Some(q) => q,
             None => &ParallelogramPacket::EMPTY,
         }
+    }
+
+    /// The pair of packets `p` and `p + 1`, where `p` is an even offset into
+    /// a leaf's parallelogram packets of an 8-wide BVH.
+    ///
+    /// # Safety
+    /// As stated.
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    pub(crate) unsafe fn pair(&self, p: usize) -> &ParallelogramPair {
+        self.pairs
+            .get_unchecked((*self.index.get_unchecked(p) >> 1) as usize)
     }
 }
 const _: () = assert!(BLOCK == LANES);
@@ -316,16 +336,26 @@ pub(crate) fn make_leaf(
 ) -> u32 {
     let node = &bvh.nodes[index];
     let first = node.offset as usize;
-    make_leaf_of(bvh, first..first + node.count as usize, slots, analytic)
+    make_leaf_of(
+        bvh,
+        first..first + node.count as usize,
+        slots,
+        analytic,
+        false,
+    )
 }
 
 /// Appends the slots of the primitives at positions `range` of the binary
 /// order (padded to whole packets) and returns their leaf reference.
+///
+/// With `pairs` (the 8-wide BVH), a leaf's parallelograms fill an even
+/// number of packets.
 pub(crate) fn make_leaf_of(
     bvh: &Bvh,
     range: Range<usize>,
     slots: &mut Vec<u32>,
     kind: &impl Fn(u32) -> PrimKind,
+    pairs: bool,
 ) -> u32 {
     let start = slots.len();
     let prims = &bvh.order[range];
@@ -351,7 +381,10 @@ pub(crate) fn make_leaf_of(
     } else {
         slots.extend_from_slice(prims);
     }
-    let packets = (slots.len() - start).div_ceil(BLOCK);
+    let mut packets = (slots.len() - start).div_ceil(BLOCK);
+    if pairs && quads > 0 && quads.div_ceil(BLOCK) % 2 == 1 {
+        packets += 1;
+    }
     slots.resize(start + packets * BLOCK, u32::MAX);
     LEAF | if triangles + quads < prims.len() {
         ANALYTIC
@@ -504,6 +537,10 @@ impl WideBvh {
                 Nodes::Four { nodes, root }
             }
         };
+        #[cfg(target_arch = "x86_64")]
+        let pairs = matches!(nodes, Nodes::Eight(_));
+        #[cfg(not(target_arch = "x86_64"))]
+        let pairs = false;
         // In parallel: on the bunny this gather is a tenth of the build.
         let packets = slots
             .par_chunks(LANES)
@@ -524,7 +561,10 @@ impl WideBvh {
                         any = true;
                     }
                 }
-                quads.index.push(if any {
+                // In an 8-wide BVH the packet after an odd run is its
+                // padding (`make_leaf_of`), an empty packet of the run.
+                let pad = pairs && quads.packets.len() % 2 == 1;
+                quads.index.push(if any || pad {
                     quads.packets.push(packet);
                     quads.packets.len() as u32 - 1
                 } else {
@@ -534,6 +574,15 @@ impl WideBvh {
         }
         if quads.packets.is_empty() {
             quads.index = Vec::new();
+        }
+        #[cfg(target_arch = "x86_64")]
+        if pairs {
+            debug_assert!(quads.packets.len() % 2 == 0);
+            quads.pairs = quads
+                .packets
+                .chunks_exact(2)
+                .map(|p| ParallelogramPair::new(&p[0], &p[1]))
+                .collect();
         }
         let has_triangles = bvh.order.iter().any(|&p| analytic(p) == PrimKind::Triangle);
         WideBvh {
@@ -616,6 +665,17 @@ impl WideBvh {
         self.packets.len() * std::mem::size_of::<TrianglePacket>()
             + self.quads.index.len() * 4
             + self.quads.packets.len() * std::mem::size_of::<ParallelogramPacket>()
+            + self.quad_pair_bytes()
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    fn quad_pair_bytes(&self) -> usize {
+        self.quads.pairs.len() * std::mem::size_of::<ParallelogramPair>()
+    }
+
+    #[cfg(not(target_arch = "x86_64"))]
+    fn quad_pair_bytes(&self) -> usize {
+        0
     }
 
     /// The bounds of everything in the hierarchy.

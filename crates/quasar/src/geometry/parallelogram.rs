@@ -43,6 +43,8 @@
 
 use super::ray::Ray;
 use super::simd::{LaneMask, Lanes, F4};
+#[cfg(target_arch = "x86_64")]
+use super::simd8::F8;
 use glam::{Vec2, Vec3};
 
 /// Lanes of a packet (those of a triangle packet).
@@ -251,7 +253,15 @@ unsafe fn test<V: Lanes>(
         &packets.get_unchecked(0).rows,
         &packets.get_unchecked(V::N / LANES - 1).rows,
     ];
-    let r = |i: usize| V::load_quad_rows(&rows, i);
+    test_rows(|i| V::load_quad_rows(&rows, i), ray, t_max)
+}
+
+/// The test of the lanes whose row `i` (of a packet's twelve) `r(i)` loads.
+///
+/// # Safety
+/// `V`'s instructions must exist.
+#[inline(always)]
+unsafe fn test_rows<V: Lanes>(r: impl Fn(usize) -> V, ray: &Ray, t_max: f32) -> (u32, V, V, V) {
     let (o, d) = (ray.o, ray.d);
     let (ox, oy, oz) = (V::splat(o.x), V::splat(o.y), V::splat(o.z));
     let (dx, dy, dz) = (V::splat(d.x), V::splat(d.y), V::splat(d.z));
@@ -277,7 +287,12 @@ pub(crate) unsafe fn closest_lanes<V: Lanes>(
     ray: &Ray,
     t_max: f32,
 ) -> Option<(usize, f32, f32, f32)> {
-    let (mut m, t, u, v) = test::<V>(packets, ray, t_max);
+    nearest(test::<V>(packets, ray, t_max))
+}
+
+/// The hit lane of least `t` (the lowest on ties) of a test's answer.
+#[inline(always)]
+fn nearest<V: Lanes>((mut m, t, u, v): (u32, V, V, V)) -> Option<(usize, f32, f32, f32)> {
     if m == 0 {
         return None;
     }
@@ -298,17 +313,60 @@ pub(crate) unsafe fn closest_lanes<V: Lanes>(
     Some((best, ts[best], u.lane(best), v.lane(best)))
 }
 
-/// True when a lane of `packets` is hit within (0, `t_max`).
-///
-/// # Safety
-/// As for [`test`].
-#[inline(always)]
-pub(crate) unsafe fn any_lane<V: Lanes>(
-    packets: &[&ParallelogramPacket],
-    ray: &Ray,
-    t_max: f32,
-) -> bool {
-    test::<V>(packets, ray, t_max).0 != 0
+/// Two packets' parallelograms as eight lanes, row by row (the first
+/// packet's four lanes, then the second's): what the 8-wide BVH tests at
+/// once, each row one aligned 32-byte load instead of two halves joined.
+#[cfg(target_arch = "x86_64")]
+#[derive(Clone, Copy, Debug)]
+#[repr(C, align(32))]
+pub(crate) struct ParallelogramPair {
+    rows: [[f32; 2 * LANES]; 12],
+}
+
+#[cfg(target_arch = "x86_64")]
+impl ParallelogramPair {
+    /// The lanes of `a`, then those of `b`.
+    pub(crate) fn new(a: &ParallelogramPacket, b: &ParallelogramPacket) -> Self {
+        ParallelogramPair {
+            rows: std::array::from_fn(|i| {
+                std::array::from_fn(|l| {
+                    if l < LANES {
+                        a.rows[i][l]
+                    } else {
+                        b.rows[i][l - LANES]
+                    }
+                })
+            }),
+        }
+    }
+
+    /// [`closest_lanes`] of the two packets, lanes `0..4` the first's.
+    ///
+    /// # Safety
+    /// The CPU must have AVX2.
+    #[inline(always)]
+    pub(crate) unsafe fn closest(&self, ray: &Ray, t_max: f32) -> Option<(usize, f32, f32, f32)> {
+        nearest(self.test(ray, t_max))
+    }
+
+    /// True when a lane of either packet is hit within (0, `t_max`).
+    ///
+    /// # Safety
+    /// The CPU must have AVX2.
+    #[inline(always)]
+    pub(crate) unsafe fn any(&self, ray: &Ray, t_max: f32) -> bool {
+        self.test(ray, t_max).0 != 0
+    }
+
+    #[inline(always)]
+    unsafe fn test(&self, ray: &Ray, t_max: f32) -> (u32, F8, F8, F8) {
+        // SAFETY: the caller's AVX2; rows are 32-byte aligned.
+        test_rows(
+            |i| unsafe { F8::load(self.rows.get_unchecked(i)) },
+            ray,
+            t_max,
+        )
+    }
 }
 
 #[cfg(test)]
@@ -380,43 +438,81 @@ mod tests {
     }
 
     /// Packet lanes answer what the scalar test answers, bit for bit.
+    /// A lane's hit: `(lane, t, u, v)`.
+    type Hit = (usize, f32, f32, f32);
+
+    /// Random parallelograms in `packets`' lanes (about a seventh of the
+    /// lanes left empty), a ray and a `t_max`, and the hit of the scalar
+    /// loop over all the lanes: `(lane, t, u, v)`, lanes `4 j ..` packet
+    /// `j`'s.
+    fn random_case<const P: usize>(
+        rng: &mut Pcg32,
+        packets: &mut [ParallelogramPacket; P],
+    ) -> (Ray, f32, Option<Hit>) {
+        let mut r = || rng.next_f32() * 2.0 - 1.0;
+        let mut quads = vec![None; P * LANES];
+        for (i, slot) in quads.iter_mut().enumerate() {
+            if r() < -0.7 {
+                continue;
+            }
+            let p0 = Vec3::new(r(), r(), r());
+            let (e1, e2) = (Vec3::new(r(), r(), r()), Vec3::new(r(), r(), r()));
+            let v = [p0, p0 + e1, p0 + e1 + e2, p0 + e2];
+            if let Some(q) = Parallelogram::of_triangles(&v, [0, 1, 3], [3, 1, 2]) {
+                packets[i / LANES].set(i % LANES, &q);
+                *slot = Some(q);
+            }
+        }
+        let ray = Ray::new(
+            Vec3::new(r(), r(), r()) * 3.0,
+            Vec3::new(r(), r(), r()).normalize(),
+        );
+        let t_max = if r() < 0.0 { f32::INFINITY } else { 2.0 + r() };
+        let mut best: Option<Hit> = None;
+        for (lane, q) in quads.iter().enumerate() {
+            let lim = best.map_or(t_max, |b| b.1);
+            if let Some((t, u, v)) = q.and_then(|q| q.intersect(&ray, lim)) {
+                best = Some((lane, t, u, v));
+            }
+        }
+        (ray, t_max, best)
+    }
+
+    fn bits(h: Option<Hit>) -> Option<(usize, u32, u32, u32)> {
+        h.map(|h| (h.0, h.1.to_bits(), h.2.to_bits(), h.3.to_bits()))
+    }
+
+    /// The eight lanes of a pair find the scalar loop's hit over both
+    /// packets, bit for bit.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn pair_equals_scalar_loop() {
+        if !super::super::simd8::available() {
+            return;
+        }
+        let mut rng = Pcg32::new(5, 3);
+        let mut hits = 0;
+        for _ in 0..4000 {
+            let mut packets = [ParallelogramPacket::default(); 2];
+            let (ray, t_max, best) = random_case(&mut rng, &mut packets);
+            let pair = ParallelogramPair::new(&packets[0], &packets[1]);
+            // SAFETY: AVX2 was detected above.
+            let (got, any) = unsafe { (pair.closest(&ray, t_max), pair.any(&ray, t_max)) };
+            assert_eq!(bits(got), bits(best));
+            assert_eq!(any, best.is_some());
+            hits += best.is_some() as u32;
+        }
+        assert!(hits > 100, "{hits} hits");
+    }
+
     #[test]
     fn packet_equals_scalar_loop() {
         let mut rng = Pcg32::new(3, 5);
-        let mut r = || rng.next_f32() * 2.0 - 1.0;
         for _ in 0..2000 {
-            let mut packet = ParallelogramPacket::default();
-            let mut quads = [None; LANES];
-            for (lane, slot) in quads.iter_mut().enumerate() {
-                if r() < -0.7 {
-                    continue;
-                }
-                let p0 = Vec3::new(r(), r(), r());
-                let (e1, e2) = (Vec3::new(r(), r(), r()), Vec3::new(r(), r(), r()));
-                let v = [p0, p0 + e1, p0 + e1 + e2, p0 + e2];
-                if let Some(q) = Parallelogram::of_triangles(&v, [0, 1, 3], [3, 1, 2]) {
-                    packet.set(lane, &q);
-                    *slot = Some(q);
-                }
-            }
-            let ray = Ray::new(
-                Vec3::new(r(), r(), r()) * 3.0,
-                Vec3::new(r(), r(), r()).normalize(),
-            );
-            let t_max = if r() < 0.0 { f32::INFINITY } else { 2.0 + r() };
-            let mut best: Option<(usize, f32, f32, f32)> = None;
-            for (lane, q) in quads.iter().enumerate() {
-                let lim = best.map_or(t_max, |b| b.1);
-                if let Some((t, u, v)) = q.and_then(|q| q.intersect(&ray, lim)) {
-                    best = Some((lane, t, u, v));
-                }
-            }
-            let got = packet.closest(&ray, t_max);
-            assert_eq!(
-                got.map(|h| (h.0, h.1.to_bits(), h.2.to_bits(), h.3.to_bits())),
-                best.map(|h| (h.0, h.1.to_bits(), h.2.to_bits(), h.3.to_bits()))
-            );
-            assert_eq!(packet.any(&ray, t_max), best.is_some());
+            let mut packet = [ParallelogramPacket::default()];
+            let (ray, t_max, best) = random_case(&mut rng, &mut packet);
+            assert_eq!(bits(packet[0].closest(&ray, t_max)), bits(best));
+            assert_eq!(packet[0].any(&ray, t_max), best.is_some());
         }
     }
 
