@@ -425,17 +425,21 @@ impl Bvh8 {
     /// leaves this hierarchy was built with (the slots of
     /// [`Bvh8::build`], in packets of four).
     #[target_feature(enable = "avx2,fma")]
-    pub(crate) unsafe fn closest_hit<const TRIANGLES: bool, const QUADS: bool, F>(
+    pub(crate) unsafe fn closest_hit<const TRIANGLES: bool, const QUADS: bool, S, F>(
         &self,
         ray: &Ray,
-        shear: &RayShear,
+        shear: S,
         packets: &[TrianglePacket],
         quads: &Quads,
         analytic: F,
     ) -> Option<(usize, f32, Vec2)>
     where
+        S: Fn() -> RayShear,
         F: FnMut(Leaf, f32) -> Option<(usize, f32, Vec2)>,
     {
+        // Made here, not by the caller: its set-up then inlines, and a
+        // hierarchy without triangles makes none.
+        let shear = &if TRIANGLES { shear() } else { RayShear::UNUSED };
         if self.prefetch {
             self.closest_hit_with::<true, TRIANGLES, QUADS, F>(ray, shear, packets, quads, analytic)
         } else {
@@ -554,17 +558,20 @@ impl Bvh8 {
     /// leaves this hierarchy was built with (the slots of
     /// [`Bvh8::build`], in packets of four).
     #[target_feature(enable = "avx2,fma")]
-    pub(crate) unsafe fn occluded<const TRIANGLES: bool, const QUADS: bool, F>(
+    pub(crate) unsafe fn occluded<const TRIANGLES: bool, const QUADS: bool, S, F>(
         &self,
         ray: &Ray,
-        shear: &RayShear,
+        shear: S,
         packets: &[TrianglePacket],
         quads: &Quads,
         analytic: F,
     ) -> bool
     where
+        S: Fn() -> RayShear,
         F: FnMut(Leaf, f32) -> bool,
     {
+        // As in `closest_hit`.
+        let shear = &if TRIANGLES { shear() } else { RayShear::UNUSED };
         if self.prefetch {
             self.occluded_with::<true, TRIANGLES, QUADS, F>(ray, shear, packets, quads, analytic)
         } else {

@@ -714,9 +714,10 @@ impl WideBvh {
         S: Fn() -> RayShear,
         F: FnMut(Leaf, f32) -> Option<(usize, f32, Vec2)>,
     {
-        let shear = self.shear_if_needed(shear);
         match &self.nodes {
-            Nodes::Four { nodes, root } => self.closest4(nodes, *root, ray, &shear, analytic),
+            Nodes::Four { nodes, root } => {
+                self.closest4(nodes, *root, ray, &self.shear_if_needed(shear), analytic)
+            }
             // SAFETY: `Nodes::Eight` is only built where AVX2 and FMA were
             // detected, and `self.packets` are its leaves' packets; without
             // triangles the shear is not read.
@@ -724,9 +725,9 @@ impl WideBvh {
             Nodes::Eight(b) => unsafe {
                 let (p, q) = (&self.packets, &self.quads);
                 match (self.has_triangles, !q.packets.is_empty()) {
-                    (true, false) => b.closest_hit::<true, false, F>(ray, &shear, p, q, analytic),
-                    (true, true) => b.closest_hit::<true, true, F>(ray, &shear, p, q, analytic),
-                    (false, _) => b.closest_hit::<false, true, F>(ray, &shear, p, q, analytic),
+                    (true, false) => b.closest_hit::<true, false, S, F>(ray, shear, p, q, analytic),
+                    (true, true) => b.closest_hit::<true, true, S, F>(ray, shear, p, q, analytic),
+                    (false, _) => b.closest_hit::<false, true, S, F>(ray, shear, p, q, analytic),
                 }
             },
         }
@@ -750,17 +751,18 @@ impl WideBvh {
         S: Fn() -> RayShear,
         F: FnMut(Leaf, f32) -> bool,
     {
-        let shear = self.shear_if_needed(shear);
         match &self.nodes {
-            Nodes::Four { nodes, root } => self.occluded4(nodes, *root, ray, &shear, analytic),
+            Nodes::Four { nodes, root } => {
+                self.occluded4(nodes, *root, ray, &self.shear_if_needed(shear), analytic)
+            }
             // SAFETY: as in `closest_hit_by`.
             #[cfg(target_arch = "x86_64")]
             Nodes::Eight(b) => unsafe {
                 let (p, q) = (&self.packets, &self.quads);
                 match (self.has_triangles, !q.packets.is_empty()) {
-                    (true, false) => b.occluded::<true, false, F>(ray, &shear, p, q, analytic),
-                    (true, true) => b.occluded::<true, true, F>(ray, &shear, p, q, analytic),
-                    (false, _) => b.occluded::<false, true, F>(ray, &shear, p, q, analytic),
+                    (true, false) => b.occluded::<true, false, S, F>(ray, shear, p, q, analytic),
+                    (true, true) => b.occluded::<true, true, S, F>(ray, shear, p, q, analytic),
+                    (false, _) => b.occluded::<false, true, S, F>(ray, shear, p, q, analytic),
                 }
             },
         }
@@ -777,7 +779,9 @@ impl WideBvh {
         }
     }
 
-    #[inline(always)]
+    /// Out of line, so that the 8-wide path of [`WideBvh::closest_hit_by`]
+    /// inlines into its caller without the 4-wide traversal's frame.
+    #[inline(never)]
     fn closest4<F>(
         &self,
         nodes: &[Node4],
@@ -824,7 +828,8 @@ impl WideBvh {
         best
     }
 
-    #[inline(always)]
+    /// Out of line, as [`WideBvh::closest4`].
+    #[inline(never)]
     fn occluded4<F>(
         &self,
         nodes: &[Node4],
