@@ -71,16 +71,32 @@ impl SpherePacket {
     pub fn closest(&self, ray: &Ray, t_max: f32) -> Option<(usize, f32)> {
         #[cfg(target_arch = "x86_64")]
         // SAFETY: SSE2 is part of x86-64.
-        let t = unsafe { self.roots_sse(ray, t_max) };
-        #[cfg(not(target_arch = "x86_64"))]
-        let t = self.roots(ray, t_max);
-        let mut best: Option<(usize, f32)> = None;
-        for (k, &tk) in t.iter().enumerate() {
-            if tk < best.map_or(t_max, |(_, b)| b) {
-                best = Some((k, tk));
+        unsafe {
+            use std::arch::x86_64::*;
+            // The least root, then the lowest lane holding it: the loop's
+            // answer (roots are below t_max or ∞, never NaN), without its
+            // chain of compares and branches.
+            let t = self.roots_sse(ray, t_max);
+            let m = _mm_min_ps(t, _mm_shuffle_ps::<0b10_11_00_01>(t, t));
+            let m = _mm_min_ps(m, _mm_shuffle_ps::<0b01_00_11_10>(m, m));
+            let least = _mm_cvtss_f32(m);
+            if !(least < t_max) {
+                return None;
             }
+            let lane = _mm_movemask_ps(_mm_cmpeq_ps(t, m)).trailing_zeros() as usize;
+            Some((lane, least))
         }
-        best
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            let t = self.roots(ray, t_max);
+            let mut best: Option<(usize, f32)> = None;
+            for (k, &tk) in t.iter().enumerate() {
+                if tk < best.map_or(t_max, |(_, b)| b) {
+                    best = Some((k, tk));
+                }
+            }
+            best
+        }
     }
 
     /// The hit of lane `k` alone in `(0, t_max)`: the scalar test, which
@@ -113,7 +129,7 @@ impl SpherePacket {
     /// [`Self::roots`] in SSE: the same operations, four lanes at once.
     #[cfg(target_arch = "x86_64")]
     #[inline]
-    unsafe fn roots_sse(&self, ray: &Ray, t_max: f32) -> [f32; LANES] {
+    unsafe fn roots_sse(&self, ray: &Ray, t_max: f32) -> std::arch::x86_64::__m128 {
         use std::arch::x86_64::*;
         let d = ray.d;
         let a = d.length_squared();
@@ -145,7 +161,7 @@ impl SpherePacket {
         let (zero, inf) = (_mm_setzero_ps(), _mm_set1_ps(f32::INFINITY));
         let any = _mm_cmpge_ps(disc, zero);
         if _mm_movemask_ps(any) == 0 {
-            return [f32::INFINITY; LANES];
+            return inf;
         }
         // sqrt(disc).copysign(b)
         let root = _mm_or_ps(_mm_andnot_ps(sign, _mm_sqrt_ps(disc)), _mm_and_ps(sign, b));
@@ -167,10 +183,7 @@ impl SpherePacket {
         let tm = _mm_set1_ps(t_max);
         let inside = |t: __m128| _mm_and_ps(_mm_cmpgt_ps(t, zero), _mm_cmplt_ps(t, tm));
         let hit = sel(inside(t0), t0, sel(inside(t1), t1, inf));
-        let hit = sel(any, hit, inf);
-        let mut t = [0.0; LANES];
-        _mm_storeu_ps(t.as_mut_ptr(), hit);
-        t
+        sel(any, hit, inf)
     }
 }
 
@@ -242,7 +255,12 @@ mod tests {
             #[cfg(target_arch = "x86_64")]
             assert_eq!(
                 p.roots(&ray, t_max).map(f32::to_bits),
-                unsafe { p.roots_sse(&ray, t_max) }.map(f32::to_bits),
+                unsafe {
+                    std::mem::transmute::<std::arch::x86_64::__m128, [f32; LANES]>(
+                        p.roots_sse(&ray, t_max),
+                    )
+                }
+                .map(f32::to_bits),
                 "case {case}"
             );
             assert_eq!(
