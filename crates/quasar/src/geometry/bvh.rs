@@ -388,11 +388,9 @@ fn build_node(nodes: &mut Vec<Node>, prims: &mut [BuildPrim], first: usize, dept
             _ if n > MAX_LEAF => f32::INFINITY,
             _ => leaf_cost,
         };
-        let by_size = if n <= SIZE_SPLIT_MAX && has_spanning_primitive(prims, &bounds) {
-            size_split(prims, bounds.half_area(), to_beat)
-        } else {
-            None
-        };
+        let by_size = (n <= SIZE_SPLIT_MAX && has_spanning_primitive(prims, &bounds))
+            .then(|| size_split(prims, bounds.half_area(), to_beat))
+            .flatten();
         match split {
             _ if by_size.is_some() => by_size,
             Some(s) if n > MAX_LEAF || s.cost < leaf_cost => {
@@ -648,19 +646,6 @@ fn partition<T>(v: &mut [T], pred: impl Fn(&T) -> bool) -> usize {
     }
 }
 
-/// The SAH-cheapest partition of a node of at most [`EXHAUSTIVE_MAX`]
-/// primitives into two sets, found by trying all `2^(n-1) - 1` of them
-/// (cheaper, for such nodes, than binning on three axes, and exact); puts
-/// the first set first and returns its size and the axis along which the
-/// sets' centers lie farthest apart (the first set lower), or `None` when
-/// no partition costs less than `leaf_cost`.
-/// The split of `prims` into its `k` largest primitives (by the half area
-/// of their boxes) and the rest, for the `k` of least SAH cost, when that
-/// cost is below `to_beat` (in the units of [`Split::cost`]); `prims` is
-/// then reordered, largest first. Centroid bins cannot part a room's walls
-/// from what stands in it, whose centroids lie between the walls': in the
-/// Cornell box, the walls and a box's faces shared one leaf whose box is
-/// the room.
 /// True when a primitive's box spans at least 90 % of the node's box (`b`)
 /// along two axes, as a wall does a room: then splitting by size may pay.
 /// Among primitives of like size, as a mesh's, it rarely does (on the
@@ -672,6 +657,13 @@ fn has_spanning_primitive(prims: &[BuildPrim], b: &Box3A) -> bool {
         .any(|p| ((p.bounds.max - p.bounds.min).cmpge(e).bitmask() & 7).count_ones() >= 2)
 }
 
+/// The split of `prims` into its `k` largest primitives (by the half area
+/// of their boxes) and the rest, for the `k` of least SAH cost, when that
+/// cost is below `to_beat` (in the units of [`Split::cost`]); `prims` is
+/// then reordered into the two sets, as by [`place_sets`]. Centroid bins
+/// cannot part a room's walls from what stands in it, whose centroids lie
+/// between the walls': in the Cornell box, the walls and a box's faces
+/// shared one leaf whose box is the room.
 fn size_split(prims: &mut [BuildPrim], parent_area: f32, to_beat: f32) -> Option<(usize, usize)> {
     let n = prims.len();
     debug_assert!((2..=SIZE_SPLIT_MAX).contains(&n));
@@ -709,10 +701,30 @@ fn size_split(prims: &mut [BuildPrim], parent_area: f32, to_beat: f32) -> Option
     if best_k == 0 {
         return None;
     }
-    let (mut a, b) = (Box3A::EMPTY, right[best_k]);
-    for i in 0..best_k {
-        a = a.union(bounds(i));
+    let (mut a, mut mask) = (Box3A::EMPTY, 0u32);
+    for &i in &order[..best_k] {
+        a = a.union(prims[i as usize].bounds);
+        mask |= 1 << i;
     }
+    let b = right[best_k];
+    Some(place_sets::<SIZE_SPLIT_MAX>(prims, mask, a, b))
+}
+
+/// Puts the primitives of a set (`prims[i]` where bit `i` of `mask` is
+/// set; `a` its box, `b` the box of the others) and the others into two
+/// runs of `prims`, each in its order, the set whose centre lies lower
+/// along the axis where the two centres lie farthest apart first (the
+/// binary traversal visits the near child first by that axis). Returns the
+/// first run's length and the axis. `prims` holds at most `N` (≤ 32).
+fn place_sets<const N: usize>(
+    prims: &mut [BuildPrim],
+    mask: u32,
+    a: Box3A,
+    b: Box3A,
+) -> (usize, usize) {
+    const { assert!(N <= 32) };
+    let n = prims.len();
+    debug_assert!(n <= N);
     let d = (b.min + b.max) - (a.min + a.max);
     let e = d.abs();
     let axis = if e.x >= e.y && e.x >= e.z {
@@ -722,14 +734,28 @@ fn size_split(prims: &mut [BuildPrim], parent_area: f32, to_beat: f32) -> Option
     } else {
         2
     };
-    let mut tmp = [prims[0]; SIZE_SPLIT_MAX];
-    for (t, &i) in tmp.iter_mut().zip(order.iter()) {
-        *t = prims[i as usize];
+    let full = u32::MAX >> (32 - n);
+    let lower = if d[axis] >= 0.0 { mask } else { full ^ mask };
+    let mut tmp = [prims[0]; N];
+    let mut k = 0;
+    for side in [true, false] {
+        for (i, p) in prims.iter().enumerate() {
+            if (lower & (1 << i) != 0) == side {
+                tmp[k] = *p;
+                k += 1;
+            }
+        }
     }
     prims.copy_from_slice(&tmp[..n]);
-    Some((best_k, axis))
+    (lower.count_ones() as usize, axis)
 }
 
+/// The SAH-cheapest partition of a node of at most [`EXHAUSTIVE_MAX`]
+/// primitives into two sets, found by trying all `2^(n-1) - 1` of them
+/// (cheaper, for such nodes, than binning on three axes, and exact); puts
+/// the first set first and returns its size and the axis along which the
+/// sets' centers lie farthest apart (the first set lower), or `None` when
+/// no partition costs less than `leaf_cost`.
 fn exhaustive_split(
     prims: &mut [BuildPrim],
     bounds: &Box3A,
@@ -764,32 +790,7 @@ fn exhaustive_split(
         return None;
     }
     let (a, b) = (sub[best_mask], sub[full ^ best_mask]);
-    let d = (b.min + b.max) - (a.min + a.max);
-    let e = d.abs();
-    let axis = if e.x >= e.y && e.x >= e.z {
-        0
-    } else if e.y >= e.z {
-        1
-    } else {
-        2
-    };
-    let lower = if d[axis] >= 0.0 {
-        best_mask
-    } else {
-        full ^ best_mask
-    };
-    let mut tmp = [prims[0]; EXHAUSTIVE_MAX];
-    let mut k = 0;
-    for side in [true, false] {
-        for (i, p) in prims.iter().enumerate() {
-            if (lower & (1 << i) != 0) == side {
-                tmp[k] = *p;
-                k += 1;
-            }
-        }
-    }
-    prims.copy_from_slice(&tmp[..n]);
-    Some((lower.count_ones() as usize, axis))
+    Some(place_sets::<EXHAUSTIVE_MAX>(prims, best_mask as u32, a, b))
 }
 
 #[cfg(test)]
@@ -968,11 +969,21 @@ mod tests {
         assert!(has_spanning_primitive(&prims, &bounds));
         let n = prims.len();
         let binned = best_split(&prims, &Binning::new(&cb, n), bounds.half_area()).unwrap();
-        let (k, _) = size_split(&mut prims, bounds.half_area(), binned.cost).unwrap();
+        let (k, axis) = size_split(&mut prims, bounds.half_area(), binned.cost).unwrap();
         let walls = |p: &[BuildPrim]| p.iter().filter(|p| p.index < 5).count();
-        // All five walls on the first side (which fills its two blocks
-        // with the box's largest faces), only faces on the other.
-        assert!(k < n && walls(&prims[..k]) == 5, "k = {k}");
+        // All five walls on one side (which fills its two blocks with the
+        // box's largest faces), only faces on the other.
+        let first = walls(&prims[..k]);
+        assert!(
+            0 < k && k < n && (first == 5 || first == 0),
+            "k = {k}, {first} walls first"
+        );
+        // The lower set first along the axis returned.
+        let centre = |p: &[BuildPrim]| {
+            let b = p.iter().fold(Box3A::EMPTY, |a, p| a.union(p.bounds));
+            (b.min + b.max)[axis]
+        };
+        assert!(centre(&prims[..k]) <= centre(&prims[k..]));
         // The primitives are all still there, and it finds no split below
         // its own cost (less a rounding margin).
         let mut ids: Vec<u32> = prims.iter().map(|p| p.index).collect();
@@ -990,13 +1001,36 @@ mod tests {
         assert!(size_split(&mut prims, bounds.half_area(), cost - 1e-4).is_none());
     }
 
-    /// Primitives of one size, as a mesh's, span no node.
+    /// Primitives of one size, as a mesh's, span no node, nor does a rod
+    /// along one axis among them; a wall across two axes does.
     #[test]
-    fn like_sized_primitives_do_not_ask_for_the_size_split() {
+    fn only_a_primitive_spanning_two_axes_asks_for_the_size_split() {
+        let across = |min: Vec3A, max: Vec3A| BuildPrim {
+            bounds: Box3A { min, max },
+            index: 99,
+        };
         for seed in 0..20u64 {
-            let prims = random_prims(24, seed, false);
+            let mut prims = random_prims(24, seed, false);
             let (bounds, _) = node_bounds(&prims);
             assert!(!has_spanning_primitive(&prims, &bounds), "seed {seed}");
+            let (lo, hi) = (bounds.min, bounds.max);
+            let mid = (lo + hi) * 0.5;
+            prims.push(across(
+                Vec3A::new(lo.x, mid.y, mid.z),
+                Vec3A::new(hi.x, mid.y, mid.z),
+            ));
+            assert!(
+                !has_spanning_primitive(&prims, &bounds),
+                "seed {seed}, a rod"
+            );
+            prims.push(across(
+                Vec3A::new(lo.x, mid.y, lo.z),
+                Vec3A::new(hi.x, mid.y, hi.z),
+            ));
+            assert!(
+                has_spanning_primitive(&prims, &bounds),
+                "seed {seed}, a wall"
+            );
         }
     }
 

@@ -97,7 +97,8 @@ pub const QUAD_HIT: usize = 1 << (usize::BITS - 2);
 ///
 /// In an 8-wide BVH every leaf's parallelogram packets come in pairs (an
 /// odd run is padded with an empty packet), and `pairs[k]` holds packets
-/// `2 k` and `2 k + 1` as eight lanes (the traversal's loads).
+/// `2 k` and `2 k + 1` as eight lanes (the traversal's loads), which are
+/// then all it keeps: `packets` is emptied.
 #[derive(Clone, Debug, Default)]
 pub(crate) struct Quads {
     pub(crate) index: Vec<u32>,
@@ -107,7 +108,7 @@ pub(crate) struct Quads {
 }
 
 impl Quads {
-    /// Packet `p`'s parallelograms, or the empty packet.
+    /// Packet `p`'s parallelograms, or the empty packet (a 4-wide BVH).
     ///
     /// # Safety
     /// `p` must be a packet of the hierarchy.
@@ -127,8 +128,16 @@ impl Quads {
     #[cfg(target_arch = "x86_64")]
     #[inline(always)]
     pub(crate) unsafe fn pair(&self, p: usize) -> &ParallelogramPair {
-        self.pairs
-            .get_unchecked((*self.index.get_unchecked(p) >> 1) as usize)
+        let k = *self.index.get_unchecked(p);
+        debug_assert!(k.is_multiple_of(2), "packet {p} starts no pair");
+        self.pairs.get_unchecked((k >> 1) as usize)
+    }
+
+    /// True when the hierarchy holds parallelograms.
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    pub(crate) fn any(&self) -> bool {
+        !self.index.is_empty()
     }
 }
 const _: () = assert!(BLOCK == LANES);
@@ -583,6 +592,7 @@ impl WideBvh {
                 .chunks_exact(2)
                 .map(|p| ParallelogramPair::new(&p[0], &p[1]))
                 .collect();
+            quads.packets = Vec::new();
         }
         let has_triangles = bvh.order.iter().any(|&p| analytic(p) == PrimKind::Triangle);
         WideBvh {
@@ -724,7 +734,7 @@ impl WideBvh {
             #[cfg(target_arch = "x86_64")]
             Nodes::Eight(b) => unsafe {
                 let (p, q) = (&self.packets, &self.quads);
-                match (self.has_triangles, !q.packets.is_empty()) {
+                match (self.has_triangles, q.any()) {
                     (true, false) => b.closest_hit::<true, false, S, F>(ray, shear, p, q, analytic),
                     (true, true) => b.closest_hit::<true, true, S, F>(ray, shear, p, q, analytic),
                     (false, _) => b.closest_hit::<false, true, S, F>(ray, shear, p, q, analytic),
@@ -759,7 +769,7 @@ impl WideBvh {
             #[cfg(target_arch = "x86_64")]
             Nodes::Eight(b) => unsafe {
                 let (p, q) = (&self.packets, &self.quads);
-                match (self.has_triangles, !q.packets.is_empty()) {
+                match (self.has_triangles, q.any()) {
                     (true, false) => b.occluded::<true, false, S, F>(ray, shear, p, q, analytic),
                     (true, true) => b.occluded::<true, true, S, F>(ray, shear, p, q, analytic),
                     (false, _) => b.occluded::<false, true, S, F>(ray, shear, p, q, analytic),
@@ -780,7 +790,7 @@ impl WideBvh {
     }
 
     /// Out of line, so that the 8-wide path of [`WideBvh::closest_hit_by`]
-    /// inlines into its caller without the 4-wide traversal's frame.
+    /// does not carry the 4-wide traversal's stack frame.
     #[inline(never)]
     fn closest4<F>(
         &self,

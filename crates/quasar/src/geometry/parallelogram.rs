@@ -225,35 +225,21 @@ impl ParallelogramPacket {
     /// [`Parallelogram::intersect`] lowering `t_max` finds).
     #[inline]
     pub fn closest(&self, ray: &Ray, t_max: f32) -> Option<(usize, f32, f32, f32)> {
-        // SAFETY: F4's instructions exist everywhere.
-        unsafe { closest_lanes::<F4>(&[self], ray, t_max) }
+        nearest(self.test(ray, t_max))
     }
 
     /// True when some lane is hit within (0, `t_max`).
     #[inline]
     pub fn any(&self, ray: &Ray, t_max: f32) -> bool {
-        // SAFETY: as in `closest`.
-        unsafe { test::<F4>(&[self], ray, t_max).0 != 0 }
+        self.test(ray, t_max).0 != 0
     }
-}
 
-/// The lanes of `packets` (`V::N / 4` of them) hit within (0, `t_max`),
-/// and their `t`, `u`, `v`.
-///
-/// # Safety
-/// `V`'s instructions must exist and `packets` must hold `V::N / 4`
-/// packets.
-#[inline(always)]
-unsafe fn test<V: Lanes>(
-    packets: &[&ParallelogramPacket],
-    ray: &Ray,
-    t_max: f32,
-) -> (u32, V, V, V) {
-    let rows: [&[[f32; 4]; 12]; 2] = [
-        &packets.get_unchecked(0).rows,
-        &packets.get_unchecked(V::N / LANES - 1).rows,
-    ];
-    test_rows(|i| V::load_quad_rows(&rows, i), ray, t_max)
+    /// The lanes hit within (0, `t_max`), and their `t`, `u`, `v`.
+    #[inline(always)]
+    fn test(&self, ray: &Ray, t_max: f32) -> (u32, F4, F4, F4) {
+        // SAFETY: F4's instructions exist everywhere.
+        unsafe { test_rows(|i| F4::load(&self.rows[i]), ray, t_max) }
+    }
 }
 
 /// The test of the lanes whose row `i` (of a packet's twelve) `r(i)` loads.
@@ -274,20 +260,6 @@ unsafe fn test_rows<V: Lanes>(r: impl Fn(usize) -> V, ray: &Ray, t_max: f32) -> 
     let (zero, one) = (V::splat(0.0), V::splat(1.0));
     let m = t.gt(zero) & t.lt(V::splat(t_max)) & u.ge(zero) & u.le(one) & v.ge(zero) & v.le(one);
     (m.bits(), t, u, v)
-}
-
-/// The nearest lane of `packets` hit within (0, `t_max`), as
-/// `(lane, t, u, v)`, lanes `4 j ..` from `packets[j]`, ties to the lowest.
-///
-/// # Safety
-/// As for [`test`].
-#[inline(always)]
-pub(crate) unsafe fn closest_lanes<V: Lanes>(
-    packets: &[&ParallelogramPacket],
-    ray: &Ray,
-    t_max: f32,
-) -> Option<(usize, f32, f32, f32)> {
-    nearest(test::<V>(packets, ray, t_max))
 }
 
 /// The hit lane of least `t` (the lowest on ties) of a test's answer.
@@ -340,7 +312,8 @@ impl ParallelogramPair {
         }
     }
 
-    /// [`closest_lanes`] of the two packets, lanes `0..4` the first's.
+    /// [`ParallelogramPacket::closest`] of the two packets, lanes `0..4`
+    /// the first's.
     ///
     /// # Safety
     /// The CPU must have AVX2.
@@ -437,7 +410,6 @@ mod tests {
         }
     }
 
-    /// Packet lanes answer what the scalar test answers, bit for bit.
     /// A lane's hit: `(lane, t, u, v)`.
     type Hit = (usize, f32, f32, f32);
 
@@ -505,6 +477,7 @@ mod tests {
         assert!(hits > 100, "{hits} hits");
     }
 
+    /// Packet lanes answer what the scalar test answers, bit for bit.
     #[test]
     fn packet_equals_scalar_loop() {
         let mut rng = Pcg32::new(3, 5);

@@ -397,13 +397,6 @@ pub unsafe trait Lanes:
     /// The type's instructions must be available, `offset` must be a
     /// multiple of 16 below `9 · 16`, and `rows` must hold `N / 4` rows.
     unsafe fn load_rows(rows: &[&[[f32; 4]; 9]], offset: usize) -> Self;
-    /// Row `i` of four-lane rows, lanes `4 j .. 4 j + 4` from `rows[j][i]`
-    /// (the parallelogram packets' layout).
-    ///
-    /// # Safety
-    /// The type's instructions must be available, `i < 12`, and `rows`
-    /// must hold `N / 4` packets.
-    unsafe fn load_quad_rows(rows: &[&[[f32; 4]; 12]], i: usize) -> Self;
     /// Stores the lanes in the first `N` entries of `out`.
     fn store(self, out: &mut [f32; 8]);
     /// Lane `i` (`i < N`).
@@ -459,10 +452,6 @@ unsafe impl Lanes for F4 {
     #[inline(always)]
     unsafe fn load_rows(rows: &[&[[f32; 4]; 9]], offset: usize) -> F4 {
         F4::load(&*row_at(rows.get_unchecked(0), offset))
-    }
-    #[inline(always)]
-    unsafe fn load_quad_rows(rows: &[&[[f32; 4]; 12]], i: usize) -> F4 {
-        F4::load(rows.get_unchecked(0).get_unchecked(i))
     }
     #[inline(always)]
     fn store(self, out: &mut [f32; 8]) {

@@ -86,13 +86,6 @@ unsafe impl Lanes for F8 {
         ))
     }
     #[inline(always)]
-    unsafe fn load_quad_rows(rows: &[&[[f32; 4]; 12]], i: usize) -> F8 {
-        F8(_mm256_loadu2_m128(
-            rows.get_unchecked(1).get_unchecked(i).as_ptr(),
-            rows.get_unchecked(0).get_unchecked(i).as_ptr(),
-        ))
-    }
-    #[inline(always)]
     fn store(self, out: &mut [f32; 8]) {
         unsafe { _mm256_storeu_ps(out.as_mut_ptr(), self.0) };
     }
